@@ -1,0 +1,42 @@
+# yadelbm: the two commands a user needs are `make demo` and `make test`.
+# Both install missing Debian packages (as root), configure, build and run.
+BUILD ?= build
+JOBS ?= 2
+PY := /usr/bin/python3
+CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) $(EXTRA_CMAKE_FLAGS)
+export OMP_NUM_THREADS ?= 2
+
+.PHONY: all deps configure build test demo validate bench clean
+
+all: build
+
+$(BUILD)/.deps-ok: scripts/install-deps.sh
+	./scripts/install-deps.sh
+	@mkdir -p $(BUILD) && touch $@
+
+deps: $(BUILD)/.deps-ok
+
+$(BUILD)/CMakeCache.txt: $(BUILD)/.deps-ok CMakeLists.txt
+	cmake -S . -B $(BUILD) $(CMAKE_FLAGS)
+
+configure: $(BUILD)/CMakeCache.txt
+
+build: configure
+	cmake --build $(BUILD) -j$(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j1
+
+demo: build
+	PYTHONPATH=$(BUILD)/python $(PY) scripts/demo_channel.py --out out/demo
+
+validate: build
+	@mkdir -p out/validation
+	$(BUILD)/tests/lbm_validate out/validation
+	$(PY) scripts/validation_report.py out/validation doc/validation.md
+
+bench: build
+	$(BUILD)/bench/lbm_bench
+
+clean:
+	rm -rf $(BUILD) out

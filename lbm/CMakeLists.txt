@@ -1,0 +1,16 @@
+add_library(yadelbm_lbm
+  src/units.cpp
+  src/vtk.cpp
+  src/lattice.cpp
+)
+add_library(yadelbm::lbm ALIAS yadelbm_lbm)
+target_include_directories(yadelbm_lbm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(yadelbm_lbm PRIVATE yadelbm_warnings)
+if(YADELBM_OPENMP)
+  find_package(OpenMP REQUIRED)
+  target_link_libraries(yadelbm_lbm PUBLIC OpenMP::OpenMP_CXX)
+endif()
+if(YADELBM_NATIVE)
+  target_compile_options(yadelbm_lbm PRIVATE -march=native)
+endif()
+target_compile_options(yadelbm_lbm PRIVATE $<$<CONFIG:Release>:-O3>)

@@ -1,0 +1,115 @@
+// The D3Q19 lattice: storage, streaming, collision, boundaries and diagnostics.
+//
+// One step is a fused pull-stream-collide sweep over two population arrays (two-lattice
+// "AB" pattern, structure of arrays). The arrays hold post-collision populations; a cell pulls
+// f_i from its upstream neighbour x - c_i, collides (paper Eq. 1, or TRT) and writes its new
+// post-collision populations into the other array. Populations are stored shifted by their
+// rest-state weight, f~_i = f_i - w_i, so that float storage keeps its digits for the small
+// deviations that carry the flow (the density is rho = 1 + sum f~_i).
+//
+// Bytes moved per cell update: 19 reads + 19 writes of sizeof(T) plus one flag byte, i.e.
+// 305 B in double and 153 B in float (the D3Q19 minimum is 2 x 19 values).
+//
+// Links whose upstream cell lies outside the domain or in a solid cell are closed by a rule:
+//  - periodic axis: the upstream cell wraps around;
+//  - wall face or solid cell: half-way bounce-back, f_i(x) = f*_opp(i)(x) (no slip at the
+//    half-way position between the cells);
+//  - pressure face: the upstream cell is a ghost cell extrapolated from the boundary cell m next
+//    to it (non-equilibrium extrapolation, Guo, Zheng & Shi 2002, Chin. Phys. 11, 366):
+//    f_i(x) = f*_i(m) + feq_i(rho_g, u_m) - feq_i(rho_m, u_m) with rho_g = 2 rho_w - rho_m, so that
+//    the density rho_w holds at the half-way face (second order, like the bounce-back walls,
+//    which also sit half-way). It is applied link by link, so edges and corners need no special
+//    case; a domain of n cells along the flow axis has length n between its pressure faces.
+//  A link that leaves through a wall face and a pressure face at once is bounced back.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "lbm/d3q19.hpp"
+#include "lbm/units.hpp"
+
+namespace lbm {
+
+enum class Boundary : std::uint8_t { Periodic = 0, Wall = 1, Pressure = 2 };
+enum class Precision { Double, Float };
+
+// Everything that defines a lattice, in lattice units (dx = dt = 1, reference density 1).
+struct LatticeConfig {
+    std::array<int, 3> shape{1, 1, 1};
+    double tau = 1.0;                      // relaxation time of BGK, tau+ of TRT; > 1/2
+    Collision collision = Collision::BGK;
+    double magic = 3.0 / 16.0;             // TRT magic parameter (tau+ - 1/2)(tau- - 1/2)
+    std::array<Boundary, 3> boundary{Boundary::Periodic, Boundary::Periodic, Boundary::Periodic};
+    double rho_low = 1.0;                  // density on the low face of the pressure axis
+    double rho_high = 1.0;                 // density on the high face of the pressure axis
+    std::array<double, 3> body_force{0.0, 0.0, 0.0};  // force per volume on every fluid cell
+    double rho_min = 0.5;                  // instability detector: allowed density range
+    double rho_max = 2.0;
+};
+
+struct Diagnostics {
+    double mass = 0.0;                     // sum of rho over fluid cells
+    std::array<double, 3> momentum{0, 0, 0};  // sum of rho u over fluid cells
+    double max_speed = 0.0;                // max |u| over fluid cells
+    double max_mach = 0.0;                 // max_speed / cs
+    long fluid_cells = 0;
+};
+
+// Validates a configuration; throws ConfigError naming the parameter, its value and the range.
+void validate(const LatticeConfig& config);
+
+// Precision-independent interface. Virtual calls happen once per sweep or per query, never
+// per cell.
+class LatticeBase {
+public:
+    virtual ~LatticeBase() = default;
+
+    virtual const LatticeConfig& config() const = 0;
+    virtual Precision precision() const = 0;
+    long cells() const;
+    long index(int x, int y, int z) const;
+
+    // Solid mask: one byte per cell (non-zero = solid), x fastest. Solid cells are not updated.
+    virtual void set_solid(const std::vector<std::uint8_t>& mask) = 0;
+    virtual std::vector<std::uint8_t> solid() const = 0;
+    virtual void set_body_force(const std::array<double, 3>& force) = 0;
+    virtual void set_pressure(double rho_low, double rho_high) = 0;
+
+    // Equilibrium initialisation. rho: empty (uniform 1) or one value per cell; u: empty (rest)
+    // or three values per cell.
+    virtual void initialize(const std::vector<double>& rho, const std::vector<double>& u) = 0;
+
+    // Advances n steps. Throws InstabilityError (keeping the last good state) if a density
+    // leaves [rho_min, rho_max] or becomes non-finite.
+    virtual void step(int n = 1) = 0;
+    virtual long steps_done() const = 0;
+
+    // Density and velocity (u = (sum c f + F/2)/rho, Guo forcing) of every cell after the last
+    // step (right after initialize: the initial fields); solid cells report rho = 1, u = 0.
+    virtual void macroscopic(std::vector<double>& rho, std::vector<double>& u) const = 0;
+    virtual Diagnostics diagnostics() const = 0;
+
+    // Raw populations f_i (unshifted), index i * cells() + cell, as stored after the last step.
+    virtual std::vector<double> populations() const = 0;
+    virtual void set_populations(const std::vector<double>& f) = 0;
+
+    // Writes rho, p - p0 = cs^2 (rho - 1), u and the solid flag as VTK ImageData.
+    void write_vti(const std::string& path, double spacing = 1.0,
+                   std::array<double, 3> origin = {0.0, 0.0, 0.0}) const;
+
+    // Bytes of population traffic per cell update (19 loads + 19 stores + flag byte).
+    virtual double bytes_per_cell_update() const = 0;
+};
+
+std::unique_ptr<LatticeBase> make_lattice(const LatticeConfig& config,
+                                          Precision precision = Precision::Double);
+
+// Sets the number of OpenMP threads used by the sweeps (no-op without OpenMP).
+void set_num_threads(int n);
+int num_threads();
+
+}  // namespace lbm

@@ -1,0 +1,627 @@
+// Implementation of the D3Q19 lattice (see lattice.hpp for the scheme and its boundary rules).
+#include "lbm/lattice.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <new>
+#include <sstream>
+
+#include "lbm/errors.hpp"
+#include "lbm/vtk.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace lbm {
+
+namespace {
+
+using L = D3Q19;
+constexpr int Q = L::Q;
+
+constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
+constexpr std::uint8_t kSlow = 2;   // cell needs the general link rules (face or solid nearby)
+
+const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s.precision(6);
+    s << v;
+    return s.str();
+}
+
+// The collision of one cell (paper Eq. 1 for BGK; TRT otherwise) with Guo's second-order
+// forcing. Populations are shifted (f~ = f - w). The pair form below is TRT; BGK is the case
+// omega_minus == omega_plus. With forcing, the velocity is u = (sum c f + F/2) / rho and the
+// source term is S_i = (1 - omega/2) w_i [3 (c_i - u).F + 9 (c_i.u)(c_i.F)], split into its
+// symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
+// Returns the density.
+template <class T, bool Forced>
+inline T collide(T (&f)[Q], T om_p, T om_m, T Fx, T Fy, T Fz) {
+    T drho = 0;
+#pragma GCC unroll 19
+    for (int i = 0; i < Q; ++i) drho += f[i];
+    const T jx = f[1] - f[2] + f[7] - f[8] + f[9] - f[10] + f[11] - f[12] + f[13] - f[14];
+    const T jy = f[3] - f[4] + f[7] - f[8] - f[9] + f[10] + f[15] - f[16] + f[17] - f[18];
+    const T jz = f[5] - f[6] + f[11] - f[12] - f[13] + f[14] + f[15] - f[16] - f[17] + f[18];
+    const T rho = T(1) + drho;
+    const T inv_rho = T(1) / rho;
+    T ux, uy, uz;
+    if constexpr (Forced) {
+        ux = (jx + T(0.5) * Fx) * inv_rho;
+        uy = (jy + T(0.5) * Fy) * inv_rho;
+        uz = (jz + T(0.5) * Fz) * inv_rho;
+    } else {
+        ux = jx * inv_rho;
+        uy = jy * inv_rho;
+        uz = jz * inv_rho;
+    }
+    const T usq15 = T(1.5) * (ux * ux + uy * uy + uz * uz);
+    const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
+    const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
+    T uF3 = 0;
+    if constexpr (Forced) uF3 = T(3) * (ux * Fx + uy * Fy + uz * Fz);
+
+    {
+        const T w0 = T(L::w[0]);
+        const T eq0 = w0 * (drho - rho * usq15);
+        f[0] = f[0] - om_p * (f[0] - eq0);
+        if constexpr (Forced) f[0] -= sp * w0 * uF3;
+    }
+#pragma GCC unroll 9
+    for (int k = 1; k <= 9; ++k) {
+        const int i = 2 * k - 1;
+        const int o = 2 * k;
+        const T w = T(L::w[i]);
+        const T cu = T(L::c[i][0]) * ux + T(L::c[i][1]) * uy + T(L::c[i][2]) * uz;
+        const T eqp = w * (drho + rho * (T(4.5) * cu * cu - usq15));
+        const T eqm = w * rho * T(3) * cu;
+        const T fp = T(0.5) * (f[i] + f[o]);
+        const T fm = T(0.5) * (f[i] - f[o]);
+        T dp = -om_p * (fp - eqp);
+        T dm = -om_m * (fm - eqm);
+        if constexpr (Forced) {
+            const T cF = T(L::c[i][0]) * Fx + T(L::c[i][1]) * Fy + T(L::c[i][2]) * Fz;
+            dp += sp * w * (T(9) * cu * cF - uF3);
+            dm += sm * w * T(3) * cF;
+        }
+        f[i] += dp + dm;
+        f[o] += dp - dm;
+    }
+    return rho;
+}
+
+template <class T>
+class LatticeImpl final : public LatticeBase {
+public:
+    explicit LatticeImpl(const LatticeConfig& cfg) : cfg_(cfg) {
+        validate(cfg_);
+        nx_ = cfg_.shape[0];
+        ny_ = cfg_.shape[1];
+        nz_ = cfg_.shape[2];
+        n_ = static_cast<long>(nx_) * ny_ * nz_;
+        try {
+            stride_ = padded_stride(n_);
+            a_.assign(static_cast<size_t>(Q) * stride_, T(0));
+            b_.assign(static_cast<size_t>(Q) * stride_, T(0));
+            flags_.assign(static_cast<size_t>(n_), 0);
+            row_fast_.assign(static_cast<size_t>(ny_) * nz_, 0);
+        } catch (const std::bad_alloc&) {
+            throw ConfigError("shape = (" + std::to_string(nx_) + ", " + std::to_string(ny_) +
+                              ", " + std::to_string(nz_) + ") needs " +
+                              fmt(2.0 * Q * sizeof(T) * double(n_) / 1e9) +
+                              " GB of populations, more than this machine can allocate");
+        }
+        update_rates();
+        classify();
+        initialize({}, {});
+    }
+
+    const LatticeConfig& config() const override { return cfg_; }
+    Precision precision() const override {
+        return sizeof(T) == sizeof(double) ? Precision::Double : Precision::Float;
+    }
+
+    void set_solid(const std::vector<std::uint8_t>& mask) override {
+        if (static_cast<long>(mask.size()) != n_)
+            throw ConfigError("solid mask has " + std::to_string(mask.size()) +
+                              " entries; the lattice has " + std::to_string(n_) + " cells");
+        for (long c = 0; c < n_; ++c) flags_[c] = mask[c] ? kSolid : 0;
+        classify();
+    }
+    std::vector<std::uint8_t> solid() const override {
+        std::vector<std::uint8_t> m(static_cast<size_t>(n_));
+        for (long c = 0; c < n_; ++c) m[c] = (flags_[c] & kSolid) ? 1 : 0;
+        return m;
+    }
+    void set_body_force(const std::array<double, 3>& force) override {
+        LatticeConfig c = cfg_;
+        c.body_force = force;
+        validate(c);
+        cfg_ = c;
+    }
+    void set_pressure(double rho_low, double rho_high) override {
+        LatticeConfig c = cfg_;
+        c.rho_low = rho_low;
+        c.rho_high = rho_high;
+        validate(c);
+        cfg_ = c;
+    }
+
+    void initialize(const std::vector<double>& rho, const std::vector<double>& u) override {
+        if (!rho.empty() && static_cast<long>(rho.size()) != n_)
+            throw ConfigError("initial density has " + std::to_string(rho.size()) +
+                              " values; expected one per cell (" + std::to_string(n_) + ")");
+        if (!u.empty() && static_cast<long>(u.size()) != 3 * n_)
+            throw ConfigError("initial velocity has " + std::to_string(u.size()) +
+                              " values; expected three per cell (" + std::to_string(3 * n_) + ")");
+        // Validate everything before writing anything, so a refused call changes nothing.
+        for (long c = 0; c < n_; ++c) {
+            const double r = rho.empty() ? 1.0 : rho[c];
+            const double vx = u.empty() ? 0.0 : u[3 * c];
+            const double vy = u.empty() ? 0.0 : u[3 * c + 1];
+            const double vz = u.empty() ? 0.0 : u[3 * c + 2];
+            if (!std::isfinite(r) || r <= cfg_.rho_min || r >= cfg_.rho_max ||
+                !std::isfinite(vx) || !std::isfinite(vy) || !std::isfinite(vz))
+                throw ConfigError("initial state at cell " + cell_name(c) + ": rho = " + fmt(r) +
+                                  ", u = (" + fmt(vx) + ", " + fmt(vy) + ", " + fmt(vz) +
+                                  "); rho must be finite in (" + fmt(cfg_.rho_min) + ", " +
+                                  fmt(cfg_.rho_max) + ") and u finite");
+        }
+        for (long c = 0; c < n_; ++c) {
+            const double r = rho.empty() ? 1.0 : rho[c];
+            const double vx = u.empty() ? 0.0 : u[3 * c];
+            const double vy = u.empty() ? 0.0 : u[3 * c + 1];
+            const double vz = u.empty() ? 0.0 : u[3 * c + 2];
+            const double usq = vx * vx + vy * vy + vz * vz;
+            for (int i = 0; i < Q; ++i) {
+                const double cu = L::c[i][0] * vx + L::c[i][1] * vy + L::c[i][2] * vz;
+                a_[at(i, c)] = static_cast<T>(
+                    L::w[i] * ((r - 1.0) + r * (3.0 * cu + 4.5 * cu * cu - 1.5 * usq)));
+            }
+        }
+        steps_ = 0;
+    }
+
+    void step(int n) override {
+        if (n < 0) throw ConfigError("step count n = " + std::to_string(n) + " must be >= 0");
+        const bool forced =
+            cfg_.body_force[0] != 0.0 || cfg_.body_force[1] != 0.0 || cfg_.body_force[2] != 0.0;
+        for (int s = 0; s < n; ++s) {
+            const long bad = forced ? sweep<true>() : sweep<false>();
+            if (bad) report_instability(first_bad_cell(), bad);
+            a_.swap(b_);
+            ++steps_;
+        }
+    }
+    long steps_done() const override { return steps_; }
+
+    // Moments of the state after the last step: the stored post-collision populations have the
+    // density and momentum of the cell's last collision input, rho = 1 + sum f~*, and
+    // rho u = sum c f~* - F/2 (Guo forcing adds F to the momentum in the collision).
+    void macroscopic(std::vector<double>& rho, std::vector<double>& u) const override {
+        rho.assign(static_cast<size_t>(n_), 1.0);
+        u.assign(static_cast<size_t>(3 * n_), 0.0);
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < n_; ++c) {
+            if (flags_[c] & kSolid) continue;
+            double m[4];
+            stored_moments(c, m);
+            rho[c] = 1.0 + m[0];
+            for (int k = 0; k < 3; ++k) u[3 * c + k] = m[1 + k];
+        }
+    }
+
+    Diagnostics diagnostics() const override {
+        Diagnostics d;
+        double dmass = 0, px = 0, py = 0, pz = 0, umax2 = 0;
+        long fluid = 0;
+#pragma omp parallel for schedule(static) reduction(+ : dmass, px, py, pz, fluid) \
+    reduction(max : umax2)
+        for (long c = 0; c < n_; ++c) {
+            if (flags_[c] & kSolid) continue;
+            double m[4];
+            stored_moments(c, m);
+            const double rho = 1.0 + m[0];
+            dmass += m[0];
+            px += rho * m[1];
+            py += rho * m[2];
+            pz += rho * m[3];
+            umax2 = std::max(umax2, m[1] * m[1] + m[2] * m[2] + m[3] * m[3]);
+            ++fluid;
+        }
+        d.mass = double(fluid) + dmass;
+        d.momentum = {px, py, pz};
+        d.max_speed = std::sqrt(umax2);
+        d.max_mach = d.max_speed / std::sqrt(L::cs2);
+        d.fluid_cells = fluid;
+        return d;
+    }
+
+    std::vector<double> populations() const override {
+        std::vector<double> f(static_cast<size_t>(Q) * n_);
+        for (int i = 0; i < Q; ++i)
+            for (long c = 0; c < n_; ++c) f[i * n_ + c] = double(a_[at(i, c)]) + L::w[i];
+        return f;
+    }
+    void set_populations(const std::vector<double>& f) override {
+        if (f.size() != static_cast<size_t>(Q) * n_)
+            throw ConfigError("populations have " + std::to_string(f.size()) +
+                              " values; expected 19 per cell (" + std::to_string(Q * n_) + ")");
+        for (size_t k = 0; k < f.size(); ++k)
+            if (!std::isfinite(f[k]))
+                throw ConfigError("populations contain a non-finite value at index " +
+                                  std::to_string(k));
+        for (int i = 0; i < Q; ++i)
+            for (long c = 0; c < n_; ++c) a_[at(i, c)] = static_cast<T>(f[i * n_ + c] - L::w[i]);
+    }
+
+    double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
+
+private:
+    // The one place that knows the memory layout: structure of arrays, direction-major.
+    inline long at(int i, long c) const { return i * stride_ + c; }
+
+    // Each direction's array starts 320 bytes past a multiple of 4 KiB from the previous one, so
+    // that the 19 + 19 streams of a sweep do not compete for the same cache sets (with an
+    // unpadded power-of-two-like cell count they all alias and the sweep runs at half speed).
+    static long padded_stride(long n) {
+        const long page = 4096 / long(sizeof(T)), shift = 320 / long(sizeof(T));
+        return ((n + page - 1) / page) * page + shift;
+    }
+
+    std::string cell_name(long c) const {
+        const long x = c % nx_, y = (c / nx_) % ny_, z = c / (static_cast<long>(nx_) * ny_);
+        return "(" + std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) + ")";
+    }
+
+    void update_rates() {
+        om_p_ = T(1.0 / cfg_.tau);
+        if (cfg_.collision == Collision::TRT) {
+            const double tau_m = 0.5 + cfg_.magic / (cfg_.tau - 0.5);
+            om_m_ = T(1.0 / tau_m);
+        } else {
+            om_m_ = om_p_;
+        }
+    }
+
+    // Marks the cells that need the general link rules (a link that leaves the domain along x or
+    // through a wall or pressure face, or comes from a solid cell), and the rows whose interior
+    // is free of them (those are swept by a branch-free, vectorisable loop). Periodic wrap-around
+    // along y and z is taken care of by the per-row source offsets, so it needs no general rule.
+    void classify() {
+        const std::array<int, 3> n{nx_, ny_, nz_};
+        for (int z = 0; z < nz_; ++z)
+            for (int y = 0; y < ny_; ++y)
+                for (int x = 0; x < nx_; ++x) {
+                    const long c = index(x, y, z);
+                    flags_[c] &= kSolid;
+                    bool slow = x == 0 || x == nx_ - 1;
+                    for (int i = 1; i < Q && !slow; ++i) {
+                        std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
+                        for (int k = 1; k < 3; ++k) {
+                            if (s[k] >= 0 && s[k] < n[k]) continue;
+                            if (cfg_.boundary[k] != Boundary::Periodic) slow = true;
+                            s[k] = (s[k] + n[k]) % n[k];
+                        }
+                        if (!slow && (flags_[index(s[0], s[1], s[2])] & kSolid)) slow = true;
+                    }
+                    if (slow) flags_[c] |= kSlow;
+                }
+        for (int z = 0; z < nz_; ++z)
+            for (int y = 0; y < ny_; ++y) {
+                bool fast = nx_ > 2;
+                for (int x = 1; x < nx_ - 1 && fast; ++x) fast = flags_[index(x, y, z)] == 0;
+                row_fast_[static_cast<size_t>(z) * ny_ + y] = fast ? 1 : 0;
+            }
+    }
+
+    // Offsets such that src[srow[i] + x] is the upstream population f_i of cell (x, y, z) for a
+    // cell on the fast path (y and z wrapped on periodic axes, clamped otherwise: the clamped
+    // entries are never used because such cells take the general path).
+    void row_sources(int y, int z, long (&srow)[Q]) const {
+        for (int i = 0; i < Q; ++i) {
+            int ys = y - L::c[i][1], zs = z - L::c[i][2];
+            ys = (ys + ny_) % ny_;
+            zs = (zs + nz_) % nz_;
+            srow[i] = at(i, index(0, ys, zs)) - L::c[i][0];
+        }
+    }
+
+    // Pulls the 19 incoming populations of cell c = (x, y, z) from src, applying the link rules.
+    inline void gather(const T* src, int x, int y, int z, long c, const long (&srow)[Q],
+                       T (&f)[Q]) const {
+        if (!(flags_[c] & kSlow)) {
+#pragma GCC unroll 19
+            for (int i = 0; i < Q; ++i) f[i] = src[srow[i] + x];
+            return;
+        }
+        f[0] = src[c];
+        const std::array<int, 3> pos{x, y, z};
+        const std::array<int, 3> n{nx_, ny_, nz_};
+        const T rho_w_face[2] = {T(cfg_.rho_low), T(cfg_.rho_high)};
+        for (int i = 1; i < Q; ++i) {
+            std::array<int, 3> s{};
+            bool wall = false;
+            int pface = -1, pface_axis = 0;
+            for (int k = 0; k < 3; ++k) {
+                s[k] = pos[k] - L::c[i][k];
+                if (s[k] < 0 || s[k] >= n[k]) {
+                    const Boundary b = cfg_.boundary[k];
+                    if (b == Boundary::Periodic) {
+                        s[k] = (s[k] + n[k]) % n[k];
+                    } else if (b == Boundary::Wall) {
+                        wall = true;
+                    } else {
+                        pface = s[k] < 0 ? 0 : 1;
+                        pface_axis = k;
+                    }
+                }
+            }
+            const int o = L::opp(i);
+            if (!wall && pface < 0) {
+                const long sc = index(s[0], s[1], s[2]);
+                if (!(flags_[sc] & kSolid)) {
+                    f[i] = src[at(i, sc)];
+                    continue;
+                }
+                wall = true;
+            }
+            if (wall) {
+                f[i] = src[at(o, c)];  // half-way bounce-back
+                continue;
+            }
+            // Pressure face: the upstream cell is a ghost one cell outside, extrapolated from the
+            // boundary cell m next to it along the flow axis (non-equilibrium extrapolation, Guo,
+            // Zheng & Shi 2002): f_g = f*(m) + feq(rho_g, u_m) - feq(rho_m, u_m), with the ghost
+            // density rho_g = 2 rho_w - rho_m so that rho_w holds at the half-way face.
+            s[pface_axis] = pface == 0 ? 0 : n[pface_axis] - 1;
+            const long m = index(s[0], s[1], s[2]);
+            if (flags_[m] & kSolid) {
+                f[i] = src[at(o, c)];  // the ghost behind a solid cell is solid
+                continue;
+            }
+            T drho = 0, j[3] = {0, 0, 0};
+            for (int q = 0; q < Q; ++q) {
+                const T v = src[at(q, m)];
+                drho += v;
+                for (int k = 0; k < 3; ++k) j[k] += T(L::c[q][k]) * v;
+            }
+            const T rho_m = T(1) + drho;
+            T um[3];
+            for (int k = 0; k < 3; ++k) um[k] = (j[k] - T(0.5) * T(cfg_.body_force[k])) / rho_m;
+            const T cu = T(L::c[i][0]) * um[0] + T(L::c[i][1]) * um[1] + T(L::c[i][2]) * um[2];
+            const T usq = um[0] * um[0] + um[1] * um[1] + um[2] * um[2];
+            const T rw = rho_w_face[pface];
+            f[i] = src[at(i, m)] + T(2) * (rw - rho_m) * T(L::w[i]) *
+                                         (T(1) + T(3) * cu + T(4.5) * cu * cu - T(1.5) * usq);
+        }
+    }
+
+    // m[0] = rho - 1, m[1..3] = u of the stored (post-collision) state of cell c.
+    inline void stored_moments(long c, double (&m)[4]) const {
+        double drho = 0, j[3] = {0, 0, 0};
+        for (int i = 0; i < Q; ++i) {
+            const double v = double(a_[at(i, c)]);
+            drho += v;
+            for (int k = 0; k < 3; ++k) j[k] += L::c[i][k] * v;
+        }
+        m[0] = drho;
+        for (int k = 0; k < 3; ++k) m[1 + k] = (j[k] - 0.5 * cfg_.body_force[k]) / (1.0 + drho);
+    }
+
+    // One pull-stream-collide sweep from a_ into b_. Returns the number of cells whose density
+    // left the allowed range or became non-finite (the comparison is false for NaN).
+    template <bool Forced>
+    long sweep() {
+        const T* src = a_.data();
+        T* dst = b_.data();
+        const T om_p = om_p_, om_m = om_m_;
+        const T Fx = T(cfg_.body_force[0]), Fy = T(cfg_.body_force[1]), Fz = T(cfg_.body_force[2]);
+        const T lo = T(cfg_.rho_min), hi = T(cfg_.rho_max);
+        long bad = 0;
+#pragma omp parallel for collapse(2) schedule(static) reduction(+ : bad)
+        for (int z = 0; z < nz_; ++z)
+            for (int y = 0; y < ny_; ++y) {
+                const long row = index(0, y, z);
+                long srow[Q];
+                row_sources(y, z, srow);
+                auto update = [&](int x) {
+                    const long c = row + x;
+                    if (flags_[c] & kSolid) return;
+                    T f[Q];
+                    gather(src, x, y, z, c, srow, f);
+                    const T rho = collide<T, Forced>(f, om_p, om_m, Fx, Fy, Fz);
+                    bad += (rho > lo && rho < hi) ? 0 : 1;
+                    for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i];
+                };
+                if (row_fast_[static_cast<size_t>(z) * ny_ + y]) {
+                    update(0);
+                    int rbad = 0;
+#pragma omp simd reduction(+ : rbad)
+                    for (int x = 1; x < nx_ - 1; ++x) {
+                        const long c = row + x;
+                        T f[Q];
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i) f[i] = src[srow[i] + x];
+                        const T rho = collide<T, Forced>(f, om_p, om_m, Fx, Fy, Fz);
+                        rbad += (rho > lo && rho < hi) ? 0 : 1;
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i];
+                    }
+                    bad += rbad;
+                    update(nx_ - 1);
+                } else {
+                    for (int x = 0; x < nx_; ++x) update(x);
+                }
+            }
+        return bad;
+    }
+
+    // First fluid cell of the new state b_ whose density is out of range (collision conserves
+    // the density, so the post-collision sum equals the value checked in the sweep).
+    long first_bad_cell() const {
+        for (long c = 0; c < n_; ++c) {
+            if (flags_[c] & kSolid) continue;
+            T drho = 0;
+            for (int i = 0; i < Q; ++i) drho += b_[at(i, c)];
+            const T rho = T(1) + drho;
+            if (!(rho > T(cfg_.rho_min) && rho < T(cfg_.rho_max))) return c;
+        }
+        return 0;
+    }
+
+    [[noreturn]] void report_instability(long c, long count) const {
+        // Re-gather the failing cell from the last good state to describe what it received.
+        const long x = c % nx_, y = (c / nx_) % ny_, z = c / (static_cast<long>(nx_) * ny_);
+        T f[Q];
+        long srow[Q];
+        row_sources(int(y), int(z), srow);
+        gather(a_.data(), int(x), int(y), int(z), c, srow, f);
+        T g[Q];
+        std::copy(f, f + Q, g);
+        const double rho_new = double(collide<T, true>(g, om_p_, om_m_, T(cfg_.body_force[0]),
+                                                       T(cfg_.body_force[1]), T(cfg_.body_force[2])));
+        const Diagnostics d = diagnostics();
+        std::ostringstream s;
+        s << "lattice step " << steps_ + 1 << ": density " << fmt(rho_new) << " at cell "
+          << cell_name(c) << " is " << (std::isfinite(rho_new) ? "outside" : "not finite, outside")
+          << " the allowed range (" << fmt(cfg_.rho_min) << ", " << fmt(cfg_.rho_max) << ") ("
+          << count << " cell" << (count > 1 ? "s" : "") << " in all); the run is stopped and the state of step " << steps_ << " is kept. ";
+        s << "Likely cause: ";
+        if (d.max_mach > 0.3)
+            s << "the lattice Mach number reached " << fmt(d.max_mach)
+              << " (> 0.3), beyond what lattice Boltzmann models; lower the velocity, the forcing "
+                 "or the time step.";
+        else if (cfg_.collision == Collision::BGK && cfg_.tau - 0.5 < 0.01)
+            s << "tau - 1/2 = " << fmt(cfg_.tau - 0.5)
+              << " is below 0.01, where BGK is unstable; use TRT or a larger tau.";
+        else if (cfg_.boundary[0] == Boundary::Pressure || cfg_.boundary[1] == Boundary::Pressure ||
+                 cfg_.boundary[2] == Boundary::Pressure)
+            s << "the pressure drop (rho_low = " << fmt(cfg_.rho_low) << ", rho_high = "
+              << fmt(cfg_.rho_high) << ") or the forcing drives the flow too hard (max Mach "
+              << fmt(d.max_mach) << ").";
+        else
+            s << "the forcing or the initial state drives the flow too hard (max Mach "
+              << fmt(d.max_mach) << ", tau = " << fmt(cfg_.tau) << ").";
+        throw InstabilityError(s.str());
+    }
+
+    LatticeConfig cfg_;
+    int nx_ = 1, ny_ = 1, nz_ = 1;
+    long n_ = 1;
+    long stride_ = 1;       // distance between two directions' arrays, see padded_stride
+    std::vector<T> a_, b_;  // post-collision populations (shifted), at(i, cell)
+    std::vector<std::uint8_t> flags_;
+    std::vector<std::uint8_t> row_fast_;
+    T om_p_ = 1, om_m_ = 1;
+    long steps_ = 0;
+};
+
+void check_finite_positive(const char* name, double v, const char* what) {
+    if (!std::isfinite(v) || v <= 0.0)
+        throw ConfigError(std::string(name) + " = " + fmt(v) + " is not allowed: " + what +
+                          " must be a finite number > 0");
+}
+
+}  // namespace
+
+long LatticeBase::cells() const {
+    const auto& s = config().shape;
+    return static_cast<long>(s[0]) * s[1] * s[2];
+}
+
+long LatticeBase::index(int x, int y, int z) const {
+    const auto& s = config().shape;
+    return x + static_cast<long>(s[0]) * (y + static_cast<long>(s[1]) * z);
+}
+
+void validate(const LatticeConfig& c) {
+    for (int k = 0; k < 3; ++k)
+        if (c.shape[k] < 1)
+            throw ConfigError(std::string("shape[") + std::to_string(k) + "] (" + axis_name(k) +
+                              ") = " + std::to_string(c.shape[k]) +
+                              " is not allowed: each dimension must be >= 1 cell");
+    const double cells = double(c.shape[0]) * c.shape[1] * c.shape[2];
+    if (cells > 4e9)
+        throw ConfigError("shape has " + fmt(cells) + " cells; at most 4e9 are supported");
+    if (!std::isfinite(c.tau) || c.tau <= 0.5)
+        throw ConfigError("tau = " + fmt(c.tau) +
+                          " is not allowed: the relaxation time must be > 1/2 (lattice viscosity "
+                          "(tau - 1/2)/3 must be positive); tau >= 0.51 is comfortably stable");
+    if (c.collision == Collision::TRT)
+        check_finite_positive("magic", c.magic, "the TRT magic parameter (default 3/16)");
+    int pressure_axes = 0;
+    for (int k = 0; k < 3; ++k) {
+        const auto b = static_cast<int>(c.boundary[k]);
+        if (b < 0 || b > 2)
+            throw ConfigError(std::string("boundary[") + axis_name(k) + "] = " + std::to_string(b) +
+                              " is not allowed: use periodic, wall or pressure");
+        if (c.boundary[k] == Boundary::Pressure) ++pressure_axes;
+    }
+    if (pressure_axes > 1)
+        throw ConfigError("boundary: " + std::to_string(pressure_axes) +
+                          " axes have pressure faces; only one flow axis may carry them");
+    if (!std::isfinite(c.rho_min) || !std::isfinite(c.rho_max) || c.rho_min < 0.0 ||
+        !(c.rho_min < 1.0) || !(c.rho_max > 1.0))
+        throw ConfigError("rho_min = " + fmt(c.rho_min) + ", rho_max = " + fmt(c.rho_max) +
+                          " are not allowed: they must be finite with 0 <= rho_min < 1 < rho_max");
+    for (const auto& [name, v] : {std::pair<const char*, double>{"rho_low", c.rho_low},
+                                  std::pair<const char*, double>{"rho_high", c.rho_high}})
+        if (!std::isfinite(v) || v <= c.rho_min || v >= c.rho_max)
+            throw ConfigError(std::string(name) + " = " + fmt(v) +
+                              " is not allowed: the boundary density must lie in (rho_min, "
+                              "rho_max) = (" + fmt(c.rho_min) + ", " + fmt(c.rho_max) +
+                              "); a pressure drop dp (lattice) needs rho_low - rho_high = 3 dp");
+    for (int k = 0; k < 3; ++k)
+        if (!std::isfinite(c.body_force[k]) || std::abs(c.body_force[k]) > 0.1)
+            throw ConfigError(std::string("body_force[") + axis_name(k) + "] = " +
+                              fmt(c.body_force[k]) +
+                              " is not allowed: the force per volume (lattice units) must be "
+                              "finite with |F| <= 0.1 (larger forcing breaks low-Mach flow)");
+}
+
+void LatticeBase::write_vti(const std::string& path, double spacing,
+                            std::array<double, 3> origin) const {
+    std::vector<double> rho, u;
+    macroscopic(rho, u);
+    const auto solid_mask = solid();
+    VtiField frho{"density", 1, rho};
+    VtiField fp{"pressure_deviation", 1, std::vector<double>(rho.size())};
+    VtiField fs{"solid", 1, std::vector<double>(rho.size())};
+    for (size_t c = 0; c < rho.size(); ++c) {
+        fp.data[c] = L::cs2 * (rho[c] - 1.0);
+        fs.data[c] = solid_mask[c];
+    }
+    VtiField fu{"velocity", 3, std::move(u)};
+    const auto& s = config().shape;
+    lbm::write_vti(path, s[0], s[1], s[2], spacing, origin, {frho, fp, fu, fs},
+                   precision() == Precision::Float);
+}
+
+std::unique_ptr<LatticeBase> make_lattice(const LatticeConfig& config, Precision precision) {
+    if (precision == Precision::Float) return std::make_unique<LatticeImpl<float>>(config);
+    return std::make_unique<LatticeImpl<double>>(config);
+}
+
+void set_num_threads(int n) {
+    if (n < 1) throw ConfigError("threads = " + std::to_string(n) + " must be >= 1");
+#ifdef _OPENMP
+    omp_set_num_threads(n);
+#endif
+}
+
+int num_threads() {
+#ifdef _OPENMP
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+}
+
+}  // namespace lbm

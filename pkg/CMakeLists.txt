@@ -1,0 +1,42 @@
+# Python binding of the lattice Boltzmann core: the extension module yadelbm._core and the
+# pure-Python package around it, assembled under ${CMAKE_BINARY_DIR}/python/yadelbm so that
+# PYTHONPATH=<build>/python makes `import yadelbm` work without installing anything.
+
+# The module must be built for the interpreter that will import it. On this project that is
+# Debian's /usr/bin/python3 (the one with numpy and pybind11-dev), not whatever python3 comes
+# first on PATH. It is a cache entry so that the rest of the project (e.g. the Python tests
+# registered in tests/) sees the same interpreter.
+if(NOT DEFINED Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH
+    "Python interpreter the yadelbm module is built for")
+endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
+find_package(pybind11 CONFIG REQUIRED)
+
+# NO_EXTRAS: no link-time optimisation (it would only cover module.cpp, since the core library is
+# built without it, and GCC's lto-wrapper warns about serial LTRANS jobs) and no stripping.
+pybind11_add_module(yadelbm_core NO_EXTRAS src/module.cpp)
+set_target_properties(yadelbm_core PROPERTIES
+  OUTPUT_NAME _core
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/yadelbm)
+# Multi-config generators append the configuration to LIBRARY_OUTPUT_DIRECTORY; keep one place.
+foreach(config IN LISTS CMAKE_CONFIGURATION_TYPES)
+  string(TOUPPER ${config} config_upper)
+  set_target_properties(yadelbm_core PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY_${config_upper} ${CMAKE_BINARY_DIR}/python/yadelbm)
+endforeach()
+# The pybind11 and Python headers are third-party code: include them as system headers so the
+# project's strict warnings (and -Werror) apply to module.cpp only.
+target_include_directories(yadelbm_core SYSTEM PRIVATE
+  ${pybind11_INCLUDE_DIRS} ${Python3_INCLUDE_DIRS})
+target_link_libraries(yadelbm_core PRIVATE yadelbm::lbm yadelbm_warnings)
+
+# Copy the pure-Python sources next to the extension on every build, so that edits to
+# pkg/yadelbm/*.py show up in the build tree without re-running CMake.
+add_custom_target(yadelbm_python_sources ALL
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/python/yadelbm
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/yadelbm
+          ${CMAKE_BINARY_DIR}/python/yadelbm
+  COMMENT "Copying the yadelbm Python package into ${CMAKE_BINARY_DIR}/python/yadelbm"
+  VERBATIM)
+add_dependencies(yadelbm_core yadelbm_python_sources)

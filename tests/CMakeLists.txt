@@ -1,0 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(yadelbm_validation STATIC validation/cases.cpp)
+target_include_directories(yadelbm_validation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(yadelbm_validation PUBLIC yadelbm::lbm PRIVATE yadelbm_warnings)
+
+add_executable(lbm_validate validation/validate_main.cpp)
+target_link_libraries(lbm_validate PRIVATE yadelbm_validation yadelbm_warnings)
+
+foreach(t units vtk lattice validation)
+  add_executable(test_${t} test_${t}.cpp)
+  target_link_libraries(test_${t} PRIVATE yadelbm::lbm yadelbm_validation GTest::gtest_main
+    yadelbm_warnings)
+  gtest_discover_tests(test_${t} TEST_PREFIX "${t}." DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+endforeach()
+
+if(YADELBM_PYTHON)
+  add_test(NAME python.core
+    COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
+  set_tests_properties(python.core PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2")
+endif()

@@ -1,0 +1,313 @@
+#include "cases.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace lbm::validation {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string num(double v) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.10g", v);
+    return b;
+}
+
+// Steps until the velocity field changes by less than tol * max|u| over `chunk` steps.
+void run_to_steady(LatticeBase& lat, double tol, int chunk, long max_steps) {
+    std::vector<double> rho, u, u_old;
+    lat.macroscopic(rho, u_old);
+    while (lat.steps_done() < max_steps) {
+        lat.step(chunk);
+        lat.macroscopic(rho, u);
+        double du = 0, umax = 0;
+        for (size_t k = 0; k < u.size(); ++k) {
+            du = std::max(du, std::abs(u[k] - u_old[k]));
+            umax = std::max(umax, std::abs(u[k]));
+        }
+        if (du <= tol * umax) return;
+        u_old.swap(u);
+    }
+}
+
+struct PoiseuilleError {
+    double l2 = 0, linf = 0;
+};
+
+// Force-driven channel between walls at y = -1/2 and y = H - 1/2; periodic in x and z.
+PoiseuilleError poiseuille(int H, double tau, Collision col, Precision prec, double tol) {
+    LatticeConfig cfg;
+    cfg.shape = {1, H, 1};
+    cfg.tau = tau;
+    cfg.collision = col;
+    cfg.boundary = {Boundary::Periodic, Boundary::Wall, Boundary::Periodic};
+    const double nu = (tau - 0.5) / 3.0;
+    const double umax_target = 0.01;
+    const double g = 8.0 * nu * umax_target / (double(H) * H);
+    cfg.body_force = {g, 0.0, 0.0};
+    auto lat = make_lattice(cfg, prec);
+    auto exact = [&](int j) {
+        const double y = j + 0.5;
+        return g / (2.0 * nu) * y * (H - y);
+    };
+    // Start from a profile 10% off the exact one, so the run must relax to its own steady state.
+    std::vector<double> u0(3 * static_cast<size_t>(H), 0.0);
+    for (int j = 0; j < H; ++j) u0[3 * j] = 0.9 * exact(j);
+    lat->initialize({}, u0);
+    const int chunk = 200;
+    run_to_steady(*lat, tol, chunk, 2000000);
+    std::vector<double> rho, u;
+    lat->macroscopic(rho, u);
+    PoiseuilleError e;
+    double s_err = 0, s_ref = 0, umax = 0;
+    for (int j = 0; j < H; ++j) umax = std::max(umax, exact(j));
+    for (int j = 0; j < H; ++j) {
+        const double d = u[3 * j] - exact(j);
+        s_err += d * d;
+        s_ref += exact(j) * exact(j);
+        e.linf = std::max(e.linf, std::abs(d) / umax);
+    }
+    e.l2 = std::sqrt(s_err / s_ref);
+    return e;
+}
+
+}  // namespace
+
+std::string CaseResult::json() const {
+    std::ostringstream s;
+    s << "{\n  \"case\": \"" << name << "\",\n  \"quantity\": \"" << quantity
+      << "\",\n  \"measured\": " << num(measured) << ",\n  \"reference\": " << num(reference)
+      << ",\n  \"rel_error\": " << num(rel_error) << ",\n  \"tolerance\": " << num(tolerance)
+      << ",\n  \"passed\": " << (passed() ? "true" : "false") << ",\n  \"resolution\": \""
+      << resolution << "\",\n  \"wall_s\": " << num(wall_s) << ",\n  \"details\": {";
+    for (size_t k = 0; k < details.size(); ++k)
+        s << (k ? ", " : "") << "\"" << details[k].first << "\": " << num(details[k].second);
+    s << "}\n}\n";
+    return s.str();
+}
+
+std::string CaseResult::line() const {
+    char b[512];
+    std::snprintf(b, sizeof b, "%-34s %-40s measured %.6e  reference %.6e  error %.3e  tolerance %.1e  %s",
+                  name.c_str(), quantity.c_str(), measured, reference, rel_error, tolerance,
+                  passed() ? "PASS" : "FAIL");
+    return b;
+}
+
+CaseResult poiseuille_bgk_convergence(bool full, Precision p) {
+    const auto t0 = Clock::now();
+    std::vector<int> Hs = {8, 16, 32};
+    if (full) Hs.push_back(64);
+    const double tau = 0.8;
+    CaseResult r;
+    r.name = std::string("poiseuille_bgk_order") + (p == Precision::Float ? "_float" : "");
+    r.quantity = "observed order of L2 error (BGK, tau=0.8)";
+    // Least-squares slope of log(error) against log(H).
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (int H : Hs) {
+        const auto e = poiseuille(H, tau, Collision::BGK, p, 1e-11);
+        r.details.push_back({"l2_error_H" + std::to_string(H), e.l2});
+        const double lx = std::log(double(H)), ly = std::log(e.l2);
+        sx += lx;
+        sy += ly;
+        sxx += lx * lx;
+        sxy += lx * ly;
+    }
+    const double n = double(Hs.size());
+    const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    r.measured = -slope;
+    r.reference = 2.0;
+    r.rel_error = std::abs(r.measured - 2.0) / 2.0;
+    r.tolerance = 0.05;
+    r.resolution = "H = 8..";
+    r.resolution += std::to_string(Hs.back());
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+std::vector<CaseResult> poiseuille_trt_exact(bool full) {
+    std::vector<CaseResult> out;
+    std::vector<double> taus = {0.6, 1.5};
+    if (full) taus.push_back(3.0);
+    const int H = full ? 32 : 16;
+    for (double tau : taus) {
+        const auto t0 = Clock::now();
+        const auto e = poiseuille(H, tau, Collision::TRT, Precision::Double, 1e-15);
+        CaseResult r;
+        char nm[64];
+        std::snprintf(nm, sizeof nm, "poiseuille_trt_exact_tau%.2f", tau);
+        r.name = nm;
+        r.quantity = "max |u - u_exact| / u_max (TRT, magic 3/16)";
+        r.measured = e.linf;
+        r.reference = 0.0;
+        r.rel_error = e.linf;
+        r.tolerance = 1e-10;
+        r.resolution = "H = " + std::to_string(H);
+        r.details.push_back({"tau", tau});
+        r.details.push_back({"l2_error", e.l2});
+        r.wall_s = seconds_since(t0);
+        out.push_back(r);
+    }
+    return out;
+}
+
+CaseResult pressure_channel(bool full, Collision collision) {
+    const auto t0 = Clock::now();
+    const int H = 32;
+    const int L = full ? 128 : 64;
+    LatticeConfig cfg;
+    cfg.shape = {L, H, 1};
+    cfg.tau = 0.8;
+    cfg.collision = collision;
+    cfg.boundary = {Boundary::Pressure, Boundary::Wall, Boundary::Periodic};
+    const double drho = 2e-3;
+    cfg.rho_low = 1.0 + 0.5 * drho;
+    cfg.rho_high = 1.0 - 0.5 * drho;
+    auto lat = make_lattice(cfg);
+    run_to_steady(*lat, 1e-9, 500, 400000);
+    std::vector<double> rho, u;
+    lat->macroscopic(rho, u);
+    auto mass_flow = [&](int x) {
+        double q = 0;
+        for (int y = 0; y < H; ++y) {
+            const long c = lat->index(x, y, 0);
+            q += rho[c] * u[3 * c];
+        }
+        return q;
+    };
+    const double nu = (cfg.tau - 0.5) / 3.0;
+    const double dp = D3Q19::cs2 * drho;
+    // Pressure imposed at the half-way faces x = -1/2 and x = L - 1/2: length L.
+    const double q_ref = double(H) * H * H * dp / (12.0 * nu * L);
+    CaseResult r;
+    r.name = std::string("pressure_channel_") + (collision == Collision::TRT ? "trt" : "bgk");
+    r.quantity = "mass flow rate per unit depth";
+    r.measured = mass_flow(L / 2);
+    r.reference = q_ref;
+    r.rel_error = std::abs(r.measured - q_ref) / q_ref;
+    r.tolerance = 0.01;
+    r.resolution = std::to_string(L) + " x " + std::to_string(H) + " (H = 32 across)";
+    const double qin = mass_flow(0), qout = mass_flow(L - 1);
+    r.details.push_back({"inflow", qin});
+    r.details.push_back({"outflow", qout});
+    r.details.push_back({"inflow_outflow_rel_diff", std::abs(qin - qout) / q_ref});
+    r.details.push_back({"steps", double(lat->steps_done())});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+CaseResult taylor_green(bool full, Collision collision, Precision p) {
+    const auto t0 = Clock::now();
+    const int N = full ? 128 : 64;
+    const double tau = 0.8, U = 0.01;
+    LatticeConfig cfg;
+    cfg.shape = {N, N, 1};
+    cfg.tau = tau;
+    cfg.collision = collision;
+    auto lat = make_lattice(cfg, p);
+    const double k = 2.0 * M_PI / N;
+    std::vector<double> rho(static_cast<size_t>(N) * N), u(3 * rho.size(), 0.0);
+    for (int y = 0; y < N; ++y)
+        for (int x = 0; x < N; ++x) {
+            const long c = lat->index(x, y, 0);
+            const double X = x + 0.5, Y = y + 0.5;
+            u[3 * c] = U * std::sin(k * X) * std::cos(k * Y);
+            u[3 * c + 1] = -U * std::cos(k * X) * std::sin(k * Y);
+            // Pressure of the vortex, p = p0 - rho U^2/4 (cos 2kx + cos 2ky), as a density.
+            rho[c] = 1.0 - 3.0 * U * U / 4.0 * (std::cos(2 * k * X) + std::cos(2 * k * Y));
+        }
+    lat->initialize(rho, u);
+    auto energy = [&]() {
+        std::vector<double> r_, u_;
+        lat->macroscopic(r_, u_);
+        double e = 0;
+        for (size_t c = 0; c < r_.size(); ++c)
+            e += r_[c] * (u_[3 * c] * u_[3 * c] + u_[3 * c + 1] * u_[3 * c + 1]);
+        return e;
+    };
+    const double nu_ref = (tau - 0.5) / 3.0;
+    // Skip the initial acoustic transient, then fit over about one e-folding of the energy.
+    const int t_skip = N * 4;
+    const int t_span = static_cast<int>(1.0 / (4.0 * nu_ref * k * k));
+    lat->step(t_skip);
+    const double e1 = energy();
+    lat->step(t_span);
+    const double e2 = energy();
+    // Velocity ~ exp(-nu |k|^2 t) with |k|^2 = 2 k^2, so E ~ exp(-4 nu k^2 t), k = 2 pi / N.
+    const double nu = std::log(e1 / e2) / (4.0 * k * k * t_span);
+    CaseResult r;
+    r.name = std::string("taylor_green_") + (collision == Collision::TRT ? "trt" : "bgk") +
+             (p == Precision::Float ? "_float" : "_double");
+    r.quantity = "viscosity from energy decay";
+    r.measured = nu;
+    r.reference = nu_ref;
+    r.rel_error = std::abs(nu - nu_ref) / nu_ref;
+    r.tolerance = 0.01;
+    r.resolution = std::to_string(N) + "^2";
+    r.details.push_back({"mach", U / std::sqrt(D3Q19::cs2)});
+    r.details.push_back({"steps", double(t_skip + t_span)});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+CaseResult closed_box_mass(bool full) {
+    const auto t0 = Clock::now();
+    const int N = full ? 32 : 16;
+    const long steps = 10000;
+    LatticeConfig cfg;
+    cfg.shape = {N, N, N};
+    cfg.tau = 0.6;
+    cfg.boundary = {Boundary::Wall, Boundary::Wall, Boundary::Wall};
+    auto lat = make_lattice(cfg);
+    // A density bump and a swirl, so that the walls are hit by waves and shear.
+    std::vector<double> rho(static_cast<size_t>(N) * N * N), u(3 * rho.size());
+    for (int z = 0; z < N; ++z)
+        for (int y = 0; y < N; ++y)
+            for (int x = 0; x < N; ++x) {
+                const long c = lat->index(x, y, z);
+                const double X = (x + 0.5) / N - 0.5, Y = (y + 0.5) / N - 0.5, Z = (z + 0.5) / N - 0.5;
+                rho[c] = 1.0 + 0.01 * std::exp(-(X * X + Y * Y + Z * Z) / 0.02);
+                u[3 * c] = -0.05 * Y;
+                u[3 * c + 1] = 0.05 * X;
+                u[3 * c + 2] = 0.02 * std::sin(2 * M_PI * X);
+            }
+    lat->initialize(rho, u);
+    const double m0 = lat->diagnostics().mass;
+    lat->step(static_cast<int>(steps));
+    const double m1 = lat->diagnostics().mass;
+    CaseResult r;
+    r.name = "closed_box_mass";
+    r.quantity = "relative change of total mass";
+    r.measured = std::abs(m1 - m0) / m0;
+    r.reference = 0.0;
+    r.rel_error = r.measured;
+    r.tolerance = 1e-12;
+    r.resolution = std::to_string(N) + "^3, 10^4 steps";
+    r.details.push_back({"mass_initial", m0});
+    r.details.push_back({"mass_final", m1});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+std::vector<CaseResult> all_cases(bool full) {
+    std::vector<CaseResult> out;
+    out.push_back(poiseuille_bgk_convergence(full));
+    for (auto& r : poiseuille_trt_exact(full)) out.push_back(r);
+    out.push_back(pressure_channel(full, Collision::BGK));
+    out.push_back(pressure_channel(full, Collision::TRT));
+    out.push_back(taylor_green(full, Collision::BGK, Precision::Double));
+    out.push_back(taylor_green(full, Collision::TRT, Precision::Double));
+    out.push_back(taylor_green(full, Collision::BGK, Precision::Float));
+    out.push_back(closed_box_mass(full));
+    return out;
+}
+
+}  // namespace lbm::validation

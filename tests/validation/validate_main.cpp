@@ -1,0 +1,28 @@
+// Runs the validation cases and writes one JSON file per case.
+// Usage: lbm_validate [--quick] [OUTDIR]   (default: full mode, OUTDIR = out/validation)
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "cases.hpp"
+
+int main(int argc, char** argv) {
+    bool full = true;
+    std::string outdir = "out/validation";
+    for (int k = 1; k < argc; ++k) {
+        if (std::strcmp(argv[k], "--quick") == 0)
+            full = false;
+        else
+            outdir = argv[k];
+    }
+    int failed = 0;
+    for (const auto& r : lbm::validation::all_cases(full)) {
+        std::printf("%s  (%.1f s)\n", r.line().c_str(), r.wall_s);
+        std::fflush(stdout);
+        std::ofstream(outdir + "/" + r.name + ".json") << r.json();
+        if (!r.passed()) ++failed;
+    }
+    std::printf("%d case(s) failed\n", failed);
+    return failed ? 1 : 0;
+}
