@@ -27,12 +27,15 @@ def main(outdir, report):
         "| case | quantity | measured | reference | error | tolerance | resolution | wall s | result |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    def cell(text):
+        return str(text).replace("|", "\\|")
+
     failed = 0
     for r in records:
         ok = r["rel_error"] <= r["tolerance"]
         failed += not ok
         lines.append(
-            f"| {r['case']} | {r['quantity']} | {r['measured']:.6g} | {r['reference']:.6g} | "
+            f"| {r['case']} | {cell(r['quantity'])} | {r['measured']:.6g} | {r['reference']:.6g} | "
             f"{r['rel_error']:.2e} | {r['tolerance']:.0e} | {r['resolution']} | "
             f"{r['wall_s']:.1f} | {'pass' if ok else 'FAIL'} |")
     lines += ["", "## Details", ""]

@@ -26,6 +26,8 @@ void run_to_steady(LatticeBase& lat, double tol, int chunk, long max_steps) {
     std::vector<double> rho, u, u_old;
     lat.macroscopic(rho, u_old);
     while (lat.steps_done() < max_steps) {
+        // a float lattice cannot resolve changes below its round-off
+        if (lat.precision() == Precision::Float) tol = std::max(tol, 1e-7);
         lat.step(chunk);
         lat.macroscopic(rho, u);
         double du = 0, umax = 0;
@@ -104,8 +106,11 @@ std::string CaseResult::line() const {
 
 CaseResult poiseuille_bgk_convergence(bool full, Precision p) {
     const auto t0 = Clock::now();
+    // Float storage resolves the steady state to about 1e-7 of the velocity, which is below the
+    // discretisation error up to H = 32; double goes on to H = 64 in the full mode.
+    const bool dbl = p == Precision::Double;
     std::vector<int> Hs = {8, 16, 32};
-    if (full) Hs.push_back(64);
+    if (full && dbl) Hs.push_back(64);
     const double tau = 0.8;
     CaseResult r;
     r.name = std::string("poiseuille_bgk_order") + (p == Precision::Float ? "_float" : "");
@@ -113,7 +118,7 @@ CaseResult poiseuille_bgk_convergence(bool full, Precision p) {
     // Least-squares slope of log(error) against log(H).
     double sx = 0, sy = 0, sxx = 0, sxy = 0;
     for (int H : Hs) {
-        const auto e = poiseuille(H, tau, Collision::BGK, p, 1e-11);
+        const auto e = poiseuille(H, tau, Collision::BGK, p, dbl ? 1e-11 : 1e-7);
         r.details.push_back({"l2_error_H" + std::to_string(H), e.l2});
         const double lx = std::log(double(H)), ly = std::log(e.l2);
         sx += lx;
@@ -297,16 +302,22 @@ CaseResult closed_box_mass(bool full) {
     return r;
 }
 
-std::vector<CaseResult> all_cases(bool full) {
+std::vector<CaseResult> all_cases(bool full, void (*progress)(const CaseResult&)) {
     std::vector<CaseResult> out;
-    out.push_back(poiseuille_bgk_convergence(full));
-    for (auto& r : poiseuille_trt_exact(full)) out.push_back(r);
-    out.push_back(pressure_channel(full, Collision::BGK));
-    out.push_back(pressure_channel(full, Collision::TRT));
-    out.push_back(taylor_green(full, Collision::BGK, Precision::Double));
-    out.push_back(taylor_green(full, Collision::TRT, Precision::Double));
-    out.push_back(taylor_green(full, Collision::BGK, Precision::Float));
-    out.push_back(closed_box_mass(full));
+    auto add = [&](const CaseResult& r) {
+        out.push_back(r);
+        if (progress) progress(r);
+    };
+    add(poiseuille_bgk_convergence(full));
+    add(poiseuille_bgk_convergence(full, Precision::Float));
+    for (auto& r : poiseuille_trt_exact(full)) add(r);
+    add(pressure_channel(full, Collision::BGK));
+    add(pressure_channel(full, Collision::TRT));
+    add(taylor_green(full, Collision::BGK, Precision::Double));
+    add(taylor_green(full, Collision::TRT, Precision::Double));
+    add(taylor_green(full, Collision::BGK, Precision::Float));
+    add(taylor_green(full, Collision::TRT, Precision::Float));
+    add(closed_box_mass(full));
     return out;
 }
 

@@ -47,7 +47,7 @@ CaseResult taylor_green(bool full, Collision collision, Precision p);
 // Closed box (walls on all faces), 10^4 steps: relative change of total mass.
 CaseResult closed_box_mass(bool full);
 
-// All cases of the given mode.
-std::vector<CaseResult> all_cases(bool full);
+// All cases of the given mode; `progress` (if set) is called after each case.
+std::vector<CaseResult> all_cases(bool full, void (*progress)(const CaseResult&) = nullptr);
 
 }  // namespace lbm::validation
