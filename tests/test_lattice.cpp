@@ -183,6 +183,44 @@ TEST(Streaming, InteriorAndGeneralPathsAgree) {
     EXPECT_LE(err, 1e-14);
 }
 
+// The general link rules and the SIMD interior sweep (with its periodic shortcuts) give the
+// same flow, for both collisions and precisions.
+TEST(Streaming, GeneralRulesMatchInteriorSweep) {
+    for (Precision p : {Precision::Double, Precision::Float})
+        for (Collision col : {Collision::BGK, Collision::TRT}) {
+            const int N = 20;
+            LatticeConfig cfg;
+            cfg.shape = {N, N - 3, N - 5};
+            cfg.tau = 0.7;
+            cfg.collision = col;
+            cfg.body_force = {2e-5, 1e-5, 0};
+            LatticeConfig cg = cfg;
+            cg.general_links_only = true;
+            auto a = lbm::make_lattice(cfg, p), b = lbm::make_lattice(cg, p);
+            std::vector<double> u(3 * static_cast<size_t>(a->cells()));
+            for (int z = 0; z < N - 5; ++z)
+                for (int y = 0; y < N - 3; ++y)
+                    for (int x = 0; x < N; ++x) {
+                        const long c = a->index(x, y, z);
+                        u[3 * c] = 0.03 * std::sin(2 * M_PI * (y + 0.3 * z) / (N - 3));
+                        u[3 * c + 1] = 0.02 * std::cos(2 * M_PI * x / N);
+                        u[3 * c + 2] = 0.01 * std::sin(2 * M_PI * (x + y) / N);
+                    }
+            a->initialize({}, u);
+            b->initialize({}, u);
+            a->step(40);
+            b->step(40);
+            std::vector<double> ra, va, rb, vb;
+            a->macroscopic(ra, va);
+            b->macroscopic(rb, vb);
+            double err = 0;
+            for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
+            const double tol = p == Precision::Double ? 1e-15 : 1e-7;
+            report("general rules vs interior sweep: max |du|", err, tol);
+            EXPECT_LE(err, tol);
+        }
+}
+
 // Walls made of flagged solid cells give the same flow as wall faces of the domain.
 TEST(Boundary, SolidCellsMatchWallFaces) {
     const int H = 10;

@@ -25,6 +25,7 @@ constexpr int Q = L::Q;
 
 constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
 constexpr std::uint8_t kSlow = 2;   // cell needs the general link rules (face or solid nearby)
+constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a periodic x axis
 
 const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
 
@@ -35,65 +36,79 @@ std::string fmt(double v) {
     return s.str();
 }
 
-// The collision of one cell (paper Eq. 1 for BGK; TRT otherwise) with Guo's second-order
-// forcing. Populations are shifted (f~ = f - w). The pair form below is TRT; BGK is the case
-// omega_minus == omega_plus. With forcing, the velocity is u = (sum c f + F/2) / rho and the
-// source term is S_i = (1 - omega/2) w_i [3 (c_i - u).F + 9 (c_i.u)(c_i.F)], split into its
-// symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
-// Returns the density.
-template <class T, bool Forced>
-inline T collide(T (&f)[Q], T om_p, T om_m, T Fx, T Fy, T Fz) {
-    T drho = 0;
-#pragma GCC unroll 19
-    for (int i = 0; i < Q; ++i) drho += f[i];
-    const T jx = f[1] - f[2] + f[7] - f[8] + f[9] - f[10] + f[11] - f[12] + f[13] - f[14];
-    const T jy = f[3] - f[4] + f[7] - f[8] - f[9] + f[10] + f[15] - f[16] + f[17] - f[18];
-    const T jz = f[5] - f[6] + f[11] - f[12] - f[13] + f[14] + f[15] - f[16] - f[17] + f[18];
-    const T rho = T(1) + drho;
-    const T inv_rho = T(1) / rho;
-    T ux, uy, uz;
-    if constexpr (Forced) {
-        ux = (jx + T(0.5) * Fx) * inv_rho;
-        uy = (jy + T(0.5) * Fy) * inv_rho;
-        uz = (jz + T(0.5) * Fz) * inv_rho;
-    } else {
-        ux = jx * inv_rho;
-        uy = jy * inv_rho;
-        uz = jz * inv_rho;
+// The collision of a block of W cells (paper Eq. 1 for BGK; TRT otherwise) with Guo's
+// second-order forcing. Populations are shifted (f~ = f - w). The pair form below is TRT; BGK is
+// the case omega_minus == omega_plus. With forcing, the velocity is u = (sum c f + F/2) / rho
+// and the source term S_i = (1 - omega/2) w_i [3 (c_i - u).F + 9 (c_i.u)(c_i.F)] is split into
+// its symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
+// Every operation is a loop over the W lanes, which the compiler turns into SIMD instructions
+// (W = 1 is the scalar collision of the general path). Returns the number of lanes whose
+// density is outside (lo, hi) or not finite.
+template <class T, bool Forced, int W>
+inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
+    T drho[W], rho[W], ux[W], uy[W], uz[W], usq15[W], uF3[W];
+    for (int l = 0; l < W; ++l) drho[l] = f[0][l];
+#pragma GCC unroll 18
+    for (int i = 1; i < Q; ++i)
+        for (int l = 0; l < W; ++l) drho[l] += f[i][l];
+    int bad = 0;
+    for (int l = 0; l < W; ++l) {
+        const T jx = f[1][l] - f[2][l] + f[7][l] - f[8][l] + f[9][l] - f[10][l] + f[11][l] -
+                     f[12][l] + f[13][l] - f[14][l];
+        const T jy = f[3][l] - f[4][l] + f[7][l] - f[8][l] - f[9][l] + f[10][l] + f[15][l] -
+                     f[16][l] + f[17][l] - f[18][l];
+        const T jz = f[5][l] - f[6][l] + f[11][l] - f[12][l] - f[13][l] + f[14][l] + f[15][l] -
+                     f[16][l] - f[17][l] + f[18][l];
+        rho[l] = T(1) + drho[l];
+        bad += (rho[l] > lo && rho[l] < hi) ? 0 : 1;
+        const T inv_rho = T(1) / rho[l];
+        if constexpr (Forced) {
+            ux[l] = (jx + T(0.5) * Fx) * inv_rho;
+            uy[l] = (jy + T(0.5) * Fy) * inv_rho;
+            uz[l] = (jz + T(0.5) * Fz) * inv_rho;
+            uF3[l] = T(3) * (ux[l] * Fx + uy[l] * Fy + uz[l] * Fz);
+        } else {
+            ux[l] = jx * inv_rho;
+            uy[l] = jy * inv_rho;
+            uz[l] = jz * inv_rho;
+            uF3[l] = T(0);
+        }
+        usq15[l] = T(1.5) * (ux[l] * ux[l] + uy[l] * uy[l] + uz[l] * uz[l]);
     }
-    const T usq15 = T(1.5) * (ux * ux + uy * uy + uz * uz);
     const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
     const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
-    T uF3 = 0;
-    if constexpr (Forced) uF3 = T(3) * (ux * Fx + uy * Fy + uz * Fz);
-
     {
         const T w0 = T(L::w[0]);
-        const T eq0 = w0 * (drho - rho * usq15);
-        f[0] = f[0] - om_p * (f[0] - eq0);
-        if constexpr (Forced) f[0] -= sp * w0 * uF3;
+        for (int l = 0; l < W; ++l) {
+            const T eq0 = w0 * (drho[l] - rho[l] * usq15[l]);
+            f[0][l] -= om_p * (f[0][l] - eq0);
+            if constexpr (Forced) f[0][l] -= sp * w0 * uF3[l];
+        }
     }
 #pragma GCC unroll 9
     for (int k = 1; k <= 9; ++k) {
         const int i = 2 * k - 1;
         const int o = 2 * k;
         const T w = T(L::w[i]);
-        const T cu = T(L::c[i][0]) * ux + T(L::c[i][1]) * uy + T(L::c[i][2]) * uz;
-        const T eqp = w * (drho + rho * (T(4.5) * cu * cu - usq15));
-        const T eqm = w * rho * T(3) * cu;
-        const T fp = T(0.5) * (f[i] + f[o]);
-        const T fm = T(0.5) * (f[i] - f[o]);
-        T dp = -om_p * (fp - eqp);
-        T dm = -om_m * (fm - eqm);
-        if constexpr (Forced) {
-            const T cF = T(L::c[i][0]) * Fx + T(L::c[i][1]) * Fy + T(L::c[i][2]) * Fz;
-            dp += sp * w * (T(9) * cu * cF - uF3);
-            dm += sm * w * T(3) * cF;
+        const T cx = T(L::c[i][0]), cy = T(L::c[i][1]), cz = T(L::c[i][2]);
+        for (int l = 0; l < W; ++l) {
+            const T cu = cx * ux[l] + cy * uy[l] + cz * uz[l];
+            const T eqp = w * (drho[l] + rho[l] * (T(4.5) * cu * cu - usq15[l]));
+            const T eqm = w * rho[l] * T(3) * cu;
+            const T fp = T(0.5) * (f[i][l] + f[o][l]);
+            const T fm = T(0.5) * (f[i][l] - f[o][l]);
+            T dp = -om_p * (fp - eqp);
+            T dm = -om_m * (fm - eqm);
+            if constexpr (Forced) {
+                const T cF = cx * Fx + cy * Fy + cz * Fz;
+                dp += sp * w * (T(9) * cu * cF - uF3[l]);
+                dm += sm * w * T(3) * cF;
+            }
+            f[i][l] += dp + dm;
+            f[o][l] += dp - dm;
         }
-        f[i] += dp + dm;
-        f[o] += dp - dm;
     }
-    return rho;
+    return bad;
 }
 
 template <class T>
@@ -264,6 +279,9 @@ public:
     double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
 
 private:
+    // Cells per SIMD block of the interior sweep: one 64-byte vector.
+    static constexpr int kLanes = 64 / int(sizeof(T));
+
     // The one place that knows the memory layout: structure of arrays, direction-major.
     inline long at(int i, long c) const { return i * stride_ + c; }
 
@@ -290,10 +308,11 @@ private:
         }
     }
 
-    // Marks the cells that need the general link rules (a link that leaves the domain along x or
-    // through a wall or pressure face, or comes from a solid cell), and the rows whose interior
-    // is free of them (those are swept by a branch-free, vectorisable loop). Periodic wrap-around
-    // along y and z is taken care of by the per-row source offsets, so it needs no general rule.
+    // Marks the cells that need the general link rules (a link that leaves the domain through a
+    // wall or pressure face, or comes from a solid cell), the cells whose links only wrap around
+    // a periodic x axis, and the rows whose interior is free of both (those are swept by the
+    // SIMD block loop). Periodic wrap-around along y and z is taken care of by the per-row source
+    // offsets, so it needs no rule of its own.
     void classify() {
         const std::array<int, 3> n{nx_, ny_, nz_};
         for (int z = 0; z < nz_; ++z)
@@ -301,17 +320,21 @@ private:
                 for (int x = 0; x < nx_; ++x) {
                     const long c = index(x, y, z);
                     flags_[c] &= kSolid;
-                    bool slow = x == 0 || x == nx_ - 1;
+                    bool slow = cfg_.general_links_only, wrapx = false;
                     for (int i = 1; i < Q && !slow; ++i) {
                         std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
-                        for (int k = 1; k < 3; ++k) {
+                        for (int k = 0; k < 3; ++k) {
                             if (s[k] >= 0 && s[k] < n[k]) continue;
                             if (cfg_.boundary[k] != Boundary::Periodic) slow = true;
+                            if (k == 0) wrapx = true;
                             s[k] = (s[k] + n[k]) % n[k];
                         }
                         if (!slow && (flags_[index(s[0], s[1], s[2])] & kSolid)) slow = true;
                     }
-                    if (slow) flags_[c] |= kSlow;
+                    if (slow)
+                        flags_[c] |= kSlow;
+                    else if (wrapx)
+                        flags_[c] |= kWrapX;
                 }
         for (int z = 0; z < nz_; ++z)
             for (int y = 0; y < ny_; ++y) {
@@ -335,10 +358,18 @@ private:
 
     // Pulls the 19 incoming populations of cell c = (x, y, z) from src, applying the link rules.
     inline void gather(const T* src, int x, int y, int z, long c, const long (&srow)[Q],
-                       T (&f)[Q]) const {
-        if (!(flags_[c] & kSlow)) {
+                       T (&fl)[Q][1]) const {
+        T* f = &fl[0][0] - 0;  // one lane: f[i] is fl[i][0]
+        static_assert(sizeof(fl) == Q * sizeof(T), "one lane per population");
+        if (!(flags_[c] & (kSlow | kWrapX))) {
 #pragma GCC unroll 19
             for (int i = 0; i < Q; ++i) f[i] = src[srow[i] + x];
+            return;
+        }
+        if (!(flags_[c] & kSlow)) {  // periodic x: the upstream x wraps around
+#pragma GCC unroll 19
+            for (int i = 0; i < Q; ++i)
+                f[i] = src[srow[i] + L::c[i][0] + (x - L::c[i][0] + nx_) % nx_];
             return;
         }
         f[0] = src[c];
@@ -434,28 +465,30 @@ private:
                 auto update = [&](int x) {
                     const long c = row + x;
                     if (flags_[c] & kSolid) return;
-                    T f[Q];
+                    T f[Q][1];
                     gather(src, x, y, z, c, srow, f);
-                    const T rho = collide<T, Forced>(f, om_p, om_m, Fx, Fy, Fz);
-                    bad += (rho > lo && rho < hi) ? 0 : 1;
-                    for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i];
+                    bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];
                 };
                 if (row_fast_[static_cast<size_t>(z) * ny_ + y]) {
+                    // Interior of the row: blocks of kLanes cells, then the remainder one by one.
                     update(0);
-                    int rbad = 0;
-#pragma omp simd reduction(+ : rbad)
-                    for (int x = 1; x < nx_ - 1; ++x) {
-                        const long c = row + x;
-                        T f[Q];
+                    int x = 1;
+                    for (; x + kLanes <= nx_ - 1; x += kLanes) {
+                        T f[Q][kLanes];
 #pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) f[i] = src[srow[i] + x];
-                        const T rho = collide<T, Forced>(f, om_p, om_m, Fx, Fy, Fz);
-                        rbad += (rho > lo && rho < hi) ? 0 : 1;
+                        for (int i = 0; i < Q; ++i) {
+                            const T* s = src + srow[i] + x;
+                            for (int l = 0; l < kLanes; ++l) f[i][l] = s[l];
+                        }
+                        bad += collide<T, Forced, kLanes>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
 #pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i];
+                        for (int i = 0; i < Q; ++i) {
+                            T* d = dst + at(i, row + x);
+                            for (int l = 0; l < kLanes; ++l) d[l] = f[i][l];
+                        }
                     }
-                    bad += rbad;
-                    update(nx_ - 1);
+                    for (; x < nx_; ++x) update(x);
                 } else {
                     for (int x = 0; x < nx_; ++x) update(x);
                 }
@@ -477,16 +510,10 @@ private:
     }
 
     [[noreturn]] void report_instability(long c, long count) const {
-        // Re-gather the failing cell from the last good state to describe what it received.
-        const long x = c % nx_, y = (c / nx_) % ny_, z = c / (static_cast<long>(nx_) * ny_);
-        T f[Q];
-        long srow[Q];
-        row_sources(int(y), int(z), srow);
-        gather(a_.data(), int(x), int(y), int(z), c, srow, f);
-        T g[Q];
-        std::copy(f, f + Q, g);
-        const double rho_new = double(collide<T, true>(g, om_p_, om_m_, T(cfg_.body_force[0]),
-                                                       T(cfg_.body_force[1]), T(cfg_.body_force[2])));
+        // The failing step's density of the cell (collision conserves it, so b_ holds it).
+        double drho = 0;
+        for (int i = 0; i < Q; ++i) drho += double(b_[at(i, c)]);
+        const double rho_new = 1.0 + drho;
         const Diagnostics d = diagnostics();
         std::ostringstream s;
         s << "lattice step " << steps_ + 1 << ": density " << fmt(rho_new) << " at cell "

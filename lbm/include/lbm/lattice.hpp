@@ -49,6 +49,9 @@ struct LatticeConfig {
     std::array<double, 3> body_force{0.0, 0.0, 0.0};  // force per volume on every fluid cell
     double rho_min = 0.5;                  // instability detector: allowed density range
     double rho_max = 2.0;
+    // Testing aid: every cell takes the general link rules instead of the SIMD interior sweep
+    // and the periodic shortcuts; results must be identical (to round-off), only slower.
+    bool general_links_only = false;
 };
 
 struct Diagnostics {
