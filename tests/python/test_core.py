@@ -614,9 +614,9 @@ class TestNoCrash(unittest.TestCase):
                     f()
                 except (ConfigError, TypeError) as e:
                     caught += 1
-            lat = Lattice((8, 8, 1), 0.5001)
-            u = np.zeros((8, 8, 1, 3))
-            u[..., 0] = 0.3 * np.sin(2 * np.pi * np.arange(8) / 8)[None, :, None]
+            lat = Lattice((16, 16, 1), 0.5001)
+            u = np.zeros((16, 16, 1, 3))
+            u[..., 0] = 0.3 * np.sin(2 * np.pi * np.arange(16) / 16)[None, :, None]
             lat.initialize(u=u)
             try:
                 lat.step(5000)
