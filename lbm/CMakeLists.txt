@@ -2,6 +2,7 @@ add_library(yadelbm_lbm
   src/units.cpp
   src/vtk.cpp
   src/lattice.cpp
+  src/psc.cpp
 )
 add_library(yadelbm::lbm ALIAS yadelbm_lbm)
 target_include_directories(yadelbm_lbm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,6 +2,7 @@
 #include "lbm/lattice.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "lbm/errors.hpp"
+#include "lbm/psc.hpp"
 #include "lbm/vtk.hpp"
 
 #ifdef _OPENMP
@@ -26,6 +28,9 @@ constexpr int Q = L::Q;
 constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
 constexpr std::uint8_t kSlow = 2;   // cell needs the general link rules (face or solid nearby)
 constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a periodic x axis
+constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
+constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
+constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from it bounce back
 
 const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
 
@@ -125,7 +130,6 @@ public:
             a_.assign(static_cast<size_t>(Q) * stride_, T(0));
             b_.assign(static_cast<size_t>(Q) * stride_, T(0));
             flags_.assign(static_cast<size_t>(n_), 0);
-            row_fast_.assign(static_cast<size_t>(ny_) * nz_, 0);
         } catch (const std::bad_alloc&) {
             throw ConfigError("shape = (" + std::to_string(nx_) + ", " + std::to_string(ny_) +
                               ", " + std::to_string(nz_) + ") needs " +
@@ -146,6 +150,9 @@ public:
         if (static_cast<long>(mask.size()) != n_)
             throw ConfigError("solid mask has " + std::to_string(mask.size()) +
                               " entries; the lattice has " + std::to_string(n_) + " cells");
+        if (!coupled_.empty() || !interior_.empty())
+            throw ConfigError("set_solid: the solid mask must be set before particles are added "
+                              "(call set_particles with no particles first)");
         for (long c = 0; c < n_; ++c) flags_[c] = mask[c] ? kSolid : 0;
         classify();
     }
@@ -212,6 +219,7 @@ public:
             if (bad) report_instability(first_bad_cell(), bad);
             a_.swap(b_);
             ++steps_;
+            if (!coupled_.empty()) reduce_particle_forces();
         }
     }
     long steps_done() const override { return steps_; }
@@ -224,7 +232,7 @@ public:
         u.assign(static_cast<size_t>(3 * n_), 0.0);
 #pragma omp parallel for schedule(static)
         for (long c = 0; c < n_; ++c) {
-            if (flags_[c] & kSolid) continue;
+            if (flags_[c] & kClosed) continue;
             double m[4];
             stored_moments(c, m);
             rho[c] = 1.0 + m[0];
@@ -239,7 +247,7 @@ public:
 #pragma omp parallel for schedule(static) reduction(+ : dmass, px, py, pz, fluid) \
     reduction(max : umax2)
         for (long c = 0; c < n_; ++c) {
-            if (flags_[c] & kSolid) continue;
+            if (flags_[c] & kClosed) continue;
             double m[4];
             stored_moments(c, m);
             const double rho = 1.0 + m[0];
@@ -278,6 +286,117 @@ public:
 
     double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
 
+    // Places the spheres (lattice units) and rebuilds the coupled-cell table (paper Eqs. 8-10).
+    void set_particles(const ParticleSet& p) override {
+        if (p.size() > 0 && (p.radius.size() != p.pos.size() / 3))
+            throw ConfigError("particles: pos must have 3 values per radius");
+        const std::array<bool, 3> periodic{cfg_.boundary[0] == Boundary::Periodic,
+                                           cfg_.boundary[1] == Boundary::Periodic,
+                                           cfg_.boundary[2] == Boundary::Periodic};
+        std::vector<CoupledCell> fresh;
+        CouplingStats st;
+        build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, fresh, st);
+        const auto t0 = std::chrono::steady_clock::now();
+        if (slot_.empty()) slot_.assign(static_cast<size_t>(n_), -1);
+
+        // Undo the previous table; remember which cells were skipped interior cells.
+        std::vector<long> touched;
+        touched.reserve(coupled_.size() + fresh.size());
+        for (const auto& c : coupled_) {
+            slot_[c.cell] = -1;
+            touched.push_back(c.cell);
+        }
+        std::vector<long> was_interior;
+        was_interior.swap(interior_);
+        for (long c : was_interior) touched.push_back(c);
+        for (long c : touched) flags_[c] &= std::uint8_t(~(kCoupled | kInterior));
+
+        coupled_.swap(fresh);
+        for (size_t k = 0; k < coupled_.size(); ++k) {
+            const long c = coupled_[k].cell;
+            if (flags_[c] & kSolid) continue;  // a flagged solid cell stays solid
+            slot_[c] = int(k);
+            flags_[c] |= kCoupled;
+            touched.push_back(c);
+        }
+        // Interior cells: fully covered, with all 18 neighbours fully covered. Their fluid never
+        // reaches the outside (links from them bounce back at fully covered cells), so they are
+        // not updated; the spheres' force comes from the cells that are.
+        if (cfg_.skip_interior_cells) {
+            const std::array<int, 3> n{nx_, ny_, nz_};
+            for (const auto& cc : coupled_) {
+                if (cc.eps < 1.0 || (flags_[cc.cell] & kSolid)) continue;
+                const long c = cc.cell;
+                const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
+                bool inner = true;
+                for (int i = 1; i < Q && inner; ++i) {
+                    int q[3];
+                    for (int k = 0; k < 3; ++k) {
+                        q[k] = pos[k] + L::c[i][k];
+                        if (q[k] < 0 || q[k] >= n[k]) {
+                            if (cfg_.boundary[k] != Boundary::Periodic) inner = false;
+                            q[k] = (q[k] + n[k]) % n[k];
+                        }
+                    }
+                    if (!inner) break;
+                    const int sl = slot_[index(q[0], q[1], q[2])];
+                    inner = sl >= 0 && coupled_[sl].eps >= 1.0;
+                }
+                if (inner) interior_.push_back(c);
+            }
+            for (long c : interior_) flags_[c] |= kInterior;
+        }
+        // A cell that stops being an interior cell restarts from equilibrium at its stored
+        // density and the solid velocity (or rest, if no sphere covers it any more).
+        for (long c : was_interior) {
+            if (flags_[c] & kInterior) continue;
+            double m[4];
+            stored_moments(c, m);
+            double u[3] = {0.0, 0.0, 0.0};
+            if (slot_[c] >= 0)
+                for (int k = 0; k < 3; ++k) u[k] = coupled_[slot_[c]].us[0][k];
+            set_equilibrium(c, 1.0 + m[0], u);
+        }
+        // Only cells next to a changed interior cell can change their link rules; they are all
+        // among the old and new coupled cells.
+        for (long c : touched) {
+            classify_cell(c);
+            const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
+            for (int i = 1; i < Q; ++i) {
+                int q[3];
+                bool ok = true;
+                for (int k = 0; k < 3; ++k) {
+                    const int nk = cfg_.shape[k];
+                    q[k] = pos[k] + L::c[i][k];
+                    if (q[k] < 0 || q[k] >= nk) {
+                        if (cfg_.boundary[k] != Boundary::Periodic) ok = false;
+                        q[k] = (q[k] + nk) % nk;
+                    }
+                }
+                if (ok) classify_cell(index(q[0], q[1], q[2]));
+            }
+        }
+        particles_ = p;
+        forces_.assign(static_cast<size_t>(3 * p.size()), 0.0);
+        torques_.assign(static_cast<size_t>(3 * p.size()), 0.0);
+        st.interior_cells = static_cast<long>(interior_.size());
+        st.update_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        stats_ = st;
+    }
+
+    const std::vector<double>& particle_forces() const override { return forces_; }
+    const std::vector<double>& particle_torques() const override { return torques_; }
+    CouplingStats coupling_stats() const override { return stats_; }
+
+    std::vector<double> solid_fraction() const override {
+        std::vector<double> e(static_cast<size_t>(n_), 0.0);
+        for (long c = 0; c < n_; ++c)
+            if (flags_[c] & kSolid) e[c] = 1.0;
+        for (const auto& cc : coupled_) e[cc.cell] = cc.eps;
+        return e;
+    }
+
 private:
     // Cells per SIMD block of the interior sweep: one 64-byte vector.
     static constexpr int kLanes = 64 / int(sizeof(T));
@@ -309,39 +428,34 @@ private:
     }
 
     // Marks the cells that need the general link rules (a link that leaves the domain through a
-    // wall or pressure face, or comes from a solid cell), the cells whose links only wrap around
-    // a periodic x axis, and the rows whose interior is free of both (those are swept by the
-    // SIMD block loop). Periodic wrap-around along y and z is taken care of by the per-row source
+    // wall or pressure face, or comes from a solid or skipped interior cell) and the cells whose
+    // links only wrap around a periodic x axis. Blocks of cells without any flag are swept by
+    // the SIMD loop. Periodic wrap-around along y and z is taken care of by the per-row source
     // offsets, so it needs no rule of its own.
-    void classify() {
+    void classify_cell(long c) {
         const std::array<int, 3> n{nx_, ny_, nz_};
-        for (int z = 0; z < nz_; ++z)
-            for (int y = 0; y < ny_; ++y)
-                for (int x = 0; x < nx_; ++x) {
-                    const long c = index(x, y, z);
-                    flags_[c] &= kSolid;
-                    bool slow = cfg_.general_links_only, wrapx = false;
-                    for (int i = 1; i < Q && !slow; ++i) {
-                        std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
-                        for (int k = 0; k < 3; ++k) {
-                            if (s[k] >= 0 && s[k] < n[k]) continue;
-                            if (cfg_.boundary[k] != Boundary::Periodic) slow = true;
-                            if (k == 0) wrapx = true;
-                            s[k] = (s[k] + n[k]) % n[k];
-                        }
-                        if (!slow && (flags_[index(s[0], s[1], s[2])] & kSolid)) slow = true;
-                    }
-                    if (slow)
-                        flags_[c] |= kSlow;
-                    else if (wrapx)
-                        flags_[c] |= kWrapX;
-                }
-        for (int z = 0; z < nz_; ++z)
-            for (int y = 0; y < ny_; ++y) {
-                bool fast = nx_ > 2;
-                for (int x = 1; x < nx_ - 1 && fast; ++x) fast = flags_[index(x, y, z)] == 0;
-                row_fast_[static_cast<size_t>(z) * ny_ + y] = fast ? 1 : 0;
+        const int x = int(c % nx_), y = int((c / nx_) % ny_), z = int(c / (long(nx_) * ny_));
+        flags_[c] &= std::uint8_t(kSolid | kCoupled | kInterior);
+        bool slow = cfg_.general_links_only, wrapx = false;
+        for (int i = 1; i < Q && !slow; ++i) {
+            std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
+            for (int k = 0; k < 3; ++k) {
+                if (s[k] >= 0 && s[k] < n[k]) continue;
+                if (cfg_.boundary[k] != Boundary::Periodic) slow = true;
+                if (k == 0) wrapx = true;
+                s[k] = (s[k] + n[k]) % n[k];
             }
+            if (!slow && (flags_[index(s[0], s[1], s[2])] & kClosed)) slow = true;
+        }
+        if (slow)
+            flags_[c] |= kSlow;
+        else if (wrapx)
+            flags_[c] |= kWrapX;
+    }
+
+    void classify() {
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < n_; ++c) classify_cell(c);
     }
 
     // Offsets such that src[srow[i] + x] is the upstream population f_i of cell (x, y, z) for a
@@ -397,7 +511,7 @@ private:
             const int o = L::opp(i);
             if (!wall && pface < 0) {
                 const long sc = index(s[0], s[1], s[2]);
-                if (!(flags_[sc] & kSolid)) {
+                if (!(flags_[sc] & kClosed)) {
                     f[i] = src[at(i, sc)];
                     continue;
                 }
@@ -413,7 +527,7 @@ private:
             // density rho_g = 2 rho_w - rho_m so that rho_w holds at the half-way face.
             s[pface_axis] = pface == 0 ? 0 : n[pface_axis] - 1;
             const long m = index(s[0], s[1], s[2]);
-            if (flags_[m] & kSolid) {
+            if (flags_[m] & kClosed) {
                 f[i] = src[at(o, c)];  // the ghost behind a solid cell is solid
                 continue;
             }
@@ -431,6 +545,107 @@ private:
             const T rw = rho_w_face[pface];
             f[i] = src[at(i, m)] + T(2) * (rw - rho_m) * T(L::w[i]) *
                                          (T(1) + T(3) * cu + T(4.5) * cu * cu - T(1.5) * usq);
+        }
+    }
+
+    void set_equilibrium(long c, double r, const double (&u)[3]) {
+        const double usq = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        for (int i = 0; i < Q; ++i) {
+            const double cu = L::c[i][0] * u[0] + L::c[i][1] * u[1] + L::c[i][2] * u[2];
+            a_[at(i, c)] =
+                static_cast<T>(L::w[i] * ((r - 1.0) + r * (3.0 * cu + 4.5 * cu * cu - 1.5 * usq)));
+        }
+    }
+
+    // Partially saturated cell (paper Eq. 8 with Eq. 9 and Eq. 10):
+    //   f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i,
+    //   Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, u_s) - f_i,
+    // where Omega^f is the fluid collision (BGK or TRT, with the body force), B the total weight
+    // and B_s each covering sphere's share of it. u_s is the sphere's velocity at the link
+    // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
+    // The momentum given to the fluid, B_s sum_i Omega^s_i c_i, is stored per sphere in dP; the
+    // force on the sphere is its negative (Eq. 11 with the sign of a force on the particle).
+    template <bool Forced>
+    int collide_psc(T (&f)[Q][1], CoupledCell& cc, T om_p, T om_m, T Fx, T Fy, T Fz, T lo,
+                    T hi) const {
+        T g[Q][1];
+        for (int i = 0; i < Q; ++i) g[i][0] = f[i][0];
+        const int bad = collide<T, Forced, 1>(g, om_p, om_m, Fx, Fy, Fz, lo, hi);
+        T drho = 0, j[3] = {0, 0, 0};
+        for (int i = 0; i < Q; ++i) {
+            drho += f[i][0];
+            for (int k = 0; k < 3; ++k) j[k] += T(L::c[i][k]) * f[i][0];
+        }
+        const T rho = T(1) + drho;
+        T u[3];
+        const T F[3] = {Fx, Fy, Fz};
+        for (int k = 0; k < 3; ++k) u[k] = (j[k] + (Forced ? T(0.5) * F[k] : T(0))) / rho;
+        const T usq15 = T(1.5) * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        auto feq = [&](int i, const T (&v)[3], T vsq15) {
+            const T cu = T(L::c[i][0]) * v[0] + T(L::c[i][1]) * v[1] + T(L::c[i][2]) * v[2];
+            return T(L::w[i]) * (drho + rho * (T(3) * cu + T(4.5) * cu * cu - vsq15));
+        };
+        T fneq_opp[Q];  // f_opp(i) - f^eq_opp(i)(rho, u), the same for every sphere
+        for (int i = 0; i < Q; ++i) {
+            const int o = L::opp(i);
+            fneq_opp[i] = f[o][0] - feq(o, u, usq15);
+        }
+        const T B = T(cc.B);
+        T out[Q];
+        for (int i = 0; i < Q; ++i) out[i] = f[i][0] + (T(1) - B) * (g[i][0] - f[i][0]);
+        for (int s = 0; s < cc.count; ++s) {
+            const T Bs = T(cc.Bs[s]);
+            const double* w = &particles_.omega[3 * cc.pid[s]];
+            T dP[3] = {0, 0, 0};
+            for (int i = 0; i < Q; ++i) {
+                T us[3] = {T(cc.us[s][0]), T(cc.us[s][1]), T(cc.us[s][2])};
+                if (cfg_.link_velocity) {  // + omega x c_i / 2
+                    us[0] += T(0.5) * T(w[1] * L::c[i][2] - w[2] * L::c[i][1]);
+                    us[1] += T(0.5) * T(w[2] * L::c[i][0] - w[0] * L::c[i][2]);
+                    us[2] += T(0.5) * T(w[0] * L::c[i][1] - w[1] * L::c[i][0]);
+                }
+                const T ussq15 = T(1.5) * (us[0] * us[0] + us[1] * us[1] + us[2] * us[2]);
+                const T om_s = fneq_opp[i] + feq(i, us, ussq15) - f[i][0];
+                out[i] += Bs * om_s;
+                for (int k = 0; k < 3; ++k) dP[k] += Bs * om_s * T(L::c[i][k]);
+            }
+            for (int k = 0; k < 3; ++k) cc.dP[s][k] = double(dP[k]);
+        }
+        for (int i = 0; i < Q; ++i) f[i][0] = out[i];
+        return bad;
+    }
+
+    // Force and torque on each sphere from the last sweep (paper Eqs. 11-12, on the particle):
+    // F_p = -sum_cells dP, T_p = -sum_cells (x - x_p) x dP, summed per thread, then combined.
+    void reduce_particle_forces() {
+        const long np = particles_.size();
+        std::fill(forces_.begin(), forces_.end(), 0.0);
+        std::fill(torques_.begin(), torques_.end(), 0.0);
+#pragma omp parallel
+        {
+            std::vector<double> F(static_cast<size_t>(3 * np), 0.0), Tq(F.size(), 0.0);
+#pragma omp for schedule(static) nowait
+            for (long k = 0; k < static_cast<long>(coupled_.size()); ++k) {
+                const CoupledCell& cc = coupled_[k];
+                if (flags_[cc.cell] & kClosed) continue;
+                for (int s = 0; s < cc.count; ++s) {
+                    const double* d = cc.dP[s];
+                    const double* r = cc.r[s];
+                    double* fp = &F[3 * cc.pid[s]];
+                    double* tp = &Tq[3 * cc.pid[s]];
+                    fp[0] -= d[0];
+                    fp[1] -= d[1];
+                    fp[2] -= d[2];
+                    tp[0] -= r[1] * d[2] - r[2] * d[1];
+                    tp[1] -= r[2] * d[0] - r[0] * d[2];
+                    tp[2] -= r[0] * d[1] - r[1] * d[0];
+                }
+            }
+#pragma omp critical
+            for (size_t q = 0; q < F.size(); ++q) {
+                forces_[q] += F[q];
+                torques_[q] += Tq[q];
+            }
         }
     }
 
@@ -464,34 +679,41 @@ private:
                 row_sources(y, z, srow);
                 auto update = [&](int x) {
                     const long c = row + x;
-                    if (flags_[c] & kSolid) return;
+                    const std::uint8_t fl = flags_[c];
+                    if (fl & kClosed) return;
                     T f[Q][1];
                     gather(src, x, y, z, c, srow, f);
-                    bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    if (fl & kCoupled)
+                        bad += collide_psc<Forced>(f, coupled_[slot_[c]], om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    else
+                        bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
                     for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];
                 };
-                if (row_fast_[static_cast<size_t>(z) * ny_ + y]) {
-                    // Interior of the row: blocks of kLanes cells, then the remainder one by one.
-                    update(0);
-                    int x = 1;
-                    for (; x + kLanes <= nx_ - 1; x += kLanes) {
-                        T f[Q][kLanes];
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) {
-                            const T* s = src + srow[i] + x;
-                            for (int l = 0; l < kLanes; ++l) f[i][l] = s[l];
-                        }
-                        bad += collide<T, Forced, kLanes>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) {
-                            T* d = dst + at(i, row + x);
-                            for (int l = 0; l < kLanes; ++l) d[l] = f[i][l];
-                        }
+                // Blocks of kLanes cells with no flag at all go through the SIMD collision; any
+                // other cell (faces, solids, coupled cells) is updated on its own.
+                const std::uint8_t* frow = flags_.data() + row;
+                int x = 0;
+                for (; x + kLanes <= nx_; x += kLanes) {
+                    std::uint8_t any = 0;
+                    for (int l = 0; l < kLanes; ++l) any |= frow[x + l];
+                    if (any) {
+                        for (int l = 0; l < kLanes; ++l) update(x + l);
+                        continue;
                     }
-                    for (; x < nx_; ++x) update(x);
-                } else {
-                    for (int x = 0; x < nx_; ++x) update(x);
+                    T f[Q][kLanes];
+#pragma GCC unroll 19
+                    for (int i = 0; i < Q; ++i) {
+                        const T* sp = src + srow[i] + x;
+                        for (int l = 0; l < kLanes; ++l) f[i][l] = sp[l];
+                    }
+                    bad += collide<T, Forced, kLanes>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+#pragma GCC unroll 19
+                    for (int i = 0; i < Q; ++i) {
+                        T* d = dst + at(i, row + x);
+                        for (int l = 0; l < kLanes; ++l) d[l] = f[i][l];
+                    }
                 }
+                for (; x < nx_; ++x) update(x);
             }
         return bad;
     }
@@ -500,7 +722,7 @@ private:
     // the density, so the post-collision sum equals the value checked in the sweep).
     long first_bad_cell() const {
         for (long c = 0; c < n_; ++c) {
-            if (flags_[c] & kSolid) continue;
+            if (flags_[c] & kClosed) continue;
             T drho = 0;
             for (int i = 0; i < Q; ++i) drho += b_[at(i, c)];
             const T rho = T(1) + drho;
@@ -545,7 +767,13 @@ private:
     long stride_ = 1;       // distance between two directions' arrays, see padded_stride
     std::vector<T> a_, b_;  // post-collision populations (shifted), at(i, cell)
     std::vector<std::uint8_t> flags_;
-    std::vector<std::uint8_t> row_fast_;
+    // Partially saturated cells.
+    ParticleSet particles_;
+    std::vector<CoupledCell> coupled_;
+    std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
+    std::vector<long> interior_;   // skipped cells inside spheres
+    std::vector<double> forces_, torques_;
+    CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
     long steps_ = 0;
 };

@@ -504,6 +504,9 @@ class TestInstability(unittest.TestCase):
         y = np.arange(n)
         u = np.zeros((n, n, 1, 3))
         u[:, :, 0, 0] = 0.2 * np.sin(2 * math.pi * y / n)[None, :]
+        # A cross mode makes the flow unstable within a few hundred steps, independent of
+        # round-off (a single shear wave can stay stable for very long).
+        u[:, :, 0, 1] = 0.1 * np.cos(2 * math.pi * y / n)[:, None]
         lat = Lattice((n, n, 1), 0.5001, collision="bgk")
         lat.initialize(u=u)
         with self.assertRaises(InstabilityError) as cm:
@@ -617,6 +620,7 @@ class TestNoCrash(unittest.TestCase):
             lat = Lattice((16, 16, 1), 0.5001)
             u = np.zeros((16, 16, 1, 3))
             u[..., 0] = 0.3 * np.sin(2 * np.pi * np.arange(16) / 16)[None, :, None]
+            u[..., 1] = 0.1 * np.cos(2 * np.pi * np.arange(16) / 16)[:, None, None]
             lat.initialize(u=u)
             try:
                 lat.step(5000)

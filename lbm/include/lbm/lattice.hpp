@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "lbm/d3q19.hpp"
+#include "lbm/psc.hpp"
 #include "lbm/units.hpp"
 
 namespace lbm {
@@ -52,6 +53,13 @@ struct LatticeConfig {
     // Testing aid: every cell takes the general link rules instead of the SIMD interior sweep
     // and the periodic shortcuts; results must be identical (to round-off), only slower.
     bool general_links_only = false;
+    // Partially saturated cells (spheres): weighting function of the solid term, whether the
+    // solid velocity is taken at the link midpoint (paper Eq. 10) or at the cell centre, and
+    // whether cells deep inside a sphere (fully covered, all neighbours fully covered) are
+    // skipped.
+    Weighting weighting = Weighting::NobleTorczynski;
+    bool link_velocity = true;
+    bool skip_interior_cells = true;
 };
 
 struct Diagnostics {
@@ -103,6 +111,16 @@ public:
     // Writes rho, p - p0 = cs^2 (rho - 1), u and the solid flag as VTK ImageData.
     void write_vti(const std::string& path, double spacing = 1.0,
                    std::array<double, 3> origin = {0.0, 0.0, 0.0}) const;
+
+    // Spheres in the lattice (partially saturated cells), lattice units: see psc.hpp. The
+    // hydrodynamic force and torque on each sphere from the last step are in particle_forces()
+    // and particle_torques() (3 values per sphere, acting on the particle).
+    virtual void set_particles(const ParticleSet& particles) = 0;
+    virtual const std::vector<double>& particle_forces() const = 0;
+    virtual const std::vector<double>& particle_torques() const = 0;
+    virtual CouplingStats coupling_stats() const = 0;
+    // Solid fraction of every cell (1 in flagged solid cells).
+    virtual std::vector<double> solid_fraction() const = 0;
 
     // Bytes of population traffic per cell update (19 loads + 19 stores + flag byte).
     virtual double bytes_per_cell_update() const = 0;

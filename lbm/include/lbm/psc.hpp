@@ -1,0 +1,70 @@
+// Partially saturated cells (Noble & Torczynski 1998; paper Eqs. 8-12): spheres in the lattice.
+//
+// Geometry: the solid fraction eps of every cell covered by every sphere, and the table of
+// coupled cells (cells with eps > 0) that the collision sweep reads. Lattice coordinates: cell
+// (i, j, k) is the unit cube [i, i+1) x [j, j+1) x [k, k+1), its centre at (i+1/2, j+1/2, k+1/2).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace lbm {
+
+// Particles as plain arrays, lattice units: positions (3n, lattice coordinates), radii (n),
+// velocities (3n, cells per step), angular velocities (3n, radians per step).
+struct ParticleSet {
+    std::vector<double> pos, radius, vel, omega;
+    long size() const { return static_cast<long>(radius.size()); }
+};
+
+// Weighting function B(eps, tau) of the solid collision term.
+enum class Weighting {
+    NobleTorczynski,  // B = eps (tau - 1/2) / ((1 - eps) + (tau - 1/2))   (paper, after Eq. 9)
+    Linear            // B = eps
+};
+
+double weighting(Weighting w, double eps, double tau);
+
+// Solid fraction of the unit cell whose centre is at `d` (signed distance of the centre to the
+// sphere surface, > 0 outside) with the outward unit normal n (from the sphere centre to the
+// cell centre), for a sphere of radius r: the exact volume fraction of the cube below the
+// tangent plane, with the plane moved inwards by 1/(12 r) to correct for curvature at leading
+// order (the sum over cells then reproduces the sphere volume to about 0.2% at r = 3).
+// Fully covered cells (d <= -sqrt(3)/2) give exactly 1 and cells entirely outside exactly 0.
+double cell_solid_fraction(double d, const std::array<double, 3>& n, double r);
+
+// One coupled cell: up to kMaxShare spheres with their share of the weight.
+struct CoupledCell {
+    static constexpr int kMaxShare = 4;
+    long cell = 0;
+    int count = 0;          // spheres covering the cell (at most kMaxShare kept)
+    double eps = 0.0;       // total solid fraction, min(1, sum of the spheres' fractions)
+    double B = 0.0;         // total weight B(eps)
+    int pid[kMaxShare] = {};
+    double share_eps[kMaxShare] = {};
+    double Bs[kMaxShare] = {};        // B * eps_s / sum eps: each sphere's share of B
+    double r[kMaxShare][3] = {};      // cell centre minus sphere centre (minimum image)
+    double us[kMaxShare][3] = {};     // solid velocity at the cell centre, u_p + omega x r
+    double dP[kMaxShare][3] = {};     // momentum given to the fluid by the solid term, last step
+};
+
+struct CouplingStats {
+    long particles = 0;
+    long coupled_cells = 0;  // cells updated with the solid term (0 < eps)
+    long covered_cells = 0;  // of which fully covered (eps = 1)
+    long interior_cells = 0; // fully covered cells whose neighbours are all fully covered: skipped
+    long overflow_cells = 0; // cells covered by more than kMaxShare spheres (smallest dropped)
+    int max_share = 0;       // most spheres seen in one cell
+    double solid_volume = 0; // sum of eps over the lattice (cells)
+    double update_seconds = 0;  // wall time of the last geometry update
+};
+
+// Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
+// periodic wrap spheres around; on other axes the cells outside the domain are left out.
+// Throws ConfigError for non-finite or negative input, naming the particle and the value.
+void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
+                         const ParticleSet& particles, Weighting weighting, double tau,
+                         std::vector<CoupledCell>& cells, CouplingStats& stats);
+
+}  // namespace lbm

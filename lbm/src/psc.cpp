@@ -1,0 +1,217 @@
+// Geometry of the partially saturated cells: solid fractions and the coupled-cell table.
+#include "lbm/psc.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "lbm/errors.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace lbm {
+
+double weighting(Weighting w, double eps, double tau) {
+    if (w == Weighting::Linear) return eps;
+    const double t = tau - 0.5;
+    return eps * t / ((1.0 - eps) + t);
+}
+
+double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
+    constexpr double half_diag = 0.8660254037844386;  // sqrt(3)/2
+    // Curvature correction: for r >= 1 the tangent plane is moved inwards by 1/(12 r), which
+    // removes the leading-order excess 1/(4 r^2) of summed plane fractions over the sphere.
+    const double dc = r >= 1.0 ? d + 1.0 / (12.0 * r) : d;
+    if (d <= -half_diag) return 1.0;
+    if (dc >= half_diag) return 0.0;
+    // Volume of {y in [0,1]^3 : a . y <= t}, a = |n| componentwise, by inclusion-exclusion over
+    // the eight corners: V = sum_v (-1)^{|v|} max(0, t - a.v)^3 / (6 a1 a2 a3). Components are
+    // kept >= 1e-3 so the division stays well conditioned (the plane barely moves).
+    double a[3];
+    for (int k = 0; k < 3; ++k) a[k] = std::max(std::abs(n[k]), 1e-3);
+    const double t = 0.5 * (a[0] + a[1] + a[2]) - dc;
+    double v = 0.0;
+    for (int m = 0; m < 8; ++m) {
+        const int b0 = m & 1, b1 = (m >> 1) & 1, b2 = (m >> 2) & 1;
+        const double s = t - (b0 * a[0] + b1 * a[1] + b2 * a[2]);
+        if (s > 0.0) v += ((b0 + b1 + b2) & 1 ? -1.0 : 1.0) * s * s * s;
+    }
+    v /= 6.0 * a[0] * a[1] * a[2];
+    return std::min(1.0, std::max(0.0, v));
+}
+
+namespace {
+
+struct Entry {
+    long cell;
+    int pid;
+    double eps;
+    double r[3];
+};
+
+void check_particles(const ParticleSet& p) {
+    const long n = p.size();
+    auto bad_size = [&](const char* what, size_t got, long want) {
+        if (static_cast<long>(got) != want)
+            throw ConfigError(std::string("particles: ") + what + " has " + std::to_string(got) +
+                              " values; expected " + std::to_string(want) + " for " +
+                              std::to_string(n) + " particles");
+    };
+    bad_size("pos", p.pos.size(), 3 * n);
+    bad_size("vel", p.vel.size(), 3 * n);
+    bad_size("omega", p.omega.size(), 3 * n);
+    for (long i = 0; i < n; ++i) {
+        if (!std::isfinite(p.radius[i]) || p.radius[i] <= 0.0)
+            throw ConfigError("particle " + std::to_string(i) + ": radius = " +
+                              std::to_string(p.radius[i]) + " cells; must be finite and > 0");
+        for (int k = 0; k < 3; ++k) {
+            const double vals[3] = {p.pos[3 * i + k], p.vel[3 * i + k], p.omega[3 * i + k]};
+            const char* names[3] = {"position", "velocity", "angular velocity"};
+            for (int q = 0; q < 3; ++q)
+                if (!std::isfinite(vals[q]))
+                    throw ConfigError("particle " + std::to_string(i) + ": " + names[q] +
+                                      " component " + std::to_string(k) + " is not finite");
+        }
+        double v2 = 0.0;
+        for (int k = 0; k < 3; ++k) v2 += p.vel[3 * i + k] * p.vel[3 * i + k];
+        if (v2 >= 1.0)
+            throw ConfigError("particle " + std::to_string(i) + ": speed " +
+                              std::to_string(std::sqrt(v2)) +
+                              " cells per lattice step; a particle may move less than one cell "
+                              "per step (and should stay below 0.1 for low Mach): use a smaller "
+                              "lattice time step");
+    }
+}
+
+}  // namespace
+
+void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
+                         const ParticleSet& particles, Weighting wfun, double tau,
+                         std::vector<CoupledCell>& cells, CouplingStats& stats) {
+    const auto t0 = std::chrono::steady_clock::now();
+    check_particles(particles);
+    const long np = particles.size();
+    const long nx = shape[0], ny = shape[1], nz = shape[2];
+
+#ifdef _OPENMP
+    const int nthreads = omp_get_max_threads();
+#else
+    const int nthreads = 1;
+#endif
+    std::vector<std::vector<Entry>> local(static_cast<size_t>(nthreads));
+    std::vector<double> small_scale(static_cast<size_t>(np), 1.0);
+
+#pragma omp parallel
+    {
+#ifdef _OPENMP
+        auto& out = local[static_cast<size_t>(omp_get_thread_num())];
+#else
+        auto& out = local[0];
+#endif
+#pragma omp for schedule(dynamic, 64)
+        for (long p = 0; p < np; ++p) {
+            const double R = particles.radius[p];
+            const double* xp = &particles.pos[3 * p];
+            long lo[3], hi[3];
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = static_cast<long>(std::floor(xp[k] - R - 1.0));
+                hi[k] = static_cast<long>(std::ceil(xp[k] + R + 1.0));
+            }
+            const size_t first = out.size();
+            double sum = 0.0;
+            for (long k = lo[2]; k < hi[2]; ++k)
+                for (long j = lo[1]; j < hi[1]; ++j)
+                    for (long i = lo[0]; i < hi[0]; ++i) {
+                        const double r[3] = {double(i) + 0.5 - xp[0], double(j) + 0.5 - xp[1],
+                                             double(k) + 0.5 - xp[2]};
+                        const double dist = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+                        std::array<double, 3> nrm{0.0, 0.0, 1.0};
+                        if (dist > 0.0) nrm = {r[0] / dist, r[1] / dist, r[2] / dist};
+                        const double e = cell_solid_fraction(dist - R, nrm, R);
+                        if (e <= 0.0) continue;
+                        sum += e;
+                        long idx[3] = {i, j, k};
+                        const long n[3] = {nx, ny, nz};
+                        bool inside = true;
+                        for (int a = 0; a < 3; ++a) {
+                            if (idx[a] >= 0 && idx[a] < n[a]) continue;
+                            if (periodic[a])
+                                idx[a] = ((idx[a] % n[a]) + n[a]) % n[a];
+                            else
+                                inside = false;
+                        }
+                        if (!inside) continue;
+                        out.push_back({idx[0] + nx * (idx[1] + ny * idx[2]), int(p), e,
+                                       {r[0], r[1], r[2]}});
+                    }
+            // Spheres under one cell in radius: the plane formula is not meant for them, so
+            // their fractions are scaled to the exact sphere volume.
+            if (R < 1.0 && sum > 0.0) {
+                const double s = (4.0 / 3.0) * M_PI * R * R * R / sum;
+                for (size_t q = first; q < out.size(); ++q) out[q].eps *= s;
+            }
+        }
+    }
+
+    cells.clear();
+    // Merge the entries per cell. A temporary map from cell index to table slot, kept sparse:
+    // sort the entries by cell (they are mostly ordered already within each particle).
+    std::vector<Entry> all;
+    size_t total = 0;
+    for (const auto& v : local) total += v.size();
+    all.reserve(total);
+    for (auto& v : local) all.insert(all.end(), v.begin(), v.end());
+    std::sort(all.begin(), all.end(), [](const Entry& a, const Entry& b) {
+        return a.cell != b.cell ? a.cell < b.cell : a.pid < b.pid;
+    });
+
+    stats = CouplingStats{};
+    stats.particles = np;
+    constexpr int K = CoupledCell::kMaxShare;
+    for (size_t q = 0; q < all.size();) {
+        size_t e = q;
+        while (e < all.size() && all[e].cell == all[q].cell) ++e;
+        CoupledCell c;
+        c.cell = all[q].cell;
+        const int m = int(e - q);
+        stats.max_share = std::max(stats.max_share, m);
+        if (m > K) {
+            ++stats.overflow_cells;
+            std::partial_sort(all.begin() + long(q), all.begin() + long(q) + K, all.begin() + long(e),
+                              [](const Entry& a, const Entry& b) { return a.eps > b.eps; });
+        }
+        c.count = std::min(m, K);
+        double sum = 0.0;
+        for (int s = 0; s < c.count; ++s) {
+            const Entry& en = all[q + s];
+            c.pid[s] = en.pid;
+            c.share_eps[s] = en.eps;
+            for (int k = 0; k < 3; ++k) c.r[s][k] = en.r[k];
+            sum += en.eps;
+        }
+        c.eps = std::min(1.0, sum);
+        c.B = weighting(wfun, c.eps, tau);
+        for (int s = 0; s < c.count; ++s) {
+            c.Bs[s] = c.B * c.share_eps[s] / sum;
+            const double* v = &particles.vel[3 * c.pid[s]];
+            const double* w = &particles.omega[3 * c.pid[s]];
+            const double* r = c.r[s];
+            // Eq. 10 at the cell centre: u_s = u_p + omega_p x (x - x_p)
+            c.us[s][0] = v[0] + w[1] * r[2] - w[2] * r[1];
+            c.us[s][1] = v[1] + w[2] * r[0] - w[0] * r[2];
+            c.us[s][2] = v[2] + w[0] * r[1] - w[1] * r[0];
+        }
+        if (c.eps >= 1.0) ++stats.covered_cells;
+        stats.solid_volume += c.eps;
+        cells.push_back(c);
+        q = e;
+    }
+    stats.coupled_cells = static_cast<long>(cells.size());
+    stats.update_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace lbm
