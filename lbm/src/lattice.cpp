@@ -471,8 +471,9 @@ private:
     }
 
     // Pulls the 19 incoming populations of cell c = (x, y, z) from src, applying the link rules.
+    // Links bounced back from skipped interior cells are marked in *interior_links (bit i).
     inline void gather(const T* src, int x, int y, int z, long c, const long (&srow)[Q],
-                       T (&fl)[Q][1]) const {
+                       T (&fl)[Q][1], std::uint32_t* interior_links = nullptr) const {
         T* f = &fl[0][0] - 0;  // one lane: f[i] is fl[i][0]
         static_assert(sizeof(fl) == Q * sizeof(T), "one lane per population");
         if (!(flags_[c] & (kSlow | kWrapX))) {
@@ -515,6 +516,7 @@ private:
                     f[i] = src[at(i, sc)];
                     continue;
                 }
+                if (interior_links && (flags_[sc] & kInterior)) *interior_links |= 1u << i;
                 wall = true;
             }
             if (wall) {
@@ -565,9 +567,30 @@ private:
     // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
     // The momentum given to the fluid, B_s sum_i Omega^s_i c_i, is stored per sphere in dP; the
     // force on the sphere is its negative (Eq. 11 with the sign of a force on the particle).
+    //
+    // Links from skipped interior cells were bounced back in gather; here the bounce-back gets
+    // the moving-wall term of the sphere's velocity at the half-way point,
+    // f_i += 2 w_i rho0 (c_i . u_w) / cs^2, and the momentum the fluid takes from that wall,
+    // (f_i + f*_opp(i)) c_i, is booked on the sphere too, so that momentum is conserved.
     template <bool Forced>
-    int collide_psc(T (&f)[Q][1], CoupledCell& cc, T om_p, T om_m, T Fx, T Fy, T Fz, T lo,
-                    T hi) const {
+    int collide_psc(T (&f)[Q][1], std::uint32_t inner, CoupledCell& cc, T om_p, T om_m, T Fx,
+                    T Fy, T Fz, T lo, T hi) const {
+        T dP_wall[3] = {0, 0, 0};
+        if (inner) {
+            const double* w = &particles_.omega[3 * cc.pid[0]];
+            for (int i = 1; i < Q; ++i) {
+                if (!(inner & (1u << i))) continue;
+                const double hc[3] = {0.5 * L::c[i][0], 0.5 * L::c[i][1], 0.5 * L::c[i][2]};
+                const double uw[3] = {cc.us[0][0] - (w[1] * hc[2] - w[2] * hc[1]),
+                                      cc.us[0][1] - (w[2] * hc[0] - w[0] * hc[2]),
+                                      cc.us[0][2] - (w[0] * hc[1] - w[1] * hc[0])};
+                const T f_bb = f[i][0];
+                const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
+                f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
+                const T sum = f[i][0] + f_bb + T(2.0 * L::w[i]);  // unshifted f_i + f*_opp
+                for (int k = 0; k < 3; ++k) dP_wall[k] += sum * T(L::c[i][k]);
+            }
+        }
         T g[Q][1];
         for (int i = 0; i < Q; ++i) g[i][0] = f[i][0];
         const int bad = collide<T, Forced, 1>(g, om_p, om_m, Fx, Fy, Fz, lo, hi);
@@ -609,6 +632,8 @@ private:
                 out[i] += Bs * om_s;
                 for (int k = 0; k < 3; ++k) dP[k] += Bs * om_s * T(L::c[i][k]);
             }
+            if (s == 0)
+                for (int k = 0; k < 3; ++k) dP[k] += dP_wall[k];
             for (int k = 0; k < 3; ++k) cc.dP[s][k] = double(dP[k]);
         }
         for (int i = 0; i < Q; ++i) f[i][0] = out[i];
@@ -682,9 +707,11 @@ private:
                     const std::uint8_t fl = flags_[c];
                     if (fl & kClosed) return;
                     T f[Q][1];
-                    gather(src, x, y, z, c, srow, f);
+                    std::uint32_t inner = 0;
+                    gather(src, x, y, z, c, srow, f, &inner);
                     if (fl & kCoupled)
-                        bad += collide_psc<Forced>(f, coupled_[slot_[c]], om_p, om_m, Fx, Fy, Fz, lo, hi);
+                        bad += collide_psc<Forced>(f, inner, coupled_[slot_[c]], om_p, om_m, Fx, Fy,
+                                                   Fz, lo, hi);
                     else
                         bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
                     for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];

@@ -128,9 +128,21 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                         const double r[3] = {double(i) + 0.5 - xp[0], double(j) + 0.5 - xp[1],
                                              double(k) + 0.5 - xp[2]};
                         const double dist = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-                        std::array<double, 3> nrm{0.0, 0.0, 1.0};
-                        if (dist > 0.0) nrm = {r[0] / dist, r[1] / dist, r[2] / dist};
-                        const double e = cell_solid_fraction(dist - R, nrm, R);
+                        // Exact tests first: the cube's farthest corner inside the sphere means
+                        // full cover, its nearest point outside means none.
+                        double far2 = 0.0, near2 = 0.0;
+                        for (int a = 0; a < 3; ++a) {
+                            const double ra = std::abs(r[a]);
+                            far2 += (ra + 0.5) * (ra + 0.5);
+                            near2 += ra > 0.5 ? (ra - 0.5) * (ra - 0.5) : 0.0;
+                        }
+                        if (near2 >= R * R) continue;
+                        double e = 1.0;
+                        if (far2 > R * R) {
+                            std::array<double, 3> nrm{0.0, 0.0, 1.0};
+                            if (dist > 0.0) nrm = {r[0] / dist, r[1] / dist, r[2] / dist};
+                            e = cell_solid_fraction(dist - R, nrm, R);
+                        }
                         if (e <= 0.0) continue;
                         sum += e;
                         long idx[3] = {i, j, k};

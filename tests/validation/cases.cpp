@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace lbm::validation {
@@ -318,6 +319,267 @@ std::vector<CaseResult> all_cases(bool full, void (*progress)(const CaseResult&)
     add(taylor_green(full, Collision::BGK, Precision::Float));
     add(taylor_green(full, Collision::TRT, Precision::Float));
     add(closed_box_mass(full));
+    return out;
+}
+
+}  // namespace lbm::validation
+
+namespace lbm::validation {
+
+namespace {
+
+ParticleSet one_sphere(double x, double y, double z, double r) {
+    ParticleSet p;
+    p.pos = {x, y, z};
+    p.radius = {r};
+    p.vel = {0, 0, 0};
+    p.omega = {0, 0, 0};
+    return p;
+}
+
+struct ArrayFlow {
+    double K = 0, U = 0, force = 0, applied = 0;
+    long steps = 0;
+};
+
+// Body-force driven flow through a periodic array (one sphere per cube of side L).
+ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol) {
+    LatticeConfig cfg;
+    cfg.shape = {L, L, L};
+    cfg.tau = tau;
+    cfg.collision = col;
+    const double f = 1e-6;
+    cfg.body_force = {f, 0, 0};
+    auto lat = make_lattice(cfg);
+    lat->set_particles(one_sphere(0.5 * L, 0.5 * L, 0.5 * L, 0.5 * D));
+    const auto eps = lat->solid_fraction();
+    auto superficial = [&]() {
+        std::vector<double> rho, u;
+        lat->macroscopic(rho, u);
+        double s = 0;
+        for (size_t c = 0; c < rho.size(); ++c) s += (1.0 - eps[c]) * u[3 * c];
+        return s / (double(L) * L * L);
+    };
+    double U_old = 0;
+    for (;;) {
+        lat->step(250);
+        const double U = superficial();
+        if (std::abs(U - U_old) <= tol * std::abs(U) || lat->steps_done() > 200000) break;
+        U_old = U;
+    }
+    ArrayFlow r;
+    r.U = superficial();
+    const double nu = (tau - 0.5) / 3.0;
+    r.K = f * double(L) * L * L / (6.0 * M_PI * nu * 0.5 * D * r.U);
+    r.force = lat->particle_forces()[0];
+    // Body force put into the fluid per step: f in every fluid cell, f (1 - B) in coupled cells.
+    double weight = double(eps.size());
+    for (size_t c = 0; c < eps.size(); ++c)
+        if (eps[c] > 0) weight -= lbm::weighting(cfg.weighting, eps[c], tau);
+    r.applied = f * weight;
+    r.steps = lat->steps_done();
+    return r;
+}
+
+}  // namespace
+
+double stokes_array_reference(double chi) {
+    static const double X[] = {0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
+    static const double K[] = {1.3881, 1.6999, 2.1518, 2.8420, 3.9738, 6.0042};
+    // Lagrange interpolation through the four nearest points (exact at the table entries).
+    int k0 = 0;
+    while (k0 < 2 && chi > X[k0 + 2]) ++k0;
+    double s = 0;
+    for (int i = k0; i < k0 + 4; ++i) {
+        double l = 1;
+        for (int j = k0; j < k0 + 4; ++j)
+            if (j != i) l *= (chi - X[j]) / (X[i] - X[j]);
+        s += l * K[i];
+    }
+    return s;
+}
+
+CaseResult stokes_array(double chi, int D, Collision col) {
+    const auto t0 = Clock::now();
+    const int L = static_cast<int>(std::lround(D / chi));
+    const double chi_act = double(D) / L;
+    const auto a = array_flow(L, D, col, 1.0, 1e-6);
+    CaseResult r;
+    char nm[96];
+    std::snprintf(nm, sizeof nm, "stokes_array_chi%.2f_D%d_%s", chi_act, D,
+                  col == Collision::TRT ? "trt" : "bgk");
+    r.name = nm;
+    r.quantity = "dimensionless drag K (simple cubic array)";
+    r.measured = a.K;
+    r.reference = stokes_array_reference(chi_act);
+    r.rel_error = std::abs(a.K - r.reference) / r.reference;
+    r.tolerance = D >= 16 ? 0.05 : 0.15;
+    r.resolution = std::to_string(D) + " cells per diameter, L = " + std::to_string(L);
+    r.details.push_back({"chi", chi_act});
+    r.details.push_back({"cells_per_diameter", double(D)});
+    r.details.push_back({"superficial_velocity", a.U});
+    r.details.push_back({"steps", double(a.steps)});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+CaseResult momentum_balance(Collision col) {
+    const auto t0 = Clock::now();
+    const auto a = array_flow(24, 12, col, 0.8, 1e-7);
+    CaseResult r;
+    r.name = std::string("momentum_balance_") + (col == Collision::TRT ? "trt" : "bgk");
+    r.quantity = "force on spheres vs body force on fluid";
+    r.measured = a.force;
+    r.reference = a.applied;
+    r.rel_error = std::abs(a.force - a.applied) / a.applied;
+    r.tolerance = 0.005;
+    r.resolution = "D = 12, L = 24";
+    r.details.push_back({"steps", double(a.steps)});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+CaseResult rotating_sphere(int D, bool full) {
+    const auto t0 = Clock::now();
+    const double tau = 1.0, nu = (tau - 0.5) / 3.0;
+    const double a = 0.5 * D, omega = 0.01 / a;  // surface speed 0.01
+    std::vector<int> Ls = {2 * D, 3 * D};
+    if (full) Ls.push_back(4 * D);
+    std::vector<double> x, y;
+    CaseResult r;
+    for (int L : Ls) {
+        LatticeConfig cfg;
+        cfg.shape = {L, L, L};
+        cfg.tau = tau;
+        auto lat = make_lattice(cfg);
+        auto p = one_sphere(0.5 * L, 0.5 * L, 0.5 * L, a);
+        p.omega = {0, 0, omega};
+        lat->set_particles(p);
+        // The torque settles within a few a^2/nu; step until it changes by < 1e-4.
+        double T_old = 0, T = 0;
+        for (int k = 0; k < 400; ++k) {
+            lat->step(100);
+            T = lat->particle_torques()[2];
+            if (k > 2 && std::abs(T - T_old) < 1e-4 * std::abs(T)) break;
+            T_old = T;
+        }
+        const double ratio = -T / (8.0 * M_PI * nu * a * a * a * omega);
+        r.details.push_back({"torque_ratio_L" + std::to_string(L), ratio});
+        x.push_back(std::pow(a / L, 3));
+        y.push_back(ratio);
+    }
+    // Least-squares line in (a/L)^3; its intercept is the unbounded value.
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (size_t k = 0; k < x.size(); ++k) {
+        sx += x[k];
+        sy += y[k];
+        sxx += x[k] * x[k];
+        sxy += x[k] * y[k];
+    }
+    const double n = double(x.size());
+    const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    const double intercept = (sy - slope * sx) / n;
+    r.name = "rotating_sphere_D" + std::to_string(D);
+    r.quantity = "torque / (8 pi mu a^3 omega), extrapolated";
+    r.measured = intercept;
+    r.reference = 1.0;
+    r.rel_error = std::abs(intercept - 1.0);
+    r.tolerance = 0.05;
+    r.resolution = std::to_string(D) + " cells per diameter";
+    r.details.push_back({"slope_in_(a/L)^3", slope});
+    r.wall_s = seconds_since(t0);
+    return r;
+}
+
+std::vector<CaseResult> galilean_invariance(int D) {
+    const auto t0 = Clock::now();
+    const double U = 0.02, a = 0.5 * D;
+    const int L = 2 * D;
+    const int steps = 30 * D;  // the sphere crosses 0.6 D cells
+    auto run = [&](bool moving) {
+        LatticeConfig cfg;
+        cfg.shape = {int(1.5 * L), L, L};
+        cfg.tau = 0.8;
+        cfg.collision = Collision::TRT;
+        auto lat = make_lattice(cfg);
+        std::vector<double> u(3 * static_cast<size_t>(lat->cells()), 0.0);
+        if (!moving)
+            for (size_t c = 0; c < u.size(); c += 3) u[c] = -U;
+        lat->initialize({}, u);
+        const double y0 = 0.5 * L + 0.123, z0 = 0.5 * L + 0.321;
+        double x = 0.3 * L + 0.37;
+        auto p = one_sphere(x, y0, z0, a);
+        if (moving) p.vel = {U, 0, 0};
+        lat->set_particles(p);
+        std::vector<double> F;
+        for (int s = 0; s < steps; ++s) {
+            lat->step(1);
+            F.push_back(lat->particle_forces()[0]);
+            if (moving) {
+                x += U;
+                p.pos[0] = x;
+                lat->set_particles(p);
+            }
+        }
+        return F;
+    };
+    const auto Fm = run(true), Ff = run(false);
+    // Compare after the initial impulse has passed (first third of the run).
+    double sm = 0, sf = 0, sd = 0, sdd = 0;
+    int n = 0;
+    for (size_t k = Fm.size() / 3; k < Fm.size(); ++k) {
+        sm += Fm[k];
+        sf += Ff[k];
+        const double d = Fm[k] - Ff[k];
+        sd += d;
+        sdd += d * d;
+        ++n;
+    }
+    sm /= n;
+    sf /= n;
+    const double mean_d = sd / n;
+    const double std_d = std::sqrt(std::max(0.0, sdd / n - mean_d * mean_d));
+    CaseResult r1;
+    r1.name = "galilean_mean_drag_D" + std::to_string(D);
+    r1.quantity = "mean drag, moving sphere vs moving fluid";
+    r1.measured = sm;
+    r1.reference = sf;
+    r1.rel_error = std::abs(sm - sf) / std::abs(sf);
+    r1.tolerance = 0.02;
+    r1.resolution = std::to_string(D) + " cells per diameter";
+    r1.details.push_back({"steps", double(steps)});
+    r1.details.push_back({"cells_crossed", U * steps});
+    CaseResult r2 = r1;
+    r2.name = "galilean_force_fluctuation_D" + std::to_string(D);
+    r2.quantity = "std of drag difference / mean drag";
+    r2.measured = std_d / std::abs(sf);
+    r2.reference = 0.0;
+    r2.rel_error = r2.measured;
+    r2.tolerance = D >= 16 ? 0.02 : 0.05;
+    r1.wall_s = r2.wall_s = seconds_since(t0);
+    return {r1, r2};
+}
+
+std::vector<CaseResult> sphere_cases(bool full, void (*progress)(const CaseResult&)) {
+    std::vector<CaseResult> out;
+    auto add = [&](const CaseResult& r) {
+        out.push_back(r);
+        if (progress) progress(r);
+    };
+    if (full) {
+        const std::vector<std::pair<double, std::vector<int>>> table = {
+            {0.4, {8, 12, 16, 24}}, {0.5, {8, 12, 16, 24}}, {0.6, {6, 12, 18, 24}}};
+        for (const auto& [chi, Ds] : table)
+            for (int D : Ds)
+                for (Collision col : {Collision::BGK, Collision::TRT}) add(stokes_array(chi, D, col));
+    } else {
+        add(stokes_array(0.5, 16, Collision::BGK));
+        add(stokes_array(0.5, 16, Collision::TRT));
+    }
+    add(momentum_balance(Collision::BGK));
+    add(momentum_balance(Collision::TRT));
+    add(rotating_sphere(16, full));
+    for (const auto& r : galilean_invariance(16)) add(r);
     return out;
 }
 

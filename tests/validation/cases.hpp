@@ -51,3 +51,33 @@ CaseResult closed_box_mass(bool full);
 std::vector<CaseResult> all_cases(bool full, void (*progress)(const CaseResult&) = nullptr);
 
 }  // namespace lbm::validation
+
+namespace lbm::validation {
+
+// Sangani-Acrivos reference K(chi) for a simple cubic array (VALIDATION table), interpolated
+// by a cubic through the tabulated points; chi in [0.2, 0.7].
+double stokes_array_reference(double chi);
+
+// Stokes drag on a simple cubic periodic array of spheres (partially saturated cells): the
+// dimensionless drag K = F / (6 pi mu a U) against Sangani-Acrivos, for sphere diameter D cells
+// and solid fraction chi = D/L. F is the force of the mean pressure gradient on the whole cell,
+// f L^3 (f the body force per fluid volume), U the superficial velocity.
+CaseResult stokes_array(double chi, int D, Collision collision);
+
+// Momentum balance of the same flow: total force on the spheres against the body force put
+// into the fluid, f * sum over cells of (1 - B) (tolerance 0.5%).
+CaseResult momentum_balance(Collision collision);
+
+// Torque on a sphere rotating in a periodic box, extrapolated in (a/L)^3 from two box sizes,
+// against 8 pi mu a^3 omega.
+CaseResult rotating_sphere(int D, bool full);
+
+// A sphere moving at U through fluid at rest against fluid at -U past a fixed sphere: mean
+// drag difference (tolerance 2%), and in details the force fluctuation of the moving sphere
+// as it crosses cells (std / mean, tolerance 2% at 16 cells per diameter).
+std::vector<CaseResult> galilean_invariance(int D);
+
+// All sphere cases of the given mode.
+std::vector<CaseResult> sphere_cases(bool full, void (*progress)(const CaseResult&) = nullptr);
+
+}  // namespace lbm::validation

@@ -20,11 +20,14 @@ int main(int argc, char** argv) {
     dir = outdir;
     std::printf("lbm_validate: %s mode, writing %s/*.json\n", full ? "full" : "quick", outdir.c_str());
     int failed = 0;
-    for (const auto& r : lbm::validation::all_cases(full, [](const lbm::validation::CaseResult& c) {
-             std::printf("%s  (%.1f s)\n", c.line().c_str(), c.wall_s);
-             std::fflush(stdout);
-             std::ofstream(dir + "/" + c.name + ".json") << c.json();
-         }))
+    auto record = [](const lbm::validation::CaseResult& c) {
+        std::printf("%s  (%.1f s)\n", c.line().c_str(), c.wall_s);
+        std::fflush(stdout);
+        std::ofstream(dir + "/" + c.name + ".json") << c.json();
+    };
+    for (const auto& r : lbm::validation::all_cases(full, record))
+        if (!r.passed()) ++failed;
+    for (const auto& r : lbm::validation::sphere_cases(full, record))
         if (!r.passed()) ++failed;
     std::printf("%d case(s) failed\n", failed);
     return failed ? 1 : 0;

@@ -1,0 +1,237 @@
+// Partially saturated cells: solid fractions, coupled-cell table, hard cases, and the quick
+// versions of the sphere validation cases (full versions: make validate).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "lbm/errors.hpp"
+#include "lbm/lattice.hpp"
+#include "lbm/psc.hpp"
+#include "validation/cases.hpp"
+
+namespace {
+
+using lbm::ParticleSet;
+
+void report(const char* what, double measured, double tol) {
+    std::printf("  %-60s measured %.3e  tolerance %.1e\n", what, measured, tol);
+}
+
+ParticleSet spheres(const std::vector<std::array<double, 4>>& s) {
+    ParticleSet p;
+    for (const auto& q : s) {
+        p.pos.insert(p.pos.end(), {q[0], q[1], q[2]});
+        p.radius.push_back(q[3]);
+        p.vel.insert(p.vel.end(), {0.0, 0.0, 0.0});
+        p.omega.insert(p.omega.end(), {0.0, 0.0, 0.0});
+    }
+    return p;
+}
+
+std::unique_ptr<lbm::LatticeBase> box(int n, std::array<lbm::Boundary, 3> b = {}) {
+    lbm::LatticeConfig cfg;
+    cfg.shape = {n, n, n};
+    cfg.tau = 0.8;
+    cfg.boundary = b;
+    return lbm::make_lattice(cfg);
+}
+
+double sum(const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s;
+}
+
+TEST(SolidFraction, PlaneFormulaMatchesSampling) {
+    // A large sphere makes the surface locally planar; compare with 40^3 sub-samples.
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-1, 1);
+    double worst = 0;
+    for (int t = 0; t < 200; ++t) {
+        std::array<double, 3> n{u(rng), u(rng), u(rng)};
+        const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        for (auto& v : n) v /= len;
+        const double d = 0.9 * u(rng);
+        const double e = lbm::cell_solid_fraction(d, n, 1e9);
+        int in = 0;
+        const int k = 40;
+        for (int a = 0; a < k; ++a)
+            for (int b = 0; b < k; ++b)
+                for (int c = 0; c < k; ++c) {
+                    const double y[3] = {(a + 0.5) / k - 0.5, (b + 0.5) / k - 0.5, (c + 0.5) / k - 0.5};
+                    in += (n[0] * y[0] + n[1] * y[1] + n[2] * y[2] + d) < 0;
+                }
+        worst = std::max(worst, std::abs(e - double(in) / (k * k * k)));
+    }
+    report("plane fraction vs 40^3 sampling, max abs difference", worst, 2e-3);
+    EXPECT_LE(worst, 2e-3);
+    EXPECT_EQ(lbm::cell_solid_fraction(-0.87, {1, 0, 0}, 5.0), 1.0);
+    EXPECT_EQ(lbm::cell_solid_fraction(0.95, {0.6, 0.8, 0}, 5.0), 0.0);
+}
+
+TEST(SolidFraction, SphereVolume) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (double r : {3.0, 4.5, 8.0, 12.5}) {
+        double worst = 0;
+        for (int t = 0; t < 10; ++t) {
+            auto lat = box(32);
+            lat->set_particles(spheres({{16 + u(rng), 16 + u(rng), 16 + u(rng), r}}));
+            const double v = sum(lat->solid_fraction());
+            worst = std::max(worst, std::abs(v / (4.0 / 3.0 * M_PI * r * r * r) - 1.0));
+        }
+        char what[80];
+        std::snprintf(what, sizeof what, "sphere volume from summed eps, r = %.1f (worst of 10)", r);
+        report(what, worst, 5e-3);
+        EXPECT_LE(worst, 5e-3);
+    }
+}
+
+TEST(SolidFraction, FullyCoveredCellsAreExactlyOne) {
+    auto lat = box(24);
+    const double c[3] = {12.3, 11.7, 12.1}, r = 7.0;
+    lat->set_particles(spheres({{c[0], c[1], c[2], r}}));
+    const auto e = lat->solid_fraction();
+    long covered = 0;
+    for (int z = 0; z < 24; ++z)
+        for (int y = 0; y < 24; ++y)
+            for (int x = 0; x < 24; ++x) {
+                bool all_in = true;  // all eight corners inside the sphere
+                for (int m = 0; m < 8; ++m) {
+                    const double p[3] = {x + double(m & 1), y + double((m >> 1) & 1), z + double((m >> 2) & 1)};
+                    const double d2 = (p[0] - c[0]) * (p[0] - c[0]) + (p[1] - c[1]) * (p[1] - c[1]) + (p[2] - c[2]) * (p[2] - c[2]);
+                    all_in = all_in && d2 < r * r;
+                }
+                if (all_in) {
+                    ++covered;
+                    EXPECT_EQ(e[lat->index(x, y, z)], 1.0);
+                }
+                EXPECT_GE(e[lat->index(x, y, z)], 0.0);
+                EXPECT_LE(e[lat->index(x, y, z)], 1.0);
+            }
+    EXPECT_GT(covered, 500);
+}
+
+TEST(SolidFraction, PeriodicWrapAndClippedFace) {
+    const double r = 5.0, v = 4.0 / 3.0 * M_PI * r * r * r;
+    auto per = box(20);
+    per->set_particles(spheres({{0.2, 10.5, 19.9, r}}));  // crosses two periodic faces
+    const double vp = sum(per->solid_fraction());
+    report("sphere across periodic faces: volume error", std::abs(vp / v - 1), 5e-3);
+    EXPECT_LE(std::abs(vp / v - 1), 5e-3);
+    using B = lbm::Boundary;
+    auto wall = box(20, {B::Wall, B::Periodic, B::Periodic});
+    wall->set_particles(spheres({{0.0, 10.5, 10.5, r}}));  // half outside a wall face
+    const double vw = sum(wall->solid_fraction());
+    report("sphere half outside a wall face: volume / half volume - 1", std::abs(vw / (0.5 * v) - 1), 2e-2);
+    EXPECT_LE(std::abs(vw / (0.5 * v) - 1), 2e-2);
+    wall->step(20);
+    EXPECT_TRUE(std::isfinite(wall->particle_forces()[0]));
+}
+
+TEST(HardCases, OverlappingAndManySpheresShareCells) {
+    auto lat = box(16);
+    // Two overlapping spheres, and ten tiny ones (radius 0.2 cells) in one cell.
+    std::vector<std::array<double, 4>> s = {{7.5, 8.0, 8.0, 3.0}, {9.5, 8.0, 8.0, 3.0}};
+    for (int k = 0; k < 10; ++k) s.push_back({2.3 + 0.04 * k, 2.5, 2.5, 0.2});
+    lat->set_body_force({1e-5, 0, 0});
+    lat->set_particles(spheres(s));
+    const auto st = lat->coupling_stats();
+    std::printf("  coupled cells %ld, most spheres in one cell %d, overflow cells %ld\n",
+                st.coupled_cells, st.max_share, st.overflow_cells);
+    EXPECT_GE(st.max_share, 10);
+    EXPECT_GE(st.overflow_cells, 1);
+    for (double e : lat->solid_fraction()) EXPECT_LE(e, 1.0);
+    lat->step(50);
+    for (double f : lat->particle_forces()) EXPECT_TRUE(std::isfinite(f));
+    // A tiny sphere still gets the exact volume: 10 spheres of r = 0.2 in one cell
+    const double tiny = 10 * 4.0 / 3.0 * M_PI * 0.008;
+    EXPECT_NEAR(lat->solid_fraction()[lat->index(2, 2, 2)], std::min(1.0, tiny), 0.3);
+}
+
+TEST(HardCases, FastOrBadParticlesAreRefused) {
+    auto lat = box(16);
+    auto p = spheres({{8, 8, 8, 3}});
+    p.vel = {1.2, 0, 0};
+    try {
+        lat->set_particles(p);
+        ADD_FAILURE() << "a particle faster than a cell per step must be refused";
+    } catch (const lbm::ConfigError& e) {
+        std::printf("  message: %s\n", e.what());
+        EXPECT_NE(std::string(e.what()).find("particle 0"), std::string::npos);
+        EXPECT_NE(std::string(e.what()).find("speed"), std::string::npos);
+    }
+    p.vel = {0, 0, 0};
+    p.radius = {std::nan("")};
+    EXPECT_THROW(lat->set_particles(p), lbm::ConfigError);
+    p.radius = {-1.0};
+    EXPECT_THROW(lat->set_particles(p), lbm::ConfigError);
+    p.radius = {2.0};
+    p.pos = {1.0, 2.0};
+    EXPECT_THROW(lat->set_particles(p), lbm::ConfigError);
+}
+
+TEST(HardCases, TauNearHalfWithTrtStaysFinite) {
+    lbm::LatticeConfig cfg;
+    cfg.shape = {24, 24, 24};
+    cfg.tau = 0.5 + 1e-4;
+    cfg.collision = lbm::Collision::TRT;
+    cfg.body_force = {1e-7, 0, 0};
+    auto lat = lbm::make_lattice(cfg);
+    lat->set_particles(spheres({{12, 12, 12, 6}}));
+    lat->step(300);
+    const auto d = lat->diagnostics();
+    EXPECT_TRUE(std::isfinite(d.mass));
+    EXPECT_TRUE(std::isfinite(lat->particle_forces()[0]));
+    EXPECT_GT(lat->particle_forces()[0], 0.0);
+}
+
+// Skipping the interior of spheres changes neither the steady force much nor the momentum
+// balance, and saves the cells it skips.
+TEST(Interior, SkippingSavesCellsAndKeepsForce) {
+    lbm::LatticeConfig cfg;
+    cfg.shape = {40, 40, 40};
+    cfg.tau = 0.8;
+    cfg.body_force = {1e-6, 0, 0};
+    cfg.skip_interior_cells = true;
+    auto a = lbm::make_lattice(cfg);
+    cfg.skip_interior_cells = false;
+    auto b = lbm::make_lattice(cfg);
+    const auto p = spheres({{20, 20, 20, 12}});
+    a->set_particles(p);
+    b->set_particles(p);
+    a->step(1500);
+    b->step(1500);
+    const auto st = a->coupling_stats();
+    const double saved = double(st.interior_cells) / double(a->cells());
+    std::printf("  interior cells skipped: %ld of %ld (%.1f%% of the lattice)\n",
+                st.interior_cells, a->cells(), 100 * saved);
+    EXPECT_GT(st.interior_cells, 4000);
+    const double fa = a->particle_forces()[0], fb = b->particle_forces()[0];
+    report("force with / without interior skipping - 1", std::abs(fa / fb - 1), 0.05);
+    EXPECT_LE(std::abs(fa / fb - 1), 0.05);
+}
+
+void check(const lbm::validation::CaseResult& r) {
+    std::printf("  %s\n", r.line().c_str());
+    for (const auto& [k, v] : r.details) std::printf("      %-28s %.6e\n", k.c_str(), v);
+    EXPECT_TRUE(r.passed()) << r.line();
+}
+
+TEST(SphereValidation, StokesArrayChi05D16Bgk) {
+    check(lbm::validation::stokes_array(0.5, 16, lbm::Collision::BGK));
+}
+TEST(SphereValidation, StokesArrayChi05D16Trt) {
+    check(lbm::validation::stokes_array(0.5, 16, lbm::Collision::TRT));
+}
+TEST(SphereValidation, MomentumBalanceTrt) {
+    check(lbm::validation::momentum_balance(lbm::Collision::TRT));
+}
+TEST(SphereValidation, RotatingSphereD16) { check(lbm::validation::rotating_sphere(16, false)); }
+TEST(SphereValidation, GalileanInvarianceD16) {
+    for (const auto& r : lbm::validation::galilean_invariance(16)) check(r);
+}
+
+}  // namespace
