@@ -1,3 +1,7 @@
 add_executable(lbm_bench lbm_bench.cpp)
 target_link_libraries(lbm_bench PRIVATE yadelbm::lbm yadelbm_warnings)
 target_compile_options(lbm_bench PRIVATE -O3)
+
+add_executable(psc_bench psc_bench.cpp)
+target_link_libraries(psc_bench PRIVATE yadelbm::lbm yadelbm_warnings)
+target_compile_options(psc_bench PRIVATE -O3)

@@ -22,3 +22,14 @@ if(YADELBM_PYTHON)
   set_tests_properties(python.core PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2")
 endif()
+
+# YADE-level tests, run headless inside YADE's own interpreter.
+find_program(YADE_EXECUTABLE yade)
+if(YADELBM_PYTHON AND YADE_EXECUTABLE)
+  foreach(t engine settling)
+    add_test(NAME yade.${t}
+      COMMAND ${YADE_EXECUTABLE} -n -x ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_${t}.py)
+    set_tests_properties(yade.${t} PROPERTIES TIMEOUT 1200
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2")
+  endforeach()
+endif()

@@ -80,3 +80,12 @@ __all__ = [
     "weights",
     "__version__",
 ]
+
+
+def __getattr__(name):
+    """``yadelbm.LBMEngine`` is built on YADE's PyRunner when first asked for (inside YADE)."""
+    if name == "LBMEngine":
+        from . import engine
+
+        return engine.LBMEngine
+    raise AttributeError(f"module 'yadelbm' has no attribute {name!r}")

@@ -1,0 +1,358 @@
+"""The lattice Boltzmann fluid as a YADE engine.
+
+``LBMEngine`` is a YADE ``PyRunner`` that owns a D3Q19 lattice (``yadelbm.Lattice``) and
+exchanges forces with YADE's spheres. Put it in ``O.engines`` after the interaction loop and
+before ``NewtonIntegrator``::
+
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
+                 InteractionLoop([...], [...], [...]),
+                 LBMEngine(box=((0, 0, 0), (0.1, 0.1, 0.16)), dx=1e-3, nu=1e-6, rho=1000.0,
+                           tau=0.8, label="lbm"),
+                 NewtonIntegrator(gravity=(0, 0, -9.81))]
+
+Every parameter is in SI units. The engine runs one lattice step every ``substeps`` DEM steps
+(derived from the lattice and DEM time steps when not given); the hydrodynamic force and
+torque of the last lattice step are held on the bodies in between as YADE permanent forces
+(they survive ``ForceResetter``). The velocity the fluid sees at a lattice step is the body's
+current one.
+"""
+import atexit
+import itertools
+import math
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from . import _core
+
+_ENGINES = {}
+_KEYS = itertools.count(1)
+
+_AXES = {"x": 0, "y": 1, "z": 2, 0: 0, 1: 1, 2: 2}
+
+
+def _run_engine(key):
+    _ENGINES[key]._run()
+
+
+def _yade():
+    try:
+        import yade  # noqa: F401
+        from yade import O, PyRunner  # noqa: F401
+    except ImportError as e:  # pragma: no cover - only outside YADE
+        raise ImportError("yadelbm.LBMEngine needs YADE: run the script with `yade -n -x script.py`") from e
+    return sys.modules["yade"]
+
+
+def _check_positive(name, value, unit, allow_none=False):
+    if value is None and allow_none:
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise _core.ConfigError(f"{name} = {value!r} is not a number; expected a finite value > 0 {unit}")
+    if not math.isfinite(v) or v <= 0:
+        raise _core.ConfigError(f"{name} = {value!r} {unit} is not allowed: it must be finite and > 0")
+    return v
+
+
+def make_engine_class():
+    """Builds the engine class on YADE's PyRunner (YADE must be importable)."""
+    yade = _yade()
+    PyRunner = yade.PyRunner
+    O = yade.O
+
+    class LBMEngine(PyRunner):
+        """Lattice Boltzmann fluid engine (D3Q19, partially saturated cells), SI units.
+
+        Parameters (keywords):
+          box: ((x0, y0, z0), (x1, y1, z1)) in m, the fluid domain; its size is rounded to whole
+            cells of size dx.
+          dx: lattice spacing in m.
+          nu: kinematic viscosity in m^2/s (water: 1.0e-6). rho: fluid density in kg/m^3.
+          dt or tau: the lattice time step in s, or the relaxation time (one of the two).
+          collision: "trt" (default) or "bgk". magic: TRT magic parameter (default 3/16).
+          precision: "double" (default) or "float".
+          boundary: per axis "periodic", "wall" (no slip) or "pressure", e.g.
+            ("pressure", "wall", "wall"); default walls everywhere.
+          flow_axis: "x", "y" or "z" with pressure faces; set with pressure_drop (Pa, inlet at
+            the low face) or hydraulic_gradient I (pressure drop rho g h I over the domain
+            length h along the axis).
+          gravity: gravity vector in m/s^2 used for the hydraulic gradient and for buoyancy.
+          buoyancy: if True (default), each coupled sphere receives the buoyancy -rho V g (the
+            fluid's hydrostatic pressure is not simulated, only its effect on the grains).
+          ids: list of body ids that take part, or mask: a bit mask matched against
+            Body.mask; default: every sphere. Non-spherical bodies (walls, facets) are ignored.
+          couple_torques: apply the hydrodynamic torques too (default True).
+          substeps: DEM steps per lattice step; default round(dt_lbm / O.dt). The lattice time
+            step is then set to substeps * O.dt exactly (and tau follows from it).
+          verbose: print set-up, warnings and progress (default True).
+          label: YADE label to find the engine again.
+        """
+
+        def __init__(self, box=None, dx=None, nu=1.0e-6, rho=1000.0, dt=None, tau=None,
+                     collision="trt", magic=3.0 / 16.0, precision="double", boundary=None,
+                     flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
+                     gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
+                     couple_torques=True, substeps=None, verbose=True, weighting="nt",
+                     report_at_exit=True, **kw):
+            PyRunner.__init__(self)
+            for k, v in kw.items():
+                setattr(self, k, v)  # label and any PyRunner attribute
+            if box is None or dx is None:
+                raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
+            try:
+                lo = np.asarray(box[0], dtype=float).reshape(3)
+                hi = np.asarray(box[1], dtype=float).reshape(3)
+            except (TypeError, ValueError, IndexError):
+                raise _core.ConfigError(f"box = {box!r} must be ((x0, y0, z0), (x1, y1, z1)) in m")
+            if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
+                raise _core.ConfigError(f"box = {box!r}: corners must be finite with x1 > x0, y1 > y0, z1 > z0")
+            self.dx = _check_positive("dx", dx, "m")
+            self.nu = _check_positive("nu", nu, "m^2/s")
+            self.rho = _check_positive("rho", rho, "kg/m^3")
+            if (dt is None) == (tau is None):
+                raise _core.ConfigError("LBMEngine: give exactly one of dt (lattice time step, s) or tau (relaxation time)")
+            self._dt_request = _check_positive("dt", dt, "s", allow_none=True)
+            self._tau_request = tau
+            if tau is not None:
+                _core.UnitConverter.from_tau(self.dx, self.nu, self.rho, float(tau))  # validates
+            shape = np.rint((hi - lo) / self.dx).astype(int)
+            if (shape < 1).any():
+                raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
+            self.shape = tuple(int(s) for s in shape)
+            self.origin = lo
+            self.collision = str(collision).lower()
+            if self.collision not in ("bgk", "trt"):
+                raise _core.ConfigError(f"collision = {collision!r}: use 'bgk' or 'trt'")
+            self.magic = float(magic)
+            self.precision = str(precision).lower()
+            self.weighting = weighting
+            boundary = tuple(boundary) if boundary is not None else ("wall", "wall", "wall")
+            if len(boundary) != 3:
+                raise _core.ConfigError(f"boundary = {boundary!r}: give one of periodic/wall/pressure per axis")
+            self.boundary = [str(b).lower() for b in boundary]
+            self.gravity = np.asarray(gravity, dtype=float).reshape(3)
+            if not np.isfinite(self.gravity).all():
+                raise _core.ConfigError(f"gravity = {gravity!r} must be finite (m/s^2)")
+            self.buoyancy = bool(buoyancy)
+            self.flow_axis = None
+            self.pressure_drop = 0.0
+            if flow_axis is not None:
+                if flow_axis not in _AXES:
+                    raise _core.ConfigError(f"flow_axis = {flow_axis!r}: use 'x', 'y' or 'z'")
+                self.flow_axis = _AXES[flow_axis]
+                self.boundary[self.flow_axis] = "pressure"
+                if (pressure_drop is None) == (hydraulic_gradient is None):
+                    raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-)")
+                length = float(hi[self.flow_axis] - lo[self.flow_axis])
+                if hydraulic_gradient is not None:
+                    I = float(hydraulic_gradient)
+                    if not math.isfinite(I) or I < 0:
+                        raise _core.ConfigError(f"hydraulic_gradient = {hydraulic_gradient!r} must be finite and >= 0")
+                    g = float(np.linalg.norm(self.gravity))
+                    self.pressure_drop = self.rho * g * length * I  # dp = rho g h I
+                else:
+                    self.pressure_drop = float(pressure_drop)
+                    if not math.isfinite(self.pressure_drop):
+                        raise _core.ConfigError(f"pressure_drop = {pressure_drop!r} Pa must be finite")
+            elif "pressure" in self.boundary:
+                raise _core.ConfigError("boundary has pressure faces: set flow_axis and pressure_drop or hydraulic_gradient")
+            if ids is not None and mask is not None:
+                raise _core.ConfigError("give ids or mask, not both")
+            self.ids = None if ids is None else [int(i) for i in ids]
+            self.mask = None if mask is None else int(mask)
+            self.couple_torques = bool(couple_torques)
+            if substeps is not None:
+                if int(substeps) != substeps or int(substeps) < 1:
+                    raise _core.ConfigError(f"substeps = {substeps!r} must be an integer >= 1")
+                substeps = int(substeps)
+            self._substeps_request = substeps
+            # The lattice time step as requested (the DEM step may round it at the first run):
+            # check the pressure drop now, so that a bad value is refused at construction.
+            dt_req = self._dt_request or (float(tau) - 0.5) * self.dx ** 2 / (3.0 * self.nu)
+            self._check_pressure_drop(_core.UnitConverter.from_dt(self.dx, self.nu, self.rho, dt_req))
+            self.verbose = bool(verbose)
+            self.lattice = None
+            self.conv = None
+            self.substeps = None
+            self.timing_s = {"lattice": 0.0, "exchange": 0.0}
+            self.lattice_steps = 0
+            self._held = set()  # bodies that currently hold a permanent fluid force
+            self._t_start = None
+            self._iter_start = None
+            self._key = next(_KEYS)
+            _ENGINES[self._key] = self
+            self.command = f"__import__('yadelbm.engine').engine._run_engine({self._key})"
+            self.iterPeriod = 1
+            self.initRun = True
+            if report_at_exit:
+                atexit.register(self._report_at_exit)
+
+        # ------------------------------------------------------------------ set-up
+        def _check_pressure_drop(self, conv):
+            drho = 3.0 * conv.pressure_to_lattice(self.pressure_drop)
+            if abs(drho) > 0.05:
+                dp_max = conv.pressure_to_si(0.05 / 3.0)
+                raise _core.ConfigError(
+                    f"pressure_drop = {self.pressure_drop:.6g} Pa is {drho:.3g} in lattice density "
+                    f"difference with dx = {self.dx} m and dt = {conv.dt:.4g} s; at most 0.05 keeps the "
+                    f"flow weakly compressible, i.e. |pressure_drop| <= {dp_max:.4g} Pa here. Lower the "
+                    f"hydraulic gradient, or the lattice time step dt (the allowed drop grows like 1/dt^2).")
+
+        def _setup(self):
+            dem_dt = float(O.dt)
+            if not (dem_dt > 0 and math.isfinite(dem_dt)):
+                raise _core.ConfigError(f"O.dt = {dem_dt}: set the DEM time step before running the LBMEngine")
+            if self._dt_request is not None:
+                dt_lbm = self._dt_request
+            else:
+                dt_lbm = (float(self._tau_request) - 0.5) * self.dx ** 2 / (3.0 * self.nu)
+            n = self._substeps_request or max(1, int(round(dt_lbm / dem_dt)))
+            self.substeps = n
+            self.conv = _core.UnitConverter.from_dt(self.dx, self.nu, self.rho, n * dem_dt)
+            warn = list(self.conv.stability_warnings(self.collision))
+            self._check_pressure_drop(self.conv)
+            dp_lat = self.conv.pressure_to_lattice(self.pressure_drop)
+            drho = 3.0 * dp_lat
+            self.lattice = _core.Lattice(
+                shape=self.shape, tau=self.conv.tau, collision=self.collision, magic=self.magic,
+                precision=self.precision, boundary=tuple(self.boundary),
+                rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting)
+            self.iterPeriod = n
+            if self.verbose:
+                print(f"LBMEngine: {self.shape[0]}x{self.shape[1]}x{self.shape[2]} cells, {self.conv.describe()}")
+                print(f"LBMEngine: {n} DEM steps of {dem_dt:.4g} s per lattice step of {n * dem_dt:.4g} s, "
+                      f"{self.collision.upper()}, {self.precision}, boundaries {tuple(self.boundary)}")
+                if self.flow_axis is not None:
+                    print(f"LBMEngine: pressure drop {self.pressure_drop:.6g} Pa along {'xyz'[self.flow_axis]} "
+                          f"(lattice density difference {drho:.3g})")
+            for w in warn:
+                warnings.warn(w, stacklevel=2)
+                if self.verbose:
+                    print("LBMEngine warning:", w)
+            self._t_start = time.perf_counter()
+            self._iter_start = O.iter
+
+        # ------------------------------------------------------------------ exchange
+        def _coupled_bodies(self):
+            Sphere = sys.modules["yade"].Sphere
+            if self.ids is not None:
+                out = []
+                for i in self.ids:
+                    b = O.bodies[i] if i < len(O.bodies) else None
+                    if b is not None and isinstance(b.shape, Sphere):
+                        out.append(b)
+                return out
+            if self.mask is not None:
+                return [b for b in O.bodies if b is not None and isinstance(b.shape, Sphere) and (b.mask & self.mask)]
+            return [b for b in O.bodies if b is not None and isinstance(b.shape, Sphere)]
+
+        def _run(self):
+            if self.lattice is None:
+                self._setup()
+            t0 = time.perf_counter()
+            bodies = self._coupled_bodies()
+            n = len(bodies)
+            ids = np.fromiter((b.id for b in bodies), dtype=np.int64, count=n)
+            pos = np.array([b.state.pos for b in bodies], dtype=float).reshape(n, 3)
+            vel = np.array([b.state.vel for b in bodies], dtype=float).reshape(n, 3)
+            angvel = np.array([b.state.angVel for b in bodies], dtype=float).reshape(n, 3)
+            radius = np.fromiter((b.shape.radius for b in bodies), dtype=float, count=n)
+            mass = np.fromiter((b.state.mass for b in bodies), dtype=float, count=n)
+            # Only spheres whose centre lies in the fluid box take part.
+            rel = (pos - self.origin) / self.dx
+            inside = np.all((rel >= 0) & (rel < np.asarray(self.shape)), axis=1) if n else np.zeros(0, bool)
+            c = self.conv
+            dt = c.dt
+            self.lattice.set_particles(rel[inside], radius[inside] / self.dx,
+                                       vel[inside] * dt / self.dx, angvel[inside] * dt)
+            t1 = time.perf_counter()
+            self.lattice.step(1)
+            t2 = time.perf_counter()
+            f_si = self.lattice.particle_forces() * (c.rho * self.dx ** 4 / dt ** 2)
+            t_si = self.lattice.particle_torques() * (c.rho * self.dx ** 5 / dt ** 2)
+            if self.buoyancy:
+                vol = 4.0 / 3.0 * math.pi * radius[inside] ** 3
+                f_si = f_si - self.rho * vol[:, None] * self.gravity[None, :]
+            forces = O.forces
+            in_ids = ids[inside].tolist()
+            f_list = f_si.tolist()
+            t_list = t_si.tolist()
+            for k, i in enumerate(in_ids):
+                forces.setPermF(i, f_list[k])
+                if self.couple_torques:
+                    forces.setPermT(i, t_list[k])
+            # Bodies that left the fluid box (or the coupling) drop their held fluid force.
+            now = set(in_ids)
+            for i in self._held - now:
+                if i < len(O.bodies) and O.bodies[i] is not None:
+                    forces.setPermF(i, (0.0, 0.0, 0.0))
+                    forces.setPermT(i, (0.0, 0.0, 0.0))
+            self._held = now
+            t3 = time.perf_counter()
+            self.timing_s["lattice"] += t2 - t1
+            self.timing_s["exchange"] += (t1 - t0) + (t3 - t2)
+            self.lattice_steps += 1
+            self.last_forces = dict(zip(in_ids, f_list))
+            self.last_mass = dict(zip(in_ids, mass[inside].tolist()))
+
+        # ------------------------------------------------------------------ reporting
+        def timing(self):
+            """Seconds and percent of wall time since the engine's first step: the lattice
+            update (collision, streaming, solid term), the exchange with YADE (reading bodies,
+            geometry of the spheres in the lattice, unit conversion, setting forces) and the rest
+            of the run (DEM and other engines)."""
+            if self._t_start is None:
+                return {"lattice_s": 0.0, "exchange_s": 0.0, "dem_s": 0.0, "total_s": 0.0}
+            total = time.perf_counter() - self._t_start
+            lat = self.timing_s["lattice"]
+            exch = self.timing_s["exchange"]
+            dem = max(0.0, total - lat - exch)
+            pct = (lambda v: 100.0 * v / total) if total > 0 else (lambda v: 0.0)
+            return {"lattice_s": lat, "exchange_s": exch, "dem_s": dem, "total_s": total,
+                    "lattice_pct": pct(lat), "exchange_pct": pct(exch), "dem_pct": pct(dem),
+                    "lattice_steps": self.lattice_steps, "dem_steps": O.iter - (self._iter_start or 0),
+                    "substeps": self.substeps}
+
+        def report(self):
+            t = self.timing()
+            if not t["total_s"]:
+                return "LBMEngine: not run yet"
+            return (f"LBMEngine timing over {t['lattice_steps']} lattice steps ({t['dem_steps']} DEM steps): "
+                    f"lattice {t['lattice_s']:.2f} s ({t['lattice_pct']:.1f}%), "
+                    f"exchange with YADE {t['exchange_s']:.2f} s ({t['exchange_pct']:.1f}%), "
+                    f"DEM and rest {t['dem_s']:.2f} s ({t['dem_pct']:.1f}%)")
+
+        def _report_at_exit(self):
+            if self.verbose and self.lattice_steps:
+                print(self.report())
+
+        def fluid_velocity(self):
+            """Fluid velocity field in m/s, numpy (nx, ny, nz, 3)."""
+            return self.lattice.velocity() * (self.dx / self.conv.dt)
+
+        def fluid_pressure(self):
+            """Pressure deviation from the reference in Pa, numpy (nx, ny, nz)."""
+            return self.conv.pressure_to_si(self.lattice.pressure())
+
+        def write_vti(self, path):
+            """Writes the fluid (lattice-unit fields, SI spacing and origin) for ParaView."""
+            o = self.origin + 0.5 * self.dx
+            self.lattice.write_vti(str(path), spacing=self.dx, origin=tuple(o))
+
+    return LBMEngine
+
+
+_CLASS = None
+
+
+def __getattr__(name):
+    global _CLASS
+    if name == "LBMEngine":
+        if _CLASS is None:
+            _CLASS = make_engine_class()
+        return _CLASS
+    raise AttributeError(name)

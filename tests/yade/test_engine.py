@@ -1,0 +1,193 @@
+"""LBMEngine inside YADE: fixed bed in pressure-driven flow, erased bodies, a spinning sphere,
+and bad input. Run headless: yade -n -x tests/yade/test_engine.py  (exit code 0 when all pass).
+Each check prints its measured value next to its tolerance.
+"""
+import math
+import sys
+import traceback
+
+import numpy as np
+from yade import O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, NewtonIntegrator
+from yade import FrictMat
+import yadelbm
+
+failures = []
+
+
+def check(name, measured, reference, tol, rel=True):
+    err = abs(measured - reference) / (abs(reference) if rel and reference else 1.0)
+    ok = err <= tol
+    print(f"  {name:55s} measured {measured:.6e}  reference {reference:.6e}  error {err:.3e}  "
+          f"tolerance {tol:.1e}  {'PASS' if ok else 'FAIL'}", flush=True)
+    if not ok:
+        failures.append(name)
+
+
+def engines(lbm, gravity=(0, 0, 0)):
+    return [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), lbm,
+            NewtonIntegrator(gravity=gravity, damping=0.0)]
+
+
+def fixed_bed():
+    """Spheres held fixed, pressure drop along x, periodic sides: at steady state the fluid
+    force on the spheres balances dp * A (the lateral faces are periodic, so no wall takes any
+    share), and inflow equals outflow."""
+    O.reset()
+    dx = 1e-3
+    L = (0.048, 0.024, 0.024)
+    O.dt = 1e-4
+    mat = O.materials.append(FrictMat(density=2600, young=1e7, poisson=0.3, frictionAngle=0.5))
+    centres = [(0.012, 0.006, 0.006), (0.024, 0.018, 0.012), (0.036, 0.010, 0.018), (0.030, 0.004, 0.020)]
+    for c in centres:
+        O.bodies.append(utils.sphere(c, 0.004, material=mat, fixed=True))
+    dp = 0.1  # Pa: 1.6e-3 in lattice density difference
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), L), dx=dx, nu=1e-4, rho=1000.0, tau=0.9,
+                            boundary=("pressure", "periodic", "periodic"), flow_axis="x",
+                            pressure_drop=dp, buoyancy=False, label="lbm", report_at_exit=False)
+    O.engines = engines(lbm)
+    O.run(1, True)
+    prev = None
+    for k in range(60):
+        O.run(100 * lbm.substeps, True)
+        fx = sum(O.forces.permF(b.id)[0] for b in O.bodies)
+        if prev is not None and abs(fx - prev) < 1e-5 * abs(fx):
+            break
+        prev = fx
+    area = L[1] * L[2]
+    check("fixed bed: sum of fluid forces on spheres vs dp * A", fx, dp * area, 0.02)
+    u = lbm.lattice.velocity()
+    rho = lbm.lattice.density()
+    q_in = float((rho[0] * u[0, :, :, 0]).sum())
+    q_out = float((rho[-1] * u[-1, :, :, 0]).sum())
+    check("fixed bed: outflow vs inflow (mass flux)", q_out, q_in, 1e-4)
+    t = lbm.timing()
+    print(f"  timing: {lbm.report()}")
+    if not (t["lattice_s"] > 0 and t["exchange_s"] > 0):
+        failures.append("timing breakdown")
+
+
+def erase_mid_run():
+    """Three settling spheres; one is erased mid-run: the engine goes on and the erased body
+    holds no force."""
+    O.reset()
+    O.dt = 1e-5
+    mat = O.materials.append(FrictMat(density=2600, young=1e7, poisson=0.3, frictionAngle=0.5))
+    ids = [O.bodies.append(utils.sphere((x, 0.02, 0.03), 0.003, material=mat)) for x in (0.01, 0.02, 0.03)]
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.04, 0.04, 0.04)), dx=1e-3, nu=1e-3, rho=1000.0,
+                            tau=0.8, label="lbm", report_at_exit=False)
+    O.engines = engines(lbm, gravity=(0, 0, -9.81))
+    O.run(1, True)
+    O.run(50 * lbm.substeps, True)
+    O.bodies.erase(ids[1])
+    O.run(50 * lbm.substeps, True)
+    alive = [i for i in ids if O.bodies[i] is not None]
+    ok = alive == [ids[0], ids[2]] and ids[1] not in lbm.last_forces
+    print(f"  erase: bodies alive {alive}, forces held for {sorted(lbm.last_forces)}  {'PASS' if ok else 'FAIL'}")
+    if not ok:
+        failures.append("erase bodies")
+    fz = [O.forces.permF(i)[2] for i in alive]
+    print(f"  erase: fluid force z on the remaining spheres {fz} (drag and buoyancy up)")
+    if not all(f > 0 for f in fz):
+        failures.append("erase: remaining spheres lost their fluid force")
+
+
+def spinning_sphere():
+    """A sphere spun in fluid at rest slows down at the rate set by the torque it receives:
+    I d(omega)/dt equals the mean hydrodynamic torque; the decay rate is compared with Stokes'
+    8 pi mu a^3 omega for information."""
+    O.reset()
+    O.dt = 1e-5
+    a = 0.004
+    mat = O.materials.append(FrictMat(density=20000, young=1e7, poisson=0.3, frictionAngle=0.5))
+    sid = O.bodies.append(utils.sphere((0.016, 0.016, 0.016), a, material=mat))
+    b = O.bodies[sid]
+    b.state.blockedDOFs = "xyz"
+    b.state.angVel = (0, 0, 2.0)
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.032, 0.032, 0.032)), dx=0.5e-3, nu=1e-4, rho=1000.0,
+                            tau=1.0, boundary=("periodic",) * 3, buoyancy=False, label="lbm",
+                            report_at_exit=False)
+    O.engines = engines(lbm)
+    O.run(1, True)
+    O.run(200 * lbm.substeps, True)
+    w0, t0 = b.state.angVel[2], O.time
+    torques = []
+    for k in range(100):
+        O.run(lbm.substeps, True)
+        torques.append(O.forces.permT(sid)[2])
+    w1, t1 = b.state.angVel[2], O.time
+    inertia = b.state.inertia[2]
+    check("spinning sphere: I d(omega)/dt vs mean torque", inertia * (w1 - w0) / (t1 - t0), float(np.mean(torques)), 0.02)
+    mu = 1e-4 * 1000.0
+    stokes = -8 * math.pi * mu * a ** 3 * 0.5 * (w0 + w1)
+    print(f"  spinning sphere: mean torque {np.mean(torques):.4e} N m, Stokes 8 pi mu a^3 omega {stokes:.4e} N m "
+          f"(ratio {np.mean(torques) / stokes:.3f}; periodic box of 4 diameters, 16 cells per diameter)")
+    if not w1 < w0:
+        failures.append("spinning sphere does not slow down")
+
+
+def bad_input():
+    """Every bad parameter raises ConfigError naming it; none crashes the interpreter."""
+    box = ((0, 0, 0), (0.01, 0.01, 0.01))
+    cases = [
+        ("dx", dict(box=box, dx=-1e-3, tau=0.8)),
+        ("nu", dict(box=box, dx=1e-3, nu=0.0, tau=0.8)),
+        ("rho", dict(box=box, dx=1e-3, rho=float("nan"), tau=0.8)),
+        ("tau", dict(box=box, dx=1e-3, tau=0.4)),
+        ("dt", dict(box=box, dx=1e-3, dt=-1.0)),
+        ("one of dt", dict(box=box, dx=1e-3)),
+        ("box", dict(box=((0, 0, 0), (-1, 1, 1)), dx=1e-3, tau=0.8)),
+        ("box", dict(box="abc", dx=1e-3, tau=0.8)),
+        ("collision", dict(box=box, dx=1e-3, tau=0.8, collision="mrt")),
+        ("flow_axis", dict(box=box, dx=1e-3, tau=0.8, flow_axis="w", pressure_drop=1.0)),
+        ("pressure_drop", dict(box=box, dx=1e-3, tau=0.8, flow_axis="x")),
+        ("hydraulic_gradient", dict(box=box, dx=1e-3, tau=0.8, flow_axis="x", hydraulic_gradient=-1)),
+        ("substeps", dict(box=box, dx=1e-3, tau=0.8, substeps=0)),
+        ("pressure_drop", dict(box=box, dx=1e-3, tau=0.8, flow_axis="x", pressure_drop=1e3)),
+        ("ids or mask", dict(box=box, dx=1e-3, tau=0.8, ids=[1], mask=1)),
+        ("gravity", dict(box=box, dx=1e-3, tau=0.8, gravity=(0, 0, float("inf")))),
+        ("boundary", dict(box=box, dx=1e-3, tau=0.8, boundary=("wall", "wall"))),
+    ]
+    for word, kw in cases:
+        try:
+            yadelbm.LBMEngine(report_at_exit=False, **kw)
+        except yadelbm.ConfigError as e:
+            ok = word in str(e)
+            print(f"  bad input {word!r}: {'PASS' if ok else 'FAIL'}: {e}")
+            if not ok:
+                failures.append(f"bad input message for {word}")
+        except Exception as e:  # any other exception is a failure
+            print(f"  bad input {word!r}: FAIL, {type(e).__name__}: {e}")
+            failures.append(f"bad input {word}")
+        else:
+            print(f"  bad input {word!r}: FAIL, accepted")
+            failures.append(f"bad input {word} accepted")
+
+
+def paper_parameters_warn():
+    """The paper's own parameters: tau is at the stability limit; the engine says so."""
+    import warnings
+    O.reset()
+    O.dt = 4.45e-8
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.003, 0.003, 0.003)), dx=3e-4, nu=1.01e-6, rho=1000.0,
+                            dt=4.45e-7, collision="bgk", label="lbm", report_at_exit=False)
+    O.engines = engines(lbm)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        O.run(1, True)
+    text = " ".join(str(x.message) for x in w)
+    ok = "tau" in text and "trt" in text.lower() and lbm.substeps == 10
+    print(f"  paper parameters: substeps {lbm.substeps}, tau - 1/2 = {lbm.conv.tau - 0.5:.3e}, warned: {ok}")
+    if not ok:
+        failures.append("paper parameters not reported as unstable")
+
+
+for test in (bad_input, paper_parameters_warn, fixed_bed, erase_mid_run, spinning_sphere):
+    print(f"{test.__name__}:", flush=True)
+    try:
+        test()
+    except Exception:
+        traceback.print_exc()
+        failures.append(test.__name__)
+
+print("FAILED: " + ", ".join(failures) if failures else "all engine checks passed")
+sys.exit(1 if failures else 0)
