@@ -13,7 +13,10 @@
 // until they fill 0.3/0.7 of the coarse volume (30% fines by mass) or number 25,000.
 // Also timed: set_particles for the whole packing after moving every sphere by < 0.1 cell.
 //
-// Usage: psc_bench [N] [steps]   (defaults 120 and 20; N >= 40, steps >= 1)
+// Usage: psc_bench [N] [steps]   (defaults 120 and 15; N >= 40, steps >= 1)
+// The default step count is 15 rather than 20 so that a default run stays under about 3 minutes
+// on 2 cores (with 20 steps it took about 3 minutes, mostly in the packed sweeps and the
+// geometry updates).
 // Writes a table to stdout and out/bench/psc.json (relative to the working directory).
 #include <algorithm>
 #include <array>
@@ -70,7 +73,7 @@ void usage(const char* prog) {
     std::fprintf(stderr,
                  "usage: %s [N] [steps]\n"
                  "  N      lattice size, N^3 periodic box (integer >= 40, default 120)\n"
-                 "  steps  timed lattice steps per repetition (integer >= 1, default 20)\n"
+                 "  steps  timed lattice steps per repetition (integer >= 1, default 15)\n"
                  "threads: OMP_NUM_THREADS\n",
                  prog);
 }
@@ -222,8 +225,9 @@ double lattice_fraction(int N, const lbm::ParticleSet& all, long first, long cou
     for (long i = first; i < first + count; ++i) add_sphere(s, &all.pos[3 * i], all.radius[i]);
     std::vector<lbm::CoupledCell> cells;
     lbm::CouplingStats st;
+    std::vector<int> slot(static_cast<size_t>(N) * N * N, -1);
     lbm::build_coupled_cells({N, N, N}, {true, true, true}, s, lbm::Weighting::NobleTorczynski,
-                             tau, cells, st);
+                             tau, slot, cells, st);
     const double n = static_cast<double>(N);
     return st.solid_volume / (n * n * n);
 }
@@ -363,9 +367,10 @@ int run(int N, int steps) {
         g_stat = std::min(g_stat, a.second);
         std::vector<lbm::CoupledCell> table;
         lbm::CouplingStats bst;
+        std::vector<int> slot(static_cast<size_t>(N) * N * N, -1);
         const double tb0 = now();
         lbm::build_coupled_cells({N, N, N}, {true, true, true}, moved,
-                                 lbm::Weighting::NobleTorczynski, tau, table, bst);
+                                 lbm::Weighting::NobleTorczynski, tau, slot, table, bst);
         g_build = std::min(g_build, now() - tb0);
     }
     const lbm::CouplingStats st_moved = skip->coupling_stats();
@@ -490,7 +495,7 @@ int run(int N, int steps) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    int N = 120, steps = 20;
+    int N = 120, steps = 15;
     if (argc > 1 && (!std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help"))) {
         usage(argv[0]);
         return 0;

@@ -293,31 +293,39 @@ public:
         const std::array<bool, 3> periodic{cfg_.boundary[0] == Boundary::Periodic,
                                            cfg_.boundary[1] == Boundary::Periodic,
                                            cfg_.boundary[2] == Boundary::Periodic};
-        std::vector<CoupledCell> fresh;
-        CouplingStats st;
-        build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, fresh, st);
-        const auto t0 = std::chrono::steady_clock::now();
         if (slot_.empty()) slot_.assign(static_cast<size_t>(n_), -1);
-
         // Undo the previous table; remember which cells were skipped interior cells.
         std::vector<long> touched;
-        touched.reserve(coupled_.size() + fresh.size());
+        touched.reserve(coupled_.size());
         for (const auto& c : coupled_) {
             slot_[c.cell] = -1;
             touched.push_back(c.cell);
         }
         std::vector<long> was_interior;
         was_interior.swap(interior_);
-        for (long c : was_interior) touched.push_back(c);
         for (long c : touched) flags_[c] &= std::uint8_t(~(kCoupled | kInterior));
+        for (long c : was_interior) flags_[c] &= std::uint8_t(~(kCoupled | kInterior));
 
-        coupled_.swap(fresh);
-        for (size_t k = 0; k < coupled_.size(); ++k) {
-            const long c = coupled_[k].cell;
-            if (flags_[c] & kSolid) continue;  // a flagged solid cell stays solid
-            slot_[c] = int(k);
-            flags_[c] |= kCoupled;
-            touched.push_back(c);
+        CouplingStats st;
+        try {
+            build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, slot_,
+                                coupled_, st);
+        } catch (...) {  // refused input: leave the lattice without spheres, consistently
+            for (const auto& c : coupled_) slot_[c.cell] = -1;
+            coupled_.clear();
+            particles_ = ParticleSet{};
+            forces_.clear();
+            torques_.clear();
+            stats_ = CouplingStats{};
+            throw;
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        for (const auto& cc : coupled_) {
+            if (flags_[cc.cell] & kSolid) {  // a flagged solid cell stays solid
+                slot_[cc.cell] = -1;
+                continue;
+            }
+            flags_[cc.cell] |= kCoupled;
         }
         // Interior cells: fully covered, with all 18 neighbours fully covered. Their fluid never
         // reaches the outside (links from them bounce back at fully covered cells), so they are
@@ -344,6 +352,7 @@ public:
                 }
                 if (inner) interior_.push_back(c);
             }
+            std::sort(interior_.begin(), interior_.end());
             for (long c : interior_) flags_[c] |= kInterior;
         }
         // A cell that stops being an interior cell restarts from equilibrium at its stored
@@ -357,9 +366,14 @@ public:
                 for (int k = 0; k < 3; ++k) u[k] = coupled_[slot_[c]].us[0][k];
             set_equilibrium(c, 1.0 + m[0], u);
         }
-        // Only cells next to a changed interior cell can change their link rules; they are all
-        // among the old and new coupled cells.
-        for (long c : touched) {
+        // Only a cell whose interior status changed, and its neighbours, can change their link
+        // rules (kSlow depends on closed neighbours only).
+        std::vector<long> changed;
+        for (long c : was_interior)
+            if (!(flags_[c] & kInterior)) changed.push_back(c);
+        for (long c : interior_)
+            if (!std::binary_search(was_interior.begin(), was_interior.end(), c)) changed.push_back(c);
+        for (long c : changed) {
             classify_cell(c);
             const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
             for (int i = 1; i < Q; ++i) {
@@ -393,7 +407,8 @@ public:
         std::vector<double> e(static_cast<size_t>(n_), 0.0);
         for (long c = 0; c < n_; ++c)
             if (flags_[c] & kSolid) e[c] = 1.0;
-        for (const auto& cc : coupled_) e[cc.cell] = cc.eps;
+        for (const auto& cc : coupled_)
+            if (!(flags_[cc.cell] & kSolid)) e[cc.cell] = cc.eps;
         return e;
     }
 

@@ -90,7 +90,10 @@ void check_particles(const ParticleSet& p) {
 
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting wfun, double tau,
-                         std::vector<CoupledCell>& cells, CouplingStats& stats) {
+                         std::vector<int>& slot, std::vector<CoupledCell>& cells,
+                         CouplingStats& stats) {
+    if (static_cast<long>(slot.size()) != long(shape[0]) * shape[1] * shape[2])
+        throw ConfigError("build_coupled_cells: slot map must have one entry per lattice cell");
     const auto t0 = std::chrono::steady_clock::now();
     check_particles(particles);
     const long np = particles.size();
@@ -169,57 +172,57 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     }
 
     cells.clear();
-    // Merge the entries per cell. A temporary map from cell index to table slot, kept sparse:
-    // sort the entries by cell (they are mostly ordered already within each particle).
-    std::vector<Entry> all;
-    size_t total = 0;
-    for (const auto& v : local) total += v.size();
-    all.reserve(total);
-    for (auto& v : local) all.insert(all.end(), v.begin(), v.end());
-    std::sort(all.begin(), all.end(), [](const Entry& a, const Entry& b) {
-        return a.cell != b.cell ? a.cell < b.cell : a.pid < b.pid;
-    });
-
     stats = CouplingStats{};
     stats.particles = np;
     constexpr int K = CoupledCell::kMaxShare;
-    for (size_t q = 0; q < all.size();) {
-        size_t e = q;
-        while (e < all.size() && all[e].cell == all[q].cell) ++e;
-        CoupledCell c;
-        c.cell = all[q].cell;
-        const int m = int(e - q);
-        stats.max_share = std::max(stats.max_share, m);
-        if (m > K) {
-            ++stats.overflow_cells;
-            std::partial_sort(all.begin() + long(q), all.begin() + long(q) + K, all.begin() + long(e),
-                              [](const Entry& a, const Entry& b) { return a.eps > b.eps; });
+    // Merge the entries per cell through the lattice-sized slot map (-1 = no record yet):
+    // one pass, no sorting. A cell with more than K spheres keeps the K largest fractions.
+    std::vector<int> seen;  // spheres per cell, including dropped ones
+    for (const auto& v : local)
+        for (const Entry& en : v) {
+            int s = slot[en.cell];
+            if (s < 0) {
+                s = int(cells.size());
+                slot[en.cell] = s;
+                cells.emplace_back();
+                cells.back().cell = en.cell;
+                seen.push_back(0);
+            }
+            CoupledCell& c = cells[s];
+            ++seen[s];
+            int at = c.count;
+            if (c.count == K) {  // full: replace the smallest share if this one is larger
+                at = 0;
+                for (int q = 1; q < K; ++q)
+                    if (c.share_eps[q] < c.share_eps[at]) at = q;
+                if (c.share_eps[at] >= en.eps) continue;
+            } else {
+                ++c.count;
+            }
+            c.pid[at] = en.pid;
+            c.share_eps[at] = en.eps;
+            for (int k = 0; k < 3; ++k) c.r[at][k] = en.r[k];
         }
-        c.count = std::min(m, K);
+    for (size_t s = 0; s < cells.size(); ++s) {
+        CoupledCell& c = cells[s];
+        stats.max_share = std::max(stats.max_share, seen[s]);
+        if (seen[s] > K) ++stats.overflow_cells;
         double sum = 0.0;
-        for (int s = 0; s < c.count; ++s) {
-            const Entry& en = all[q + s];
-            c.pid[s] = en.pid;
-            c.share_eps[s] = en.eps;
-            for (int k = 0; k < 3; ++k) c.r[s][k] = en.r[k];
-            sum += en.eps;
-        }
+        for (int q = 0; q < c.count; ++q) sum += c.share_eps[q];
         c.eps = std::min(1.0, sum);
         c.B = weighting(wfun, c.eps, tau);
-        for (int s = 0; s < c.count; ++s) {
-            c.Bs[s] = c.B * c.share_eps[s] / sum;
-            const double* v = &particles.vel[3 * c.pid[s]];
-            const double* w = &particles.omega[3 * c.pid[s]];
-            const double* r = c.r[s];
+        for (int q = 0; q < c.count; ++q) {
+            c.Bs[q] = c.B * c.share_eps[q] / sum;
+            const double* v = &particles.vel[3 * c.pid[q]];
+            const double* w = &particles.omega[3 * c.pid[q]];
+            const double* r = c.r[q];
             // Eq. 10 at the cell centre: u_s = u_p + omega_p x (x - x_p)
-            c.us[s][0] = v[0] + w[1] * r[2] - w[2] * r[1];
-            c.us[s][1] = v[1] + w[2] * r[0] - w[0] * r[2];
-            c.us[s][2] = v[2] + w[0] * r[1] - w[1] * r[0];
+            c.us[q][0] = v[0] + w[1] * r[2] - w[2] * r[1];
+            c.us[q][1] = v[1] + w[2] * r[0] - w[0] * r[2];
+            c.us[q][2] = v[2] + w[0] * r[1] - w[1] * r[0];
         }
         if (c.eps >= 1.0) ++stats.covered_cells;
         stats.solid_volume += c.eps;
-        cells.push_back(c);
-        q = e;
     }
     stats.coupled_cells = static_cast<long>(cells.size());
     stats.update_seconds =

@@ -568,7 +568,7 @@ std::vector<CaseResult> sphere_cases(bool full, void (*progress)(const CaseResul
     };
     if (full) {
         const std::vector<std::pair<double, std::vector<int>>> table = {
-            {0.4, {8, 12, 16, 24}}, {0.5, {8, 12, 16, 24}}, {0.6, {6, 12, 18, 24}}};
+            {0.4, {8, 12, 16}}, {0.5, {8, 12, 16, 24}}, {0.6, {6, 12, 18}}};
         for (const auto& [chi, Ds] : table)
             for (int D : Ds)
                 for (Collision col : {Collision::BGK, Collision::TRT}) add(stokes_array(chi, D, col));

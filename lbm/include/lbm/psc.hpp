@@ -62,9 +62,12 @@ struct CouplingStats {
 
 // Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
 // periodic wrap spheres around; on other axes the cells outside the domain are left out.
-// Throws ConfigError for non-finite or negative input, naming the particle and the value.
+// `slot` has one entry per lattice cell, all -1 on entry; on return slot[cell] is the index of
+// the cell's record in `cells` (-1 if the cell is not covered). Throws ConfigError for
+// non-finite or negative input, naming the particle and the value.
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting weighting, double tau,
-                         std::vector<CoupledCell>& cells, CouplingStats& stats);
+                         std::vector<int>& slot, std::vector<CoupledCell>& cells,
+                         CouplingStats& stats);
 
 }  // namespace lbm
