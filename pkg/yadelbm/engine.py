@@ -178,7 +178,7 @@ def make_engine_class():
             self.lattice = None
             self.conv = None
             self.substeps = None
-            self.timing_s = {"lattice": 0.0, "exchange": 0.0}
+            self.timing_s = {"lattice": 0.0, "geometry": 0.0, "exchange": 0.0}
             self.lattice_steps = 0
             self._held = set()  # bodies that currently hold a permanent fluid force
             self._t_start = None
@@ -233,6 +233,7 @@ def make_engine_class():
                 warnings.warn(w, stacklevel=2)
                 if self.verbose:
                     print("LBMEngine warning:", w)
+            self._subdomain = sys.modules["yade"].Subdomain()
             self._t_start = time.perf_counter()
             self._iter_start = O.iter
 
@@ -256,17 +257,18 @@ def make_engine_class():
             t0 = time.perf_counter()
             bodies = self._coupled_bodies()
             n = len(bodies)
-            ids = np.fromiter((b.id for b in bodies), dtype=np.int64, count=n)
-            pos = np.array([b.state.pos for b in bodies], dtype=float).reshape(n, 3)
-            vel = np.array([b.state.vel for b in bodies], dtype=float).reshape(n, 3)
-            angvel = np.array([b.state.angVel for b in bodies], dtype=float).reshape(n, 3)
+            ids_list = [b.id for b in bodies]
+            ids = np.array(ids_list, dtype=np.int64)
+            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body.
+            state = np.array(self._subdomain.getStateValuesFromIds(ids_list), dtype=float).reshape(n, 13)
+            pos, vel, angvel = state[:, 0:3], state[:, 3:6], state[:, 6:9]
             radius = np.fromiter((b.shape.radius for b in bodies), dtype=float, count=n)
-            mass = np.fromiter((b.state.mass for b in bodies), dtype=float, count=n)
             # Only spheres whose centre lies in the fluid box take part.
             rel = (pos - self.origin) / self.dx
             inside = np.all((rel >= 0) & (rel < np.asarray(self.shape)), axis=1) if n else np.zeros(0, bool)
             c = self.conv
             dt = c.dt
+            t_read = time.perf_counter()
             self.lattice.set_particles(rel[inside], radius[inside] / self.dx,
                                        vel[inside] * dt / self.dx, angvel[inside] * dt)
             t1 = time.perf_counter()
@@ -281,10 +283,10 @@ def make_engine_class():
             in_ids = ids[inside].tolist()
             f_list = f_si.tolist()
             t_list = t_si.tolist()
-            for k, i in enumerate(in_ids):
-                forces.setPermF(i, f_list[k])
-                if self.couple_torques:
-                    forces.setPermT(i, t_list[k])
+            # map over bound methods: the cheapest bulk form of YADE's per-body setters
+            list(map(forces.setPermF, in_ids, f_list))
+            if self.couple_torques:
+                list(map(forces.setPermT, in_ids, t_list))
             # Bodies that left the fluid box (or the coupling) drop their held fluid force.
             now = set(in_ids)
             for i in self._held - now:
@@ -294,26 +296,29 @@ def make_engine_class():
             self._held = now
             t3 = time.perf_counter()
             self.timing_s["lattice"] += t2 - t1
-            self.timing_s["exchange"] += (t1 - t0) + (t3 - t2)
+            self.timing_s["geometry"] += t1 - t_read
+            self.timing_s["exchange"] += (t_read - t0) + (t3 - t2)
             self.lattice_steps += 1
             self.last_forces = dict(zip(in_ids, f_list))
-            self.last_mass = dict(zip(in_ids, mass[inside].tolist()))
 
         # ------------------------------------------------------------------ reporting
         def timing(self):
             """Seconds and percent of wall time since the engine's first step: the lattice
-            update (collision, streaming, solid term), the exchange with YADE (reading bodies,
-            geometry of the spheres in the lattice, unit conversion, setting forces) and the rest
-            of the run (DEM and other engines)."""
+            update (collision, streaming, solid term), the geometry of the spheres in the
+            lattice (solid fractions, coupled cells), the exchange with YADE (reading bodies,
+            unit conversion, setting forces) and the rest of the run (DEM, other engines)."""
             if self._t_start is None:
-                return {"lattice_s": 0.0, "exchange_s": 0.0, "dem_s": 0.0, "total_s": 0.0}
+                return {"lattice_s": 0.0, "geometry_s": 0.0, "exchange_s": 0.0, "dem_s": 0.0,
+                        "total_s": 0.0}
             total = time.perf_counter() - self._t_start
             lat = self.timing_s["lattice"]
+            geo = self.timing_s["geometry"]
             exch = self.timing_s["exchange"]
-            dem = max(0.0, total - lat - exch)
+            dem = max(0.0, total - lat - geo - exch)
             pct = (lambda v: 100.0 * v / total) if total > 0 else (lambda v: 0.0)
-            return {"lattice_s": lat, "exchange_s": exch, "dem_s": dem, "total_s": total,
-                    "lattice_pct": pct(lat), "exchange_pct": pct(exch), "dem_pct": pct(dem),
+            return {"lattice_s": lat, "geometry_s": geo, "exchange_s": exch, "dem_s": dem,
+                    "total_s": total, "lattice_pct": pct(lat), "geometry_pct": pct(geo),
+                    "exchange_pct": pct(exch), "dem_pct": pct(dem),
                     "lattice_steps": self.lattice_steps, "dem_steps": O.iter - (self._iter_start or 0),
                     "substeps": self.substeps}
 
@@ -323,6 +328,7 @@ def make_engine_class():
                 return "LBMEngine: not run yet"
             return (f"LBMEngine timing over {t['lattice_steps']} lattice steps ({t['dem_steps']} DEM steps): "
                     f"lattice {t['lattice_s']:.2f} s ({t['lattice_pct']:.1f}%), "
+                    f"sphere geometry {t['geometry_s']:.2f} s ({t['geometry_pct']:.1f}%), "
                     f"exchange with YADE {t['exchange_s']:.2f} s ({t['exchange_pct']:.1f}%), "
                     f"DEM and rest {t['dem_s']:.2f} s ({t['dem_pct']:.1f}%)")
 
