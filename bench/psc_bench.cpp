@@ -224,10 +224,12 @@ double lattice_fraction(int N, const lbm::ParticleSet& all, long first, long cou
     lbm::ParticleSet s;
     for (long i = first; i < first + count; ++i) add_sphere(s, &all.pos[3 * i], all.radius[i]);
     std::vector<lbm::CoupledCell> cells;
+    std::vector<lbm::Share> shares;
+    lbm::CouplingWorkspace work;
     lbm::CouplingStats st;
     std::vector<int> slot(static_cast<size_t>(N) * N * N, -1);
     lbm::build_coupled_cells({N, N, N}, {true, true, true}, s, lbm::Weighting::NobleTorczynski,
-                             tau, slot, cells, st);
+                             tau, slot, cells, shares, work, st);
     const double n = static_cast<double>(N);
     return st.solid_volume / (n * n * n);
 }
@@ -366,11 +368,14 @@ int run(int N, int steps) {
         g_wall = std::min(g_wall, a.first);
         g_stat = std::min(g_stat, a.second);
         std::vector<lbm::CoupledCell> table;
+        std::vector<lbm::Share> shares;
+        lbm::CouplingWorkspace work;
         lbm::CouplingStats bst;
         std::vector<int> slot(static_cast<size_t>(N) * N * N, -1);
         const double tb0 = now();
         lbm::build_coupled_cells({N, N, N}, {true, true, true}, moved,
-                                 lbm::Weighting::NobleTorczynski, tau, slot, table, bst);
+                                 lbm::Weighting::NobleTorczynski, tau, slot, table, shares, work,
+                                 bst);
         g_build = std::min(g_build, now() - tb0);
     }
     const lbm::CouplingStats st_moved = skip->coupling_stats();

@@ -309,7 +309,7 @@ public:
         CouplingStats st;
         try {
             build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, slot_,
-                                coupled_, st);
+                                coupled_, shares_, work_, st);
         } catch (...) {  // refused input: leave the lattice without spheres, consistently
             for (const auto& c : coupled_) slot_[c.cell] = -1;
             coupled_.clear();
@@ -363,7 +363,7 @@ public:
             stored_moments(c, m);
             double u[3] = {0.0, 0.0, 0.0};
             if (slot_[c] >= 0)
-                for (int k = 0; k < 3; ++k) u[k] = coupled_[slot_[c]].us[0][k];
+                for (int k = 0; k < 3; ++k) u[k] = shares_[coupled_[slot_[c]].first].us[k];
             set_equilibrium(c, 1.0 + m[0], u);
         }
         // Only a cell whose interior status changed, and its neighbours, can change their link
@@ -588,17 +588,18 @@ private:
     // f_i += 2 w_i rho0 (c_i . u_w) / cs^2, and the momentum the fluid takes from that wall,
     // (f_i + f*_opp(i)) c_i, is booked on the sphere too, so that momentum is conserved.
     template <bool Forced>
-    int collide_psc(T (&f)[Q][1], std::uint32_t inner, CoupledCell& cc, T om_p, T om_m, T Fx,
-                    T Fy, T Fz, T lo, T hi) const {
+    int collide_psc(T (&f)[Q][1], std::uint32_t inner, const CoupledCell& cc, T om_p, T om_m,
+                    T Fx, T Fy, T Fz, T lo, T hi) {
         T dP_wall[3] = {0, 0, 0};
         if (inner) {
-            const double* w = &particles_.omega[3 * cc.pid[0]];
+            const Share& s0 = shares_[cc.first];
+            const double* w = &particles_.omega[3 * s0.pid];
             for (int i = 1; i < Q; ++i) {
                 if (!(inner & (1u << i))) continue;
                 const double hc[3] = {0.5 * L::c[i][0], 0.5 * L::c[i][1], 0.5 * L::c[i][2]};
-                const double uw[3] = {cc.us[0][0] - (w[1] * hc[2] - w[2] * hc[1]),
-                                      cc.us[0][1] - (w[2] * hc[0] - w[0] * hc[2]),
-                                      cc.us[0][2] - (w[0] * hc[1] - w[1] * hc[0])};
+                const double uw[3] = {s0.us[0] - (w[1] * hc[2] - w[2] * hc[1]),
+                                      s0.us[1] - (w[2] * hc[0] - w[0] * hc[2]),
+                                      s0.us[2] - (w[0] * hc[1] - w[1] * hc[0])};
                 const T f_bb = f[i][0];
                 const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
                 f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
@@ -632,11 +633,12 @@ private:
         T out[Q];
         for (int i = 0; i < Q; ++i) out[i] = f[i][0] + (T(1) - B) * (g[i][0] - f[i][0]);
         for (int s = 0; s < cc.count; ++s) {
-            const T Bs = T(cc.Bs[s]);
-            const double* w = &particles_.omega[3 * cc.pid[s]];
+            Share& sh = shares_[cc.first + s];
+            const T Bs = T(sh.Bs);
+            const double* w = &particles_.omega[3 * sh.pid];
             T dP[3] = {0, 0, 0};
             for (int i = 0; i < Q; ++i) {
-                T us[3] = {T(cc.us[s][0]), T(cc.us[s][1]), T(cc.us[s][2])};
+                T us[3] = {T(sh.us[0]), T(sh.us[1]), T(sh.us[2])};
                 if (cfg_.link_velocity) {  // + omega x c_i / 2
                     us[0] += T(0.5) * T(w[1] * L::c[i][2] - w[2] * L::c[i][1]);
                     us[1] += T(0.5) * T(w[2] * L::c[i][0] - w[0] * L::c[i][2]);
@@ -649,7 +651,7 @@ private:
             }
             if (s == 0)
                 for (int k = 0; k < 3; ++k) dP[k] += dP_wall[k];
-            for (int k = 0; k < 3; ++k) cc.dP[s][k] = double(dP[k]);
+            for (int k = 0; k < 3; ++k) sh.dP[k] = double(dP[k]);
         }
         for (int i = 0; i < Q; ++i) f[i][0] = out[i];
         return bad;
@@ -669,10 +671,11 @@ private:
                 const CoupledCell& cc = coupled_[k];
                 if (flags_[cc.cell] & kClosed) continue;
                 for (int s = 0; s < cc.count; ++s) {
-                    const double* d = cc.dP[s];
-                    const double* r = cc.r[s];
-                    double* fp = &F[3 * cc.pid[s]];
-                    double* tp = &Tq[3 * cc.pid[s]];
+                    const Share& sh = shares_[cc.first + s];
+                    const double* d = sh.dP;
+                    const double r[3] = {sh.r[0], sh.r[1], sh.r[2]};
+                    double* fp = &F[3 * sh.pid];
+                    double* tp = &Tq[3 * sh.pid];
                     fp[0] -= d[0];
                     fp[1] -= d[1];
                     fp[2] -= d[2];
@@ -812,6 +815,8 @@ private:
     // Partially saturated cells.
     ParticleSet particles_;
     std::vector<CoupledCell> coupled_;
+    std::vector<Share> shares_;
+    CouplingWorkspace work_;
     std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
     std::vector<long> interior_;   // skipped cells inside spheres
     std::vector<double> forces_, torques_;

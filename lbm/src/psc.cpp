@@ -45,12 +45,7 @@ double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
 
 namespace {
 
-struct Entry {
-    long cell;
-    int pid;
-    double eps;
-    double r[3];
-};
+using Entry = CouplingWorkspace::Entry;
 
 void check_particles(const ParticleSet& p) {
     const long n = p.size();
@@ -91,6 +86,7 @@ void check_particles(const ParticleSet& p) {
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting wfun, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
+                         std::vector<Share>& shares, CouplingWorkspace& work,
                          CouplingStats& stats) {
     if (static_cast<long>(slot.size()) != long(shape[0]) * shape[1] * shape[2])
         throw ConfigError("build_coupled_cells: slot map must have one entry per lattice cell");
@@ -104,7 +100,9 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
 #else
     const int nthreads = 1;
 #endif
-    std::vector<std::vector<Entry>> local(static_cast<size_t>(nthreads));
+    auto& local = work.local;
+    local.resize(static_cast<size_t>(nthreads));
+    for (auto& v : local) v.clear();
     std::vector<double> small_scale(static_cast<size_t>(np), 1.0);
 
 #pragma omp parallel
@@ -159,25 +157,27 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                                 inside = false;
                         }
                         if (!inside) continue;
-                        out.push_back({idx[0] + nx * (idx[1] + ny * idx[2]), int(p), e,
-                                       {r[0], r[1], r[2]}});
+                        out.push_back({idx[0] + nx * (idx[1] + ny * idx[2]), int(p), float(e),
+                                       {float(r[0]), float(r[1]), float(r[2])}});
                     }
             // Spheres under one cell in radius: the plane formula is not meant for them, so
             // their fractions are scaled to the exact sphere volume.
             if (R < 1.0 && sum > 0.0) {
                 const double s = (4.0 / 3.0) * M_PI * R * R * R / sum;
-                for (size_t q = first; q < out.size(); ++q) out[q].eps *= s;
+                for (size_t q = first; q < out.size(); ++q) out[q].eps = float(out[q].eps * s);
             }
         }
     }
 
     cells.clear();
+    shares.clear();
     stats = CouplingStats{};
     stats.particles = np;
     constexpr int K = CoupledCell::kMaxShare;
-    // Merge the entries per cell through the lattice-sized slot map (-1 = no record yet):
-    // one pass, no sorting. A cell with more than K spheres keeps the K largest fractions.
-    std::vector<int> seen;  // spheres per cell, including dropped ones
+    auto& seen = work.seen;
+    seen.clear();
+    // Pass 1: one record per covered cell (through the lattice-sized slot map, -1 = none yet),
+    // counting the spheres that cover it.
     for (const auto& v : local)
         for (const Entry& en : v) {
             int s = slot[en.cell];
@@ -188,42 +188,64 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 cells.back().cell = en.cell;
                 seen.push_back(0);
             }
-            CoupledCell& c = cells[s];
             ++seen[s];
+        }
+    // Pass 2: room for at most K shares per cell.
+    int total = 0;
+    for (size_t s = 0; s < cells.size(); ++s) {
+        cells[s].first = total;
+        total += std::min(seen[s], K);
+        stats.max_share = std::max(stats.max_share, seen[s]);
+        if (seen[s] > K) ++stats.overflow_cells;
+    }
+    shares.resize(static_cast<size_t>(total));
+    // Pass 3: fill; a cell with more than K spheres keeps the K largest fractions.
+    for (const auto& v : local)
+        for (const Entry& en : v) {
+            CoupledCell& c = cells[slot[en.cell]];
             int at = c.count;
-            if (c.count == K) {  // full: replace the smallest share if this one is larger
+            if (c.count == K) {
                 at = 0;
                 for (int q = 1; q < K; ++q)
-                    if (c.share_eps[q] < c.share_eps[at]) at = q;
-                if (c.share_eps[at] >= en.eps) continue;
+                    if (shares[c.first + q].eps < shares[c.first + at].eps) at = q;
+                if (shares[c.first + at].eps >= en.eps) continue;
             } else {
                 ++c.count;
             }
-            c.pid[at] = en.pid;
-            c.share_eps[at] = en.eps;
-            for (int k = 0; k < 3; ++k) c.r[at][k] = en.r[k];
+            Share& sh = shares[c.first + at];
+            sh.pid = en.pid;
+            sh.eps = en.eps;
+            for (int k = 0; k < 3; ++k) sh.r[k] = en.r[k];
         }
-    for (size_t s = 0; s < cells.size(); ++s) {
+    // Pass 4: weights and solid velocities.
+    long covered = 0;
+    double volume = 0.0;
+#pragma omp parallel for schedule(static) reduction(+ : covered, volume)
+    for (long s = 0; s < static_cast<long>(cells.size()); ++s) {
         CoupledCell& c = cells[s];
-        stats.max_share = std::max(stats.max_share, seen[s]);
-        if (seen[s] > K) ++stats.overflow_cells;
         double sum = 0.0;
-        for (int q = 0; q < c.count; ++q) sum += c.share_eps[q];
-        c.eps = std::min(1.0, sum);
-        c.B = weighting(wfun, c.eps, tau);
+        for (int q = 0; q < c.count; ++q) sum += shares[c.first + q].eps;
+        const double eps = std::min(1.0, sum);
+        c.eps = float(eps);
+        const double B = weighting(wfun, eps, tau);
+        c.B = float(B);
         for (int q = 0; q < c.count; ++q) {
-            c.Bs[q] = c.B * c.share_eps[q] / sum;
-            const double* v = &particles.vel[3 * c.pid[q]];
-            const double* w = &particles.omega[3 * c.pid[q]];
-            const double* r = c.r[q];
+            Share& sh = shares[c.first + q];
+            sh.Bs = B * sh.eps / sum;
+            const double* v = &particles.vel[3 * sh.pid];
+            const double* w = &particles.omega[3 * sh.pid];
+            const float* r = sh.r;
             // Eq. 10 at the cell centre: u_s = u_p + omega_p x (x - x_p)
-            c.us[q][0] = v[0] + w[1] * r[2] - w[2] * r[1];
-            c.us[q][1] = v[1] + w[2] * r[0] - w[0] * r[2];
-            c.us[q][2] = v[2] + w[0] * r[1] - w[1] * r[0];
+            sh.us[0] = float(v[0] + w[1] * r[2] - w[2] * r[1]);
+            sh.us[1] = float(v[1] + w[2] * r[0] - w[0] * r[2]);
+            sh.us[2] = float(v[2] + w[0] * r[1] - w[1] * r[0]);
+            for (double& d : sh.dP) d = 0.0;
         }
-        if (c.eps >= 1.0) ++stats.covered_cells;
-        stats.solid_volume += c.eps;
+        if (eps >= 1.0) ++covered;
+        volume += eps;
     }
+    stats.covered_cells = covered;
+    stats.solid_volume = volume;
     stats.coupled_cells = static_cast<long>(cells.size());
     stats.update_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -34,19 +34,36 @@ double weighting(Weighting w, double eps, double tau);
 // Fully covered cells (d <= -sqrt(3)/2) give exactly 1 and cells entirely outside exactly 0.
 double cell_solid_fraction(double d, const std::array<double, 3>& n, double r);
 
-// One coupled cell: up to kMaxShare spheres with their share of the weight.
+// One sphere's share of a coupled cell.
+struct Share {
+    int pid = 0;          // particle index
+    float eps = 0.0f;     // this sphere's solid fraction of the cell
+    float r[3] = {};      // cell centre minus sphere centre (minimum image), cells
+    float us[3] = {};     // solid velocity at the cell centre, u_p + omega x r
+    double Bs = 0.0;      // B * eps_s / sum eps: the sphere's share of the weight
+    double dP[3] = {};    // momentum given to the fluid by the solid term, last step
+};
+
+// One coupled cell: its shares are shares[first .. first + count).
 struct CoupledCell {
-    static constexpr int kMaxShare = 4;
+    static constexpr int kMaxShare = 4;  // spheres kept per cell (the largest fractions)
     long cell = 0;
-    int count = 0;          // spheres covering the cell (at most kMaxShare kept)
-    double eps = 0.0;       // total solid fraction, min(1, sum of the spheres' fractions)
-    double B = 0.0;         // total weight B(eps)
-    int pid[kMaxShare] = {};
-    double share_eps[kMaxShare] = {};
-    double Bs[kMaxShare] = {};        // B * eps_s / sum eps: each sphere's share of B
-    double r[kMaxShare][3] = {};      // cell centre minus sphere centre (minimum image)
-    double us[kMaxShare][3] = {};     // solid velocity at the cell centre, u_p + omega x r
-    double dP[kMaxShare][3] = {};     // momentum given to the fluid by the solid term, last step
+    float eps = 0.0f;  // total solid fraction, min(1, sum of the spheres' fractions)
+    float B = 0.0f;    // total weight B(eps)
+    int first = 0;
+    int count = 0;
+};
+
+// Scratch memory of build_coupled_cells, kept by the caller so repeated updates reuse it.
+struct CouplingWorkspace {
+    struct Entry {
+        long cell;
+        int pid;
+        float eps;
+        float r[3];
+    };
+    std::vector<std::vector<Entry>> local;  // per thread
+    std::vector<int> seen;                  // spheres per cell, dropped ones included
 };
 
 struct CouplingStats {
@@ -68,6 +85,7 @@ struct CouplingStats {
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting weighting, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
+                         std::vector<Share>& shares, CouplingWorkspace& work,
                          CouplingStats& stats);
 
 }  // namespace lbm
