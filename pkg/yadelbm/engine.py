@@ -97,7 +97,7 @@ def make_engine_class():
                      flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
                      gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
                      couple_torques=True, substeps=None, verbose=True, weighting="nt",
-                     report_at_exit=True, **kw):
+                     report_at_exit=True, fast_particles="refuse", **kw):
             PyRunner.__init__(self)
             for k, v in kw.items():
                 setattr(self, k, v)  # label and any PyRunner attribute
@@ -165,6 +165,12 @@ def make_engine_class():
             self.ids = None if ids is None else [int(i) for i in ids]
             self.mask = None if mask is None else int(mask)
             self.couple_torques = bool(couple_torques)
+            if fast_particles not in ("refuse", "clamp"):
+                raise _core.ConfigError(f"fast_particles = {fast_particles!r}: use 'refuse' (error when a sphere moves "
+                                        "one cell or more per lattice step) or 'clamp' (the fluid sees such a sphere "
+                                        "at 0.1 cell per step; counted in clamped_particles)")
+            self.fast_particles = fast_particles
+            self.clamped_particles = 0
             if substeps is not None:
                 if int(substeps) != substeps or int(substeps) < 1:
                     raise _core.ConfigError(f"substeps = {substeps!r} must be an integer >= 1")
@@ -269,8 +275,20 @@ def make_engine_class():
             c = self.conv
             dt = c.dt
             t_read = time.perf_counter()
-            self.lattice.set_particles(rel[inside], radius[inside] / self.dx,
-                                       vel[inside] * dt / self.dx, angvel[inside] * dt)
+            v_lat = vel[inside] * dt / self.dx
+            w_lat = angvel[inside] * dt
+            if self.fast_particles == "clamp" and len(v_lat):
+                speed = np.sqrt((v_lat ** 2).sum(axis=1))
+                fast = speed > 0.1
+                if fast.any():
+                    v_lat[fast] *= (0.1 / speed[fast])[:, None]
+                    self.clamped_particles += int(fast.sum())
+                rim = np.abs(w_lat).max(axis=1) * (radius[inside] / self.dx)
+                spin = rim > 0.1
+                if spin.any():
+                    w_lat[spin] *= (0.1 / rim[spin])[:, None]
+                    self.clamped_particles += int(spin.sum())
+            self.lattice.set_particles(rel[inside], radius[inside] / self.dx, v_lat, w_lat)
             t1 = time.perf_counter()
             self.lattice.step(1)
             t2 = time.perf_counter()
@@ -320,6 +338,7 @@ def make_engine_class():
                     "total_s": total, "lattice_pct": pct(lat), "geometry_pct": pct(geo),
                     "exchange_pct": pct(exch), "dem_pct": pct(dem),
                     "lattice_steps": self.lattice_steps, "dem_steps": O.iter - (self._iter_start or 0),
+                    "clamped_particles": self.clamped_particles,
                     "substeps": self.substeps}
 
         def report(self):
