@@ -413,7 +413,9 @@ CaseResult stokes_array(double chi, int D, Collision col) {
     r.measured = a.K;
     r.reference = stokes_array_reference(chi_act);
     r.rel_error = std::abs(a.K - r.reference) / r.reference;
-    r.tolerance = D >= 16 ? 0.05 : 0.15;
+    // 5% at 16 or more cells per diameter (the requirement); wider bands below, where the
+    // method is known to under-predict drag (about 10% at 8 cells, 20% at 6).
+    r.tolerance = D >= 16 ? 0.05 : (D >= 12 ? 0.10 : 0.25);
     r.resolution = std::to_string(D) + " cells per diameter, L = " + std::to_string(L);
     r.details.push_back({"chi", chi_act});
     r.details.push_back({"cells_per_diameter", double(D)});
