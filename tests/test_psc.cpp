@@ -235,3 +235,27 @@ TEST(SphereValidation, GalileanInvarianceD16) {
 }
 
 }  // namespace
+
+namespace {
+
+// Spinning, moving spheres in a closed box: the per-link solid velocity (Eq. 10) must not
+// create or destroy mass.
+TEST(SolidCollision, ConservesMassWithSpinningSpheres) {
+    lbm::LatticeConfig c;
+    c.shape = {24, 24, 24};
+    c.tau = 0.6;
+    c.collision = lbm::Collision::TRT;
+    c.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
+    auto l = lbm::make_lattice(c);
+    auto p = spheres({{12, 12, 12, 4.5}, {6.3, 6.1, 6.7, 1.5}});
+    p.vel = {0.01, 0, 0, 0, 0.02, 0};
+    p.omega = {0, 0, 0.02, 0.05, 0.03, 0.06};
+    l->set_particles(p);
+    const double m0 = l->diagnostics().mass;
+    l->step(200);
+    const double dm = std::abs(l->diagnostics().mass - m0) / m0;
+    report("relative mass change, spinning spheres, 200 steps", dm, 1e-12);
+    EXPECT_LE(dm, 1e-12);
+}
+
+}  // namespace

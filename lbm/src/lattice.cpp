@@ -637,6 +637,8 @@ private:
             const T Bs = T(sh.Bs);
             const double* w = &particles_.omega[3 * sh.pid];
             T dP[3] = {0, 0, 0};
+            T feq_s[Q];
+            T sum_feq = 0;
             for (int i = 0; i < Q; ++i) {
                 T us[3] = {T(sh.us[0]), T(sh.us[1]), T(sh.us[2])};
                 if (cfg_.link_velocity) {  // + omega x c_i / 2
@@ -645,7 +647,15 @@ private:
                     us[2] += T(0.5) * T(w[0] * L::c[i][1] - w[1] * L::c[i][0]);
                 }
                 const T ussq15 = T(1.5) * (us[0] * us[0] + us[1] * us[1] + us[2] * us[2]);
-                const T om_s = fneq_opp[i] + feq(i, us, ussq15) - f[i][0];
+                feq_s[i] = feq(i, us, ussq15);
+                sum_feq += feq_s[i];
+            }
+            // With a different solid velocity per link, the f^eq_i(rho, u_s,i) no longer sum
+            // exactly to rho (their quadratic terms differ): the isotropic correction
+            // w_i (rho - sum) restores mass conservation and leaves the momentum unchanged.
+            const T mass_fix = drho - sum_feq;
+            for (int i = 0; i < Q; ++i) {
+                const T om_s = fneq_opp[i] + feq_s[i] + T(L::w[i]) * mass_fix - f[i][0];
                 out[i] += Bs * om_s;
                 for (int k = 0; k < 3; ++k) dP[k] += Bs * om_s * T(L::c[i][k]);
             }
