@@ -40,3 +40,24 @@ add_custom_target(yadelbm_python_sources ALL
   COMMENT "Copying the yadelbm Python package into ${CMAKE_BINARY_DIR}/python/yadelbm"
   VERBATIM)
 add_dependencies(yadelbm_core yadelbm_python_sources)
+
+# The detachment indicators (Eqs. 13-16) as a second extension module, yadelbm._analysis: plain
+# C++ (src/analysis.cpp, no Python or YADE headers) plus its binding, next to _core.
+pybind11_add_module(yadelbm_analysis NO_EXTRAS src/analysis_module.cpp src/analysis.cpp)
+set_target_properties(yadelbm_analysis PROPERTIES
+  OUTPUT_NAME _analysis
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/yadelbm)
+foreach(config IN LISTS CMAKE_CONFIGURATION_TYPES)
+  string(TOUPPER ${config} config_upper)
+  set_target_properties(yadelbm_analysis PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY_${config_upper} ${CMAKE_BINARY_DIR}/python/yadelbm)
+endforeach()
+target_include_directories(yadelbm_analysis SYSTEM PRIVATE
+  ${pybind11_INCLUDE_DIRS} ${Python3_INCLUDE_DIRS})
+target_link_libraries(yadelbm_analysis PRIVATE yadelbm_warnings)
+if(YADELBM_OPENMP)
+  find_package(OpenMP REQUIRED)
+  target_link_libraries(yadelbm_analysis PRIVATE OpenMP::OpenMP_CXX)
+endif()
+target_compile_options(yadelbm_analysis PRIVATE $<$<CONFIG:Release>:-O3>)
+add_dependencies(yadelbm_analysis yadelbm_python_sources)

@@ -8,13 +8,16 @@ target_link_libraries(yadelbm_validation PUBLIC yadelbm::lbm PRIVATE yadelbm_war
 add_executable(lbm_validate validation/validate_main.cpp)
 target_link_libraries(lbm_validate PRIVATE yadelbm_validation yadelbm_warnings)
 
-foreach(t units vtk lattice validation psc)
+foreach(t units vtk lattice validation psc analysis)
   add_executable(test_${t} test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE yadelbm::lbm yadelbm_validation GTest::gtest_main
     yadelbm_warnings)
   gtest_discover_tests(test_${t} TEST_PREFIX "${t}." DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
 endforeach()
+# The detachment indicators are compiled into their test directly (no library of their own).
+target_sources(test_analysis PRIVATE ${CMAKE_SOURCE_DIR}/pkg/src/analysis.cpp)
+target_include_directories(test_analysis PRIVATE ${CMAKE_SOURCE_DIR}/pkg/src)
 
 if(YADELBM_PYTHON)
   add_test(NAME python.core

@@ -330,10 +330,24 @@ public:
         // Interior cells: fully covered, with all 18 neighbours fully covered. Their fluid never
         // reaches the outside (links from them bounce back at fully covered cells), so they are
         // not updated; the spheres' force comes from the cells that are.
+        // Spheres that reach within 1.5 cells of a wall or pressure face keep their interior:
+        // the fully covered cells between such an interior and the face would have no fluid
+        // neighbour to refill the mass that the moving-wall bounce-back moves (measured: a
+        // coarse grain pushed by a servo wall drained them until the lattice went unstable).
+        std::vector<std::uint8_t> keeps_interior(static_cast<size_t>(p.size()), 1);
+        for (long q = 0; q < p.size(); ++q)
+            for (int k = 0; k < 3; ++k) {
+                if (cfg_.boundary[k] == Boundary::Periodic) continue;
+                const double x = p.pos[3 * q + k], r = p.radius[q] + 1.5;
+                if (x - r < 0.0 || x + r > double(cfg_.shape[k])) keeps_interior[q] = 0;
+            }
         if (cfg_.skip_interior_cells) {
             const std::array<int, 3> n{nx_, ny_, nz_};
             for (const auto& cc : coupled_) {
                 if (cc.eps < 1.0 || (flags_[cc.cell] & kSolid)) continue;
+                bool skippable = true;
+                for (int q = 0; q < cc.count; ++q) skippable = skippable && keeps_interior[shares_[cc.first + q].pid];
+                if (!skippable) continue;
                 const long c = cc.cell;
                 const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
                 bool inner = true;
