@@ -13,23 +13,28 @@ endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
 find_package(pybind11 CONFIG REQUIRED)
 
-# NO_EXTRAS: no link-time optimisation (it would only cover module.cpp, since the core library is
-# built without it, and GCC's lto-wrapper warns about serial LTRANS jobs) and no stripping.
-pybind11_add_module(yadelbm_core NO_EXTRAS src/module.cpp)
-set_target_properties(yadelbm_core PROPERTIES
-  OUTPUT_NAME _core
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/yadelbm)
-# Multi-config generators append the configuration to LIBRARY_OUTPUT_DIRECTORY; keep one place.
-foreach(config IN LISTS CMAKE_CONFIGURATION_TYPES)
-  string(TOUPPER ${config} config_upper)
-  set_target_properties(yadelbm_core PROPERTIES
-    LIBRARY_OUTPUT_DIRECTORY_${config_upper} ${CMAKE_BINARY_DIR}/python/yadelbm)
-endforeach()
-# The pybind11 and Python headers are third-party code: include them as system headers so the
-# project's strict warnings (and -Werror) apply to module.cpp only.
-target_include_directories(yadelbm_core SYSTEM PRIVATE
-  ${pybind11_INCLUDE_DIRS} ${Python3_INCLUDE_DIRS})
-target_link_libraries(yadelbm_core PRIVATE yadelbm::lbm yadelbm_warnings)
+# A pybind11 extension module of the yadelbm package, placed in build/python/yadelbm.
+# NO_EXTRAS: no link-time optimisation (it would only cover the binding, since the core library
+# is built without it, and GCC's lto-wrapper warns about serial LTRANS jobs) and no stripping.
+# The pybind11 and Python headers are third-party code: included as system headers so the
+# project's strict warnings (and -Werror) apply to the project's sources only.
+function(yadelbm_python_module target output)
+  pybind11_add_module(${target} NO_EXTRAS ${ARGN})
+  set_target_properties(${target} PROPERTIES
+    OUTPUT_NAME ${output}
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/yadelbm)
+  # Multi-config generators append the configuration to LIBRARY_OUTPUT_DIRECTORY; keep one place.
+  foreach(config IN LISTS CMAKE_CONFIGURATION_TYPES)
+    string(TOUPPER ${config} config_upper)
+    set_target_properties(${target} PROPERTIES
+      LIBRARY_OUTPUT_DIRECTORY_${config_upper} ${CMAKE_BINARY_DIR}/python/yadelbm)
+  endforeach()
+  target_include_directories(${target} SYSTEM PRIVATE ${pybind11_INCLUDE_DIRS} ${Python3_INCLUDE_DIRS})
+  target_link_libraries(${target} PRIVATE yadelbm_warnings)
+endfunction()
+
+yadelbm_python_module(yadelbm_core _core src/module.cpp)
+target_link_libraries(yadelbm_core PRIVATE yadelbm::lbm)
 
 # Copy the pure-Python sources next to the extension on every build, so that edits to
 # pkg/yadelbm/*.py show up in the build tree without re-running CMake.
@@ -43,18 +48,7 @@ add_dependencies(yadelbm_core yadelbm_python_sources)
 
 # The detachment indicators (Eqs. 13-16) as a second extension module, yadelbm._analysis: plain
 # C++ (src/analysis.cpp, no Python or YADE headers) plus its binding, next to _core.
-pybind11_add_module(yadelbm_analysis NO_EXTRAS src/analysis_module.cpp src/analysis.cpp)
-set_target_properties(yadelbm_analysis PROPERTIES
-  OUTPUT_NAME _analysis
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/yadelbm)
-foreach(config IN LISTS CMAKE_CONFIGURATION_TYPES)
-  string(TOUPPER ${config} config_upper)
-  set_target_properties(yadelbm_analysis PROPERTIES
-    LIBRARY_OUTPUT_DIRECTORY_${config_upper} ${CMAKE_BINARY_DIR}/python/yadelbm)
-endforeach()
-target_include_directories(yadelbm_analysis SYSTEM PRIVATE
-  ${pybind11_INCLUDE_DIRS} ${Python3_INCLUDE_DIRS})
-target_link_libraries(yadelbm_analysis PRIVATE yadelbm_warnings)
+yadelbm_python_module(yadelbm_analysis _analysis src/analysis_module.cpp src/analysis.cpp)
 if(YADELBM_OPENMP)
   find_package(OpenMP REQUIRED)
   target_link_libraries(yadelbm_analysis PRIVATE OpenMP::OpenMP_CXX)

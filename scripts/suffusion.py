@@ -244,7 +244,6 @@ def suffusion(info):
     O.load(sample_file)
     triax = [e for e in O.engines if isinstance(e, TriaxialStressController)][0]
     newton = [e for e in O.engines if isinstance(e, NewtonIntegrator)][0]
-    newton.damping = 0.0  # the fluid provides the damping from here on
     wall_ids = [triax.wall_left_id, triax.wall_right_id, triax.wall_bottom_id, triax.wall_top_id,
                 triax.wall_back_id, triax.wall_front_id]
     fines = [b for b in O.bodies if isinstance(b.shape, Sphere) and b.shape.radius < 0.3 * d_c]
@@ -270,32 +269,6 @@ def suffusion(info):
     export.VTKExporter(os.path.join(run_dir, "particles_before")).exportSpheres(what=dict(radius="b.shape.radius"))
     m_fines = sum(b.state.mass for b in fines)
     eroded = []
-    lbm = None
-    dt_dem = O.dt
-    if axis is not None:
-        dx = d_f / S["cells_per_fine"]
-        h = float(hi[axis] - lo[axis])
-        dp = RHO_F * G * h * gradient  # dp = rho g h I
-        sign = 1.0 if direction == "x" else -1.0  # vertical flow goes downwards
-        if P.timesteps == "paper":
-            substeps = 10
-        else:
-            # Stable: the larger lattice step up to tau = 0.51, but no larger than keeps the
-            # pressure drop at 2% in lattice density (weak compressibility): 3 dp dt^2/(rho dx^2).
-            dt_lbm = min(0.01 * dx * dx / (3 * NU_F), math.sqrt(0.02 * RHO_F * dx * dx / (3 * dp)))
-            substeps = max(1, int(round(dt_lbm / dt_dem)))
-        boundary = ["wall", "wall", "wall"]
-        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi)), dx=dx, nu=NU_F, rho=RHO_F,
-                                dt=substeps * dt_dem, substeps=substeps, collision="trt",
-                                precision="float", boundary=tuple(boundary), flow_axis=flow_axis,
-                                pressure_drop=sign * dp, buoyancy=False, gravity=(0, 0, -G),
-                                label="lbm", report_at_exit=False, fast_particles="clamp")
-        O.engines = O.engines[:-1] + [lbm] + O.engines[-1:]
-        log(f"suffusion case {P.case}: I = {gradient}, dp = {dp:.4g} Pa over {h * 1e3:.2f} mm along "
-            f"{direction}{' downwards' if direction == 'z' else ''}, {substeps} DEM steps per lattice step "
-            f"({P.timesteps} time steps)")
-    else:
-        log(f"case {P.case}: no flow (reference case), servo at {sigma_v / 1e3:.0f} kPa")
     out_lo = lo - 0.5 * d_f
     out_hi = hi + 0.5 * d_f
 
@@ -323,6 +296,48 @@ def suffusion(info):
 
     O.engines = O.engines + [PyRunner(command="__import__('__main__').track()", iterPeriod=200, label="tracker")]
     sys.modules["__main__"].track = track
+    # Making the walls permeable releases the fines that were pressed against them: relax the
+    # sample without fluid (damped) until the released fines have left, then start at rest.
+    # These fines are counted apart ("released"), not as eroded by the flow.
+    if axis is not None:
+        newton.damping = 0.3
+        O.run(3000, True)
+        released = list(eroded)
+        eroded.clear()
+        for i in fine_ids:
+            O.bodies[i].state.vel = (0, 0, 0)
+            O.bodies[i].state.angVel = (0, 0, 0)
+        log(f"permeable walls: {len(released)} fines released by the walls and removed before the flow")
+    else:
+        released = []
+    newton.damping = 0.0  # the fluid provides the damping from here on
+    lbm = None
+    dt_dem = O.dt
+    if axis is not None:
+        dx = d_f / S["cells_per_fine"]
+        h = float(hi[axis] - lo[axis])
+        dp = RHO_F * G * h * gradient  # dp = rho g h I
+        sign = 1.0 if direction == "x" else -1.0  # vertical flow goes downwards
+        if P.timesteps == "paper":
+            substeps = 10
+        else:
+            # Stable: the larger lattice step up to tau = 0.51, but no larger than keeps the
+            # pressure drop at 1% in lattice density (weak compressibility): 3 dp dt^2/(rho dx^2).
+            dt_lbm = min(0.01 * dx * dx / (3 * NU_F), math.sqrt(0.01 * RHO_F * dx * dx / (3 * dp)))
+            substeps = max(1, int(round(dt_lbm / dt_dem)))
+        boundary = ["wall", "wall", "wall"]
+        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi)), dx=dx, nu=NU_F, rho=RHO_F,
+                                dt=substeps * dt_dem, substeps=substeps, collision="trt",
+                                precision="float", boundary=tuple(boundary), flow_axis=flow_axis,
+                                pressure_drop=sign * dp, buoyancy=False, gravity=(0, 0, -G),
+                                label="lbm", report_at_exit=False, fast_particles="clamp")
+        k = [i for i, e in enumerate(O.engines) if isinstance(e, NewtonIntegrator)][0]
+        O.engines = O.engines[:k] + [lbm] + O.engines[k:]
+        log(f"suffusion case {P.case}: I = {gradient}, dp = {dp:.4g} Pa over {h * 1e3:.2f} mm along "
+            f"{direction}{' downwards' if direction == 'z' else ''}, {substeps} DEM steps per lattice step "
+            f"({P.timesteps} time steps)")
+    else:
+        log(f"case {P.case}: no flow (reference case), servo at {sigma_v / 1e3:.0f} kPa")
     duration = P.duration or S["duration"]
     n_steps = int(round(duration / dt_dem))
     t0, time0 = time.time(), O.time
@@ -367,6 +382,7 @@ def suffusion(info):
                "hydraulic_gradient": gradient, "flow_direction": direction, "sample": info,
                "duration_s": O.time - time0, "eroded_mass_fraction": rows[-1][1] if rows else 0.0,
                "eroded_grains": len(eroded), "fines_initial": n_fines0,
+               "fines_released_by_permeable_walls_before_flow": len(released),
                "wall_s": wall, "dem_dt_s": dt_dem,
                "lbm": None if lbm is None else {"shape": lbm.shape, "dx_m": lbm.dx, "dt_s": lbm.conv.dt,
                                                 "tau": lbm.conv.tau, "substeps": lbm.substeps,

@@ -33,6 +33,6 @@ if(YADELBM_PYTHON AND YADE_EXECUTABLE)
     add_test(NAME yade.${t}
       COMMAND ${YADE_EXECUTABLE} -n -x ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_${t}.py)
     set_tests_properties(yade.${t} PROPERTIES TIMEOUT 1200
-      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2")
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${CMAKE_SOURCE_DIR}/scripts;OMP_NUM_THREADS=2")
   endforeach()
 endif()

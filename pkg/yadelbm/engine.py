@@ -89,6 +89,10 @@ def make_engine_class():
           substeps: DEM steps per lattice step; default round(dt_lbm / O.dt). The lattice time
             step is then set to substeps * O.dt exactly (and tau follows from it).
           verbose: print set-up, warnings and progress (default True).
+          skip_interior: skip the cells deep inside spheres (default False). Safe for spheres
+            surrounded by fluid; in dense packings of moving grains the fully covered pockets
+            between touching grains have no fluid to refill them and lose mass, so it is off.
+          fast_particles: "refuse" (default) or "clamp" a sphere moving a cell or more per step.
           label: YADE label to find the engine again.
         """
 
@@ -97,7 +101,7 @@ def make_engine_class():
                      flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
                      gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
                      couple_torques=True, substeps=None, verbose=True, weighting="nt",
-                     report_at_exit=True, fast_particles="refuse", **kw):
+                     report_at_exit=True, fast_particles="refuse", skip_interior=False, **kw):
             PyRunner.__init__(self)
             for k, v in kw.items():
                 setattr(self, k, v)  # label and any PyRunner attribute
@@ -170,6 +174,7 @@ def make_engine_class():
                                         "one cell or more per lattice step) or 'clamp' (the fluid sees such a sphere "
                                         "at 0.1 cell per step; counted in clamped_particles)")
             self.fast_particles = fast_particles
+            self.skip_interior = bool(skip_interior)
             self.clamped_particles = 0
             if substeps is not None:
                 if int(substeps) != substeps or int(substeps) < 1:
@@ -226,7 +231,8 @@ def make_engine_class():
             self.lattice = _core.Lattice(
                 shape=self.shape, tau=self.conv.tau, collision=self.collision, magic=self.magic,
                 precision=self.precision, boundary=tuple(self.boundary),
-                rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting)
+                rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
+                skip_interior=self.skip_interior)
             self.iterPeriod = n
             if self.verbose:
                 print(f"LBMEngine: {self.shape[0]}x{self.shape[1]}x{self.shape[2]} cells, {self.conv.describe()}")

@@ -2,12 +2,9 @@
 DEM steps per lattice step: each within 5% of the measured maximum settling velocity, and the
 two within 1% of each other. Run: yade -n -x tests/yade/test_settling.py
 """
-import os
 import sys
 
-here = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(here, "..", "..", "scripts"))
-import settling_sphere  # noqa: E402
+import settling_sphere  # scripts/ is on PYTHONPATH (set by ctest)
 
 failures = []
 r10 = settling_sphere.run("E1", 8, 10)
