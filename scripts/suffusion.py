@@ -103,7 +103,10 @@ def dem_engines():
                             # Rolling resistance: YADE's Mindlin moment law with plastic limit
                             # eta |Fn| R (eta = rolling friction 0.1) and rolling stiffness
                             # krot ks R^2 (krot = 1).
-                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=1.0, eta=ROLLING)],
+                            # Contact damping through restitution coefficients 0.5 (normal and
+                            # tangential): without it, rattlers caged by stiff neighbours keep
+                            # bouncing at metres per second once the global damping is off.
+                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=1.0, eta=ROLLING, en=0.5, es=0.5)],
                             [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)]),
             TriaxialStressController(label="triax", thickness=0.0, stressMask=7, internalCompaction=False,
                                      max_vel=1.0, stressDamping=0.25),
