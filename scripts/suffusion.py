@@ -103,10 +103,7 @@ def dem_engines():
                             # Rolling resistance: YADE's Mindlin moment law with plastic limit
                             # eta |Fn| R (eta = rolling friction 0.1) and rolling stiffness
                             # krot ks R^2 (krot = 1).
-                            # Contact damping through restitution coefficients 0.5 (normal and
-                            # tangential): without it, rattlers caged by stiff neighbours keep
-                            # bouncing at metres per second once the global damping is off.
-                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=1.0, eta=ROLLING, en=0.5, es=0.5)],
+                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=1.0, eta=ROLLING)],
                             [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)]),
             TriaxialStressController(label="triax", thickness=0.0, stressMask=7, internalCompaction=False,
                                      max_vel=1.0, stressDamping=0.25),
@@ -313,7 +310,11 @@ def suffusion(info):
         log(f"permeable walls: {len(released)} fines released by the walls and removed before the flow")
     else:
         released = []
-    newton.damping = 0.0  # the fluid provides the damping from here on
+    # Cundall's local damping stays on (0.2): the soft quick-scale grains otherwise keep
+    # rattlers bouncing at metres per second, faster than the lattice can follow; the servo
+    # wall's speed is limited to 1 cm/s so that it cannot pump energy into the sample.
+    newton.damping = 0.2
+    triax.max_vel = 0.01
     lbm = None
     dt_dem = O.dt
     if axis is not None:
