@@ -334,7 +334,8 @@ def suffusion(info):
                                 dt=substeps * dt_dem, substeps=substeps, collision="trt",
                                 precision="float", boundary=tuple(boundary), flow_axis=flow_axis,
                                 pressure_drop=sign * dp, buoyancy=False, gravity=(0, 0, -G),
-                                label="lbm", report_at_exit=False, fast_particles="clamp")
+                                label="lbm", report_at_exit=False, fast_particles="clamp",
+                                clamp_speed=0.02)
         k = [i for i, e in enumerate(O.engines) if isinstance(e, NewtonIntegrator)][0]
         O.engines = O.engines[:k] + [lbm] + O.engines[k:]
         log(f"suffusion case {P.case}: I = {gradient}, dp = {dp:.4g} Pa over {h * 1e3:.2f} mm along "
@@ -349,7 +350,8 @@ def suffusion(info):
     chunk = max(200, n_steps // 40)
     if lbm is not None:
         chunk = max(substeps, chunk // substeps * substeps)
-    while O.iter - info["steps"] < n_steps and (O.time - time0) < duration:
+    step0 = O.iter
+    while O.iter - step0 < n_steps:
         O.run(chunk, True)
         frac = sum(e[2] for e in eroded) / m_fines
         sz = stresses(triax)[1]

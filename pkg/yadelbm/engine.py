@@ -101,7 +101,7 @@ def make_engine_class():
                      flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
                      gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
                      couple_torques=True, substeps=None, verbose=True, weighting="nt",
-                     report_at_exit=True, fast_particles="refuse", skip_interior=False, **kw):
+                     report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False, **kw):
             PyRunner.__init__(self)
             for k, v in kw.items():
                 setattr(self, k, v)  # label and any PyRunner attribute
@@ -171,9 +171,10 @@ def make_engine_class():
             self.couple_torques = bool(couple_torques)
             if fast_particles not in ("refuse", "clamp"):
                 raise _core.ConfigError(f"fast_particles = {fast_particles!r}: use 'refuse' (error when a sphere moves "
-                                        "one cell or more per lattice step) or 'clamp' (the fluid sees such a sphere "
-                                        "at 0.1 cell per step; counted in clamped_particles)")
+                                        "one cell or more per lattice step) or 'clamp' (the fluid sees a sphere faster "
+                                        "than clamp_speed cells per step at that speed; counted in clamped_particles)")
             self.fast_particles = fast_particles
+            self.clamp_speed = _check_positive("clamp_speed", clamp_speed, "cells per lattice step")
             self.skip_interior = bool(skip_interior)
             self.clamped_particles = 0
             if substeps is not None:
@@ -285,14 +286,15 @@ def make_engine_class():
             w_lat = angvel[inside] * dt
             if self.fast_particles == "clamp" and len(v_lat):
                 speed = np.sqrt((v_lat ** 2).sum(axis=1))
-                fast = speed > 0.1
+                cap = self.clamp_speed
+                fast = speed > cap
                 if fast.any():
-                    v_lat[fast] *= (0.1 / speed[fast])[:, None]
+                    v_lat[fast] *= (cap / speed[fast])[:, None]
                     self.clamped_particles += int(fast.sum())
                 rim = np.abs(w_lat).max(axis=1) * (radius[inside] / self.dx)
-                spin = rim > 0.1
+                spin = rim > cap
                 if spin.any():
-                    w_lat[spin] *= (0.1 / rim[spin])[:, None]
+                    w_lat[spin] *= (cap / rim[spin])[:, None]
                     self.clamped_particles += int(spin.sum())
             self.lattice.set_particles(rel[inside], radius[inside] / self.dx, v_lat, w_lat)
             t1 = time.perf_counter()
