@@ -295,15 +295,12 @@ public:
                                            cfg_.boundary[2] == Boundary::Periodic};
         if (slot_.empty()) slot_.assign(static_cast<size_t>(n_), -1);
         // Undo the previous table; remember which cells were skipped interior cells.
-        std::vector<long> touched;
-        touched.reserve(coupled_.size());
         for (const auto& c : coupled_) {
             slot_[c.cell] = -1;
-            touched.push_back(c.cell);
+            flags_[c.cell] &= std::uint8_t(~(kCoupled | kInterior));
         }
         std::vector<long> was_interior;
         was_interior.swap(interior_);
-        for (long c : touched) flags_[c] &= std::uint8_t(~(kCoupled | kInterior));
         for (long c : was_interior) flags_[c] &= std::uint8_t(~(kCoupled | kInterior));
 
         CouplingStats st;
