@@ -6,7 +6,7 @@ PY := /usr/bin/python3
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) $(EXTRA_CMAKE_FLAGS)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: all deps configure build test demo suffusion validate bench clean
+.PHONY: all deps configure build test demo suffusion channel validate bench clean
 
 all: build
 
@@ -27,15 +27,17 @@ build: configure
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j1
 
-# The main job for now: pressure-driven flow through a periodic array of fixed spheres, written
-# to out/demo/ (VTK, PNG, summary). The suffusion case (scripts/suffusion.py, doc/suffusion.md)
-# runs with `make suffusion`; see the note there on its current limits.
+# The main job: case 1 of the paper (horizontal flow, I = 1, sigma_v = 0.1 MPa) at the quick
+# scale, end to end (sample preparation, suffusion, detachment analyzers), into
+# out/suffusion/case1_quick/ (doc/suffusion.md). About 6 minutes on 2 cores.
 demo: build
-	PYTHONPATH=$(BUILD)/python $(PY) scripts/demo_channel.py --out out/demo
+	PYTHONPATH=$(BUILD)/python yade -j2 -n -x scripts/suffusion.py
 
-# Case 1 of the paper (horizontal flow, I = 1, sigma_v = 0.1 MPa) at the quick scale.
-suffusion: build
-	PYTHONPATH=$(BUILD)/python yade -n -x scripts/suffusion.py
+suffusion: demo
+
+# Pressure-driven flow through a periodic array of fixed spheres (fluid only), into out/channel.
+channel: build
+	PYTHONPATH=$(BUILD)/python $(PY) scripts/demo_channel.py --out out/channel
 
 validate: build
 	@mkdir -p out/validation

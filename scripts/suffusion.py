@@ -3,8 +3,9 @@
 Run one case:   yade -n -x scripts/suffusion.py                (case 1, quick scale)
                 yade -n -x scripts/suffusion.py --help
 Batch (Table 1): yade-batch scripts/suffusion_cases.table scripts/suffusion.py
-Parameters come from readParamsFromTable: case (1-6), scale ("quick" or "paper"), timesteps
-("stable" or "paper"), duration (s of suffusion, 0 = the scale's default), seed, out.
+Parameters come from readParamsFromTable (or key=value arguments): case (1-6), scale ("quick",
+"paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
+default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case).
 
 Stages:
  1. Sample preparation (saved and reused, one per scale and vertical stress): a binary mixture,
@@ -39,8 +40,21 @@ from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Box
                   PyRunner, Sphere)
 from yade.utils import readParamsFromTable
 
-readParamsFromTable(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1,
-                    out="out/suffusion", noTableOk=True)
+DEFAULTS = dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
+                gradient=0.0)
+# Without a batch table, parameters can be given on the command line as key=value
+# (e.g. `yade -n -x scripts/suffusion.py case=5 duration=0.01`).
+for arg in sys.argv[1:]:
+    key, sep, value = arg.partition("=")
+    if not sep or key not in DEFAULTS:
+        print(f"suffusion: argument {arg!r}: expected key=value with key in {sorted(DEFAULTS)}", file=sys.stderr)
+        sys.exit(2)
+    import ast
+    try:
+        DEFAULTS[key] = ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        DEFAULTS[key] = value
+readParamsFromTable(noTableOk=True, **DEFAULTS)
 from yade.params import table as P  # noqa: E402
 
 import yadelbm  # noqa: E402
@@ -54,10 +68,15 @@ CASES = {1: (0.1e6, 1.0, "x"), 2: (0.5e6, 0.1, "x"), 3: (0.5e6, 1.0, "x"), 4: (0
 SCALES = {
     # 10 coarse (6 mm) and ~4300 fine (0.6 mm) grains in a 14 mm cube; stiffness 500 x lower so
     # the DEM step is 22 x longer; fines resolved with 3 cells per diameter.
-    "quick": dict(n_coarse=10, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.04),
+    "quick": dict(n_coarse=10, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.04,
+                  viscosity_factor=10.0, tau_excess=0.05),
     # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (see doc), with
     # the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, 4.8 M cells).
-    "paper": dict(n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02),
+    # For the tests: 2 coarse and ~860 fines in a ~9 mm cube, otherwise as "quick".
+    "tiny": dict(n_coarse=2, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.004,
+                 viscosity_factor=10.0, tau_excess=0.05),
+    "paper": dict(n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
+                  viscosity_factor=1.0, tau_excess=1e-4),
 }
 RATIO, FINES_MASS = 10.0, 0.30
 RHO_S, POISSON, FRICTION, ROLLING = 2600.0, 0.3, 0.5, 0.1
@@ -73,14 +92,22 @@ def fail(msg):
 if P.case not in CASES:
     fail(f"case = {P.case!r}: Table 1 has cases 1-6")
 if P.scale not in SCALES:
-    fail(f"scale = {P.scale!r}: choose 'quick' or 'paper'")
+    fail(f"scale = {P.scale!r}: choose 'quick', 'paper' or 'tiny' (tests)")
 if P.timesteps not in ("stable", "paper"):
     fail(f"timesteps = {P.timesteps!r}: choose 'stable' (tau = 0.51, more DEM steps per lattice step) or 'paper' (10)")
 if not (isinstance(P.duration, (int, float)) and P.duration >= 0):
     fail(f"duration = {P.duration!r}: seconds of suffusion, >= 0 (0 = the scale's default)")
 
+if not (isinstance(P.seed, int) and P.seed >= 0):
+    fail(f"seed = {P.seed!r}: an integer >= 0 (the random insertion of the grains)")
+if not (isinstance(P.out, str) and P.out):
+    fail(f"out = {P.out!r}: a folder name (quote it in a batch table: 'out/suffusion')")
+if not (isinstance(P.gradient, (int, float)) and 0 <= P.gradient <= 20):
+    fail(f"gradient = {P.gradient!r}: hydraulic gradient I in [0, 20] (0 = Table 1's value)")
 S = SCALES[P.scale]
 sigma_v, gradient, direction = CASES[P.case]
+if P.gradient and gradient is not None:
+    gradient = float(P.gradient)
 d_c = S["d_coarse"]
 d_f = d_c / RATIO
 os.makedirs(P.out, exist_ok=True)
@@ -88,7 +115,7 @@ run_dir = os.path.join(P.out, f"case{P.case}_{P.scale}")
 os.makedirs(run_dir, exist_ok=True)
 sample_dir = os.path.join(P.out, "samples")
 os.makedirs(sample_dir, exist_ok=True)
-sample_file = os.path.join(sample_dir, f"sample_{P.scale}_sv{int(sigma_v / 1e3)}kPa_seed{P.seed}.yade.gz")
+sample_file = os.path.join(sample_dir, f"sample2_{P.scale}_sv{int(sigma_v / 1e3)}kPa_seed{P.seed}.yade.gz")
 sample_info = sample_file.replace(".yade.gz", ".json")
 
 
@@ -96,14 +123,35 @@ def log(msg):
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
+def rolling_stiffness():
+    """Rolling stiffness for YADE's Mindlin moment law (N m/rad).
+
+    `Ip2_FrictMat_FrictMat_MindlinPhys.krot` is an absolute stiffness given to every contact,
+    not a factor on ks R^2. Left at 1 N m/rad it is ~10^4 times the tangential stiffness of a
+    fine contact times r^2, and the rotation of the fines is then integrated at ~15 times its
+    critical time step: they spin up to surface speeds of tens of m/s and the fluid sees that.
+    We give it the value ks r_f^2 of a fine-fine Hertz-Mindlin contact carrying the mean contact
+    force of the consolidation stress (F = 100 kPa d_f^2): the fines, which matter for erosion,
+    get krot ~ 1 in the usual relative sense; coarse contacts a smaller relative stiffness, whose
+    rolling moment reaches the same plastic limit eta |Fn| R_mean."""
+    young, nu, r = S["young"], POISSON, d_f / 2
+    e_star = young / (2 * (1 - nu * nu))
+    r_star = r / 2
+    force = 1e5 * d_f * d_f
+    delta = (3 * force / (4 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)
+    g_star = young / (2 * (1 + nu)) / (2 * (2 - nu))
+    ks = 8 * g_star * math.sqrt(r_star * delta)
+    return ks * r * r
+
+
 def dem_engines():
     return [ForceResetter(),
             InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Box_Aabb()]),
             InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()],
                             # Rolling resistance: YADE's Mindlin moment law with plastic limit
-                            # eta |Fn| R (eta = rolling friction 0.1) and rolling stiffness
-                            # krot ks R^2 (krot = 1).
-                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=1.0, eta=ROLLING)],
+                            # eta |Fn| R_mean (eta = rolling friction 0.1) and the rolling
+                            # stiffness of rolling_stiffness().
+                            [Ip2_FrictMat_FrictMat_MindlinPhys(krot=rolling_stiffness(), eta=ROLLING)],
                             [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)]),
             TriaxialStressController(label="triax", thickness=0.0, stressMask=7, internalCompaction=False,
                                      max_vel=1.0, stressDamping=0.25),
@@ -228,6 +276,8 @@ def prepare():
             "stress_ratio_eta_q_over_p": (sv - sh) / p, "k0_sigma_h_over_sigma_v": sh / sv,
             "porosity": porosity(), "unbalanced_force": utils.unbalancedForce(),
             "equilibrium_reached": ok, "escaped_and_removed": len(escaped),
+            "fines_mass_fraction": sum(b.state.mass for b in spheres if b.shape.radius < 0.3 * d_c)
+            / sum(b.state.mass for b in spheres),
             "n_coarse": sum(1 for b in spheres if b.shape.radius > 0.3 * d_c),
             "n_fine": sum(1 for b in spheres if b.shape.radius < 0.3 * d_c),
             "d_coarse_m": d_c, "d_fine_m": d_f, "young_pa": S["young"], "dem_dt_s": O.dt,
@@ -269,13 +319,18 @@ def suffusion(info):
     export.VTKExporter(os.path.join(run_dir, "particles_before")).exportSpheres(what=dict(radius="b.shape.radius"))
     m_fines = sum(b.state.mass for b in fines)
     eroded = []
-    out_lo = lo - 0.5 * d_f
-    out_hi = hi + 0.5 * d_f
+    # A fine has left the sample when its centre crosses a face (the fluid no longer acts on it).
+    out_lo = lo.copy()
+    out_hi = hi.copy()
 
     # Body ids only: a Python Body of an erased body must not be touched again.
     fine_ids = [b.id for b in fines]
+    coarse_ids = [b.id for b in O.bodies if isinstance(b.shape, Sphere) and b.shape.radius >= 0.3 * d_c]
+    coarse_passed = set()
     n_fines0 = len(fine_ids)
     del fines[:]
+
+    recorder = []  # the detachment recorder, once the flow starts
 
     def track():
         for i in fine_ids:
@@ -291,8 +346,14 @@ def suffusion(info):
                     face = "-" + "xyz"[k]
             if face:
                 eroded.append((i, O.time, b.state.mass, face))
+                if recorder:
+                    recorder[0].eroded(i, face)
                 O.bodies.erase(i)
         fine_ids[:] = [i for i in fine_ids if O.bodies[i] is not None]
+        for i in coarse_ids:  # the permeable walls must hold every coarse grain
+            x = O.bodies[i].state.pos
+            if any(x[k] > out_hi[k] or x[k] < out_lo[k] for k in range(3)):
+                coarse_passed.add(i)
 
     O.engines = O.engines + [PyRunner(command="__import__('__main__').track()", iterPeriod=200, label="tracker")]
     sys.modules["__main__"].track = track
@@ -319,25 +380,33 @@ def suffusion(info):
     dt_dem = O.dt
     if axis is not None:
         dx = d_f / S["cells_per_fine"]
+        nu = NU_F * S["viscosity_factor"]
         h = float(hi[axis] - lo[axis])
         dp = RHO_F * G * h * gradient  # dp = rho g h I
         sign = 1.0 if direction == "x" else -1.0  # vertical flow goes downwards
         if P.timesteps == "paper":
             substeps = 10
         else:
-            # Stable: the larger lattice step up to tau = 0.51, but no larger than keeps the
-            # pressure drop at 1% in lattice density (weak compressibility): 3 dp dt^2/(rho dx^2).
-            dt_lbm = min(0.01 * dx * dx / (3 * NU_F), math.sqrt(0.01 * RHO_F * dx * dx / (3 * dp)))
+            # Stable: the lattice step of tau = 1/2 + tau_excess. At I = 1 water runs at
+            # ~1 m/s through the pores of the coarse skeleton once the fines have left them
+            # (Darcy: k dp/(h mu) with k ~ d_c^2 n^3 / (180 (1 - n)^2)); tau_excess is chosen
+            # per scale to keep the lattice Mach number of that flow low. The pressure drop is
+            # imposed as the equivalent body force (drive="body_force"), so the lattice density
+            # stays uniform and no compressibility limit caps the step.
+            dt_lbm = S["tau_excess"] * dx * dx / (3 * nu)
             substeps = max(1, int(round(dt_lbm / dt_dem)))
-        boundary = ["wall", "wall", "wall"]
-        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi)), dx=dx, nu=NU_F, rho=RHO_F,
+        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi)), dx=dx, nu=nu, rho=RHO_F,
                                 dt=substeps * dt_dem, substeps=substeps, collision="trt",
-                                precision="float", boundary=tuple(boundary), flow_axis=flow_axis,
-                                pressure_drop=sign * dp, buoyancy=False, gravity=(0, 0, -G),
-                                label="lbm", report_at_exit=False, fast_particles="clamp",
-                                clamp_speed=0.02)
+                                precision="float", boundary=("wall", "wall", "wall"), flow_axis=flow_axis,
+                                pressure_drop=sign * dp, drive="body_force", buoyancy=False,
+                                gravity=(0, -G, 0), label="lbm", report_at_exit=False,
+                                fast_particles="clamp", clamp_speed=0.1)
         k = [i for i, e in enumerate(O.engines) if isinstance(e, NewtonIntegrator)][0]
         O.engines = O.engines[:k] + [lbm] + O.engines[k:]
+        # Detachment analyzers (doc/detachment.md): every fine, every 5 lattice steps.
+        rec = yadelbm.DetachmentRecorder(ids=fine_ids, lbm=lbm, iterPeriod=5 * substeps, label="detach")
+        O.engines = O.engines + [rec]
+        recorder.append(rec)
         log(f"suffusion case {P.case}: I = {gradient}, dp = {dp:.4g} Pa over {h * 1e3:.2f} mm along "
             f"{direction}{' downwards' if direction == 'z' else ''}, {substeps} DEM steps per lattice step "
             f"({P.timesteps} time steps)")
@@ -357,8 +426,10 @@ def suffusion(info):
         sz = stresses(triax)[1]
         rows.append((O.time - time0, frac, len(eroded)))
         mach = lbm.lattice.diagnostics()["max_mach"] if lbm is not None else 0.0
+        vmax = max((O.bodies[i].state.vel.norm() for i in fine_ids), default=0.0)
         log(f"  t = {(O.time - time0) * 1e3:7.2f} ms of {duration * 1e3:.1f}: eroded {frac:.4%} of fines "
-            f"({len(eroded)} grains), sigma_v {sz / 1e3:.1f} kPa, Mach {mach:.3g}, {time.time() - t0:.0f} s")
+            f"({len(eroded)} grains), sigma_v {sz / 1e3:.1f} kPa, Mach {mach:.3g}, fastest fine {vmax:.3g} m/s, "
+            f"{time.time() - t0:.0f} s")
     wall = time.time() - t0
     # Outputs.
     with open(os.path.join(run_dir, "eroded.csv"), "w", newline="") as f:
@@ -370,8 +441,11 @@ def suffusion(info):
         w.writerow(["id", "time_s", "mass_kg", "exit_face"])
         w.writerows([(i, t - time0, m, face) for i, t, m, face in eroded])
     export.VTKExporter(os.path.join(run_dir, "particles_after")).exportSpheres(what=dict(radius="b.shape.radius"))
+    detachment = None
     if lbm is not None:
         lbm.write_vti(os.path.join(run_dir, "fluid.vti"))
+        detachment = recorder[0].save(run_dir, t0=time0, title=f"(case {P.case}, {P.scale} scale)",
+                                      flow_direction=direction)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -389,18 +463,23 @@ def suffusion(info):
                "duration_s": O.time - time0, "eroded_mass_fraction": rows[-1][1] if rows else 0.0,
                "eroded_grains": len(eroded), "fines_initial": n_fines0,
                "fines_released_by_permeable_walls_before_flow": len(released),
+               "coarse_grains_outside_sample": len(coarse_passed),
+               "eroded_faces": {f: sum(1 for e in eroded if e[3] == f) for f in sorted(set(e[3] for e in eroded))},
                "wall_s": wall, "dem_dt_s": dt_dem,
                "lbm": None if lbm is None else {"shape": lbm.shape, "dx_m": lbm.dx, "dt_s": lbm.conv.dt,
                                                 "tau": lbm.conv.tau, "substeps": lbm.substeps,
                                                 "timing": lbm.timing()},
+               "detachment": detachment,
                "files": ["eroded.csv", "eroded.png", "eroded_grains.csv", "particles_before", "particles_after",
-                         "fluid.vti", "summary.json"]}
+                         "fluid.vti", "summary.json"] + (detachment["files"] if detachment else [])}
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2, default=str)
     log(f"case {P.case}: eroded {summary['eroded_mass_fraction']:.4%} of the fines ({len(eroded)} grains) "
         f"in {summary['duration_s'] * 1e3:.1f} ms; outputs in {run_dir}")
     if lbm is not None:
         log(lbm.report())
+        with open(os.path.join(run_dir, "detachment_report.txt")) as f:
+            log(f.read().rstrip())
 
 
 info = prepare()

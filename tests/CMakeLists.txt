@@ -29,10 +29,14 @@ endif()
 # YADE-level tests, run headless inside YADE's own interpreter.
 find_program(YADE_EXECUTABLE yade)
 if(YADELBM_PYTHON AND YADE_EXECUTABLE)
-  foreach(t engine settling)
+  foreach(t engine settling detachment)
     add_test(NAME yade.${t}
       COMMAND ${YADE_EXECUTABLE} -n -x ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_${t}.py)
     set_tests_properties(yade.${t} PROPERTIES TIMEOUT 1200
       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${CMAKE_SOURCE_DIR}/scripts;OMP_NUM_THREADS=2")
   endforeach()
+  # Suffusion scenes, detachment analyzers and yade-batch at the tiny scale (starts YADE itself).
+  add_test(NAME yade.suffusion
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_suffusion.py ${CMAKE_BINARY_DIR}/python)
+  set_tests_properties(yade.suffusion PROPERTIES TIMEOUT 1500 ENVIRONMENT "OMP_NUM_THREADS=2")
 endif()

@@ -618,6 +618,18 @@ private:
                 for (int k = 0; k < 3; ++k) dP_wall[k] += sum * T(L::c[i][k]);
             }
         }
+        // The body force acts on the fluid part of the cell only: the fluid collision enters
+        // with weight (1 - B), so the force is scaled by (1 - eps) / (1 - B) and the cell's
+        // fluid receives (1 - eps) F whatever the weighting (for NT the factor is
+        // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting). The solid
+        // part's share, the pressure-gradient force V F on the sphere, is the caller's.
+        if (Forced) {
+            const double one_b = 1.0 - double(cc.B);
+            const T scale = one_b > 1e-12 ? T((1.0 - double(cc.eps)) / one_b) : T(0);
+            Fx *= scale;
+            Fy *= scale;
+            Fz *= scale;
+        }
         T g[Q][1];
         for (int i = 0; i < Q; ++i) g[i][0] = f[i][0];
         const int bad = collide<T, Forced, 1>(g, om_p, om_m, Fx, Fy, Fz, lo, hi);

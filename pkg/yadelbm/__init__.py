@@ -83,9 +83,14 @@ __all__ = [
 
 
 def __getattr__(name):
-    """``yadelbm.LBMEngine`` is built on YADE's PyRunner when first asked for (inside YADE)."""
+    """``yadelbm.LBMEngine`` and ``yadelbm.DetachmentRecorder`` are built on YADE's PyRunner
+    when first asked for (inside YADE)."""
     if name == "LBMEngine":
         from . import engine
 
         return engine.LBMEngine
+    if name == "DetachmentRecorder":
+        from . import analyzers
+
+        return analyzers.DetachmentRecorder
     raise AttributeError(f"module 'yadelbm' has no attribute {name!r}")

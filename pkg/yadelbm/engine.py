@@ -80,6 +80,12 @@ def make_engine_class():
           flow_axis: "x", "y" or "z" with pressure faces; set with pressure_drop (Pa, inlet at
             the low face) or hydraulic_gradient I (pressure drop rho g h I over the domain
             length h along the axis).
+          drive: how the pressure drop is imposed along flow_axis. "pressure" (default):
+            pressure faces at both ends (the density differs by 3 dp in lattice units between
+            them, which limits dt). "body_force": the fluid is periodic along the axis and driven
+            by the uniform force density dp / h, and every coupled sphere receives the matching
+            pressure-gradient force V dp / h; the total force on the grains is dp A as with
+            pressure faces, but the density stays uniform, so dt is free of that limit.
           gravity: gravity vector in m/s^2 used for the hydraulic gradient and for buoyancy.
           buoyancy: if True (default), each coupled sphere receives the buoyancy -rho V g (the
             fluid's hydrostatic pressure is not simulated, only its effect on the grains).
@@ -101,7 +107,8 @@ def make_engine_class():
                      flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
                      gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
                      couple_torques=True, substeps=None, verbose=True, weighting="nt",
-                     report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False, **kw):
+                     report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
+                     drive="pressure", **kw):
             PyRunner.__init__(self)
             for k, v in kw.items():
                 setattr(self, k, v)  # label and any PyRunner attribute
@@ -148,7 +155,10 @@ def make_engine_class():
                 if flow_axis not in _AXES:
                     raise _core.ConfigError(f"flow_axis = {flow_axis!r}: use 'x', 'y' or 'z'")
                 self.flow_axis = _AXES[flow_axis]
-                self.boundary[self.flow_axis] = "pressure"
+                if drive not in ("pressure", "body_force"):
+                    raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' (pressure faces) or 'body_force' "
+                                            "(periodic fluid driven by dp / h)")
+                self.boundary[self.flow_axis] = "pressure" if drive == "pressure" else "periodic"
                 if (pressure_drop is None) == (hydraulic_gradient is None):
                     raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-)")
                 length = float(hi[self.flow_axis] - lo[self.flow_axis])
@@ -162,10 +172,13 @@ def make_engine_class():
                     self.pressure_drop = float(pressure_drop)
                     if not math.isfinite(self.pressure_drop):
                         raise _core.ConfigError(f"pressure_drop = {pressure_drop!r} Pa must be finite")
+            elif drive not in ("pressure", "body_force"):
+                raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' or 'body_force' (with flow_axis)")
             elif "pressure" in self.boundary:
                 raise _core.ConfigError("boundary has pressure faces: set flow_axis and pressure_drop or hydraulic_gradient")
             if ids is not None and mask is not None:
                 raise _core.ConfigError("give ids or mask, not both")
+            self.drive = drive if self.flow_axis is not None else None
             self.ids = None if ids is None else [int(i) for i in ids]
             self.mask = None if mask is None else int(mask)
             self.couple_torques = bool(couple_torques)
@@ -205,6 +218,8 @@ def make_engine_class():
 
         # ------------------------------------------------------------------ set-up
         def _check_pressure_drop(self, conv):
+            if self.drive == "body_force":
+                return
             drho = 3.0 * conv.pressure_to_lattice(self.pressure_drop)
             if abs(drho) > 0.05:
                 dp_max = conv.pressure_to_si(0.05 / 3.0)
@@ -229,19 +244,30 @@ def make_engine_class():
             self._check_pressure_drop(self.conv)
             dp_lat = self.conv.pressure_to_lattice(self.pressure_drop)
             drho = 3.0 * dp_lat
+            body = [0.0, 0.0, 0.0]
+            self.gradient_force = np.zeros(3)  # pressure-gradient force per solid volume, N/m^3
+            if self.drive == "body_force":
+                n_ax = self.shape[self.flow_axis]
+                body[self.flow_axis] = dp_lat / n_ax  # lattice force density dp / h
+                self.gradient_force[self.flow_axis] = self.pressure_drop / (n_ax * self.dx)
+                drho = 0.0
             self.lattice = _core.Lattice(
                 shape=self.shape, tau=self.conv.tau, collision=self.collision, magic=self.magic,
                 precision=self.precision, boundary=tuple(self.boundary),
                 rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
-                skip_interior=self.skip_interior)
+                skip_interior=self.skip_interior, body_force=tuple(body))
             self.iterPeriod = n
             if self.verbose:
                 print(f"LBMEngine: {self.shape[0]}x{self.shape[1]}x{self.shape[2]} cells, {self.conv.describe()}")
                 print(f"LBMEngine: {n} DEM steps of {dem_dt:.4g} s per lattice step of {n * dem_dt:.4g} s, "
                       f"{self.collision.upper()}, {self.precision}, boundaries {tuple(self.boundary)}")
-                if self.flow_axis is not None:
+                if self.drive == "pressure":
                     print(f"LBMEngine: pressure drop {self.pressure_drop:.6g} Pa along {'xyz'[self.flow_axis]} "
                           f"(lattice density difference {drho:.3g})")
+                elif self.drive == "body_force":
+                    print(f"LBMEngine: pressure drop {self.pressure_drop:.6g} Pa along {'xyz'[self.flow_axis]} as the "
+                          f"body force {self.gradient_force[self.flow_axis]:.6g} N/m^3 (lattice "
+                          f"{body[self.flow_axis]:.3g}) on the fluid and V dp/h on each grain, periodic fluid")
             for w in warn:
                 warnings.warn(w, stacklevel=2)
                 if self.verbose:
@@ -302,9 +328,12 @@ def make_engine_class():
             t2 = time.perf_counter()
             f_si = self.lattice.particle_forces() * (c.rho * self.dx ** 4 / dt ** 2)
             t_si = self.lattice.particle_torques() * (c.rho * self.dx ** 5 / dt ** 2)
-            if self.buoyancy:
+            if self.buoyancy or self.drive == "body_force":
                 vol = 4.0 / 3.0 * math.pi * radius[inside] ** 3
-                f_si = f_si - self.rho * vol[:, None] * self.gravity[None, :]
+                if self.buoyancy:
+                    f_si = f_si - self.rho * vol[:, None] * self.gravity[None, :]
+                if self.drive == "body_force":
+                    f_si = f_si + vol[:, None] * self.gradient_force[None, :]
             forces = O.forces
             in_ids = ids[inside].tolist()
             f_list = f_si.tolist()
@@ -326,6 +355,23 @@ def make_engine_class():
             self.timing_s["exchange"] += (t_read - t0) + (t3 - t2)
             self.lattice_steps += 1
             self.last_forces = dict(zip(in_ids, f_list))
+            self._last_ids = ids[inside]
+            self._last_f = f_si
+
+        def fluid_forces_by_id(self, ids):
+            """The fluid force (N) held on each body of ids since the last lattice step, as an
+            (len(ids), 3) array; zero for bodies outside the fluid or not coupled."""
+            ids = np.asarray(ids, dtype=np.int64)
+            out = np.zeros((len(ids), 3))
+            last = getattr(self, "_last_ids", None)
+            if last is None or not len(last) or not len(ids):
+                return out
+            order = np.argsort(last)
+            srt = last[order]
+            k = np.clip(np.searchsorted(srt, ids), 0, len(srt) - 1)
+            hit = srt[k] == ids
+            out[hit] = self._last_f[order[k[hit]]]
+            return out
 
         # ------------------------------------------------------------------ reporting
         def timing(self):

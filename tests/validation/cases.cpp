@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <sstream>
 
@@ -343,11 +344,13 @@ struct ArrayFlow {
 };
 
 // Body-force driven flow through a periodic array (one sphere per cube of side L).
-ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol) {
+ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol,
+                     Weighting weighting = Weighting::NobleTorczynski) {
     LatticeConfig cfg;
     cfg.shape = {L, L, L};
     cfg.tau = tau;
     cfg.collision = col;
+    cfg.weighting = weighting;
     const double f = 1e-6;
     cfg.body_force = {f, 0, 0};
     auto lat = make_lattice(cfg);
@@ -372,10 +375,10 @@ ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol) {
     const double nu = (tau - 0.5) / 3.0;
     r.K = f * double(L) * L * L / (6.0 * M_PI * nu * 0.5 * D * r.U);
     r.force = lat->particle_forces()[0];
-    // Body force put into the fluid per step: f in every fluid cell, f (1 - B) in coupled cells.
+    // Body force put into the fluid per step: f in every fluid cell, f (1 - eps) in coupled
+    // cells (the fluid part of the cell).
     double weight = double(eps.size());
-    for (size_t c = 0; c < eps.size(); ++c)
-        if (eps[c] > 0) weight -= lbm::weighting(cfg.weighting, eps[c], tau);
+    for (size_t c = 0; c < eps.size(); ++c) weight -= std::min(1.0, eps[c]);
     r.applied = f * weight;
     r.steps = lat->steps_done();
     return r;
@@ -399,15 +402,18 @@ double stokes_array_reference(double chi) {
     return s;
 }
 
-CaseResult stokes_array(double chi, int D, Collision col) {
+CaseResult stokes_array(double chi, int D, Collision col, double tau, Weighting weighting) {
     const auto t0 = Clock::now();
     const int L = static_cast<int>(std::lround(D / chi));
     const double chi_act = double(D) / L;
-    const auto a = array_flow(L, D, col, 1.0, 1e-6);
+    const auto a = array_flow(L, D, col, tau, 1e-6, weighting);
     CaseResult r;
-    char nm[96];
+    char nm[128];
     std::snprintf(nm, sizeof nm, "stokes_array_chi%.2f_D%d_%s", chi_act, D,
                   col == Collision::TRT ? "trt" : "bgk");
+    if (tau != 1.0 || weighting != Weighting::NobleTorczynski)
+        std::snprintf(nm + std::strlen(nm), sizeof nm - std::strlen(nm), "_tau%.4g_%s", tau,
+                      weighting == Weighting::Linear ? "linear" : "nt");
     r.name = nm;
     r.quantity = "dimensionless drag K (simple cubic array)";
     r.measured = a.K;

@@ -62,10 +62,12 @@ double stokes_array_reference(double chi);
 // dimensionless drag K = F / (6 pi mu a U) against Sangani-Acrivos, for sphere diameter D cells
 // and solid fraction chi = D/L. F is the force of the mean pressure gradient on the whole cell,
 // f L^3 (f the body force per fluid volume), U the superficial velocity.
-CaseResult stokes_array(double chi, int D, Collision collision);
+// tau and weighting default to the validated setting (tau = 1, Noble-Torczynski).
+CaseResult stokes_array(double chi, int D, Collision collision, double tau = 1.0,
+                        Weighting weighting = Weighting::NobleTorczynski);
 
 // Momentum balance of the same flow: total force on the spheres against the body force put
-// into the fluid, f * sum over cells of (1 - B) (tolerance 0.5%).
+// into the fluid, f * sum over cells of (1 - eps) (tolerance 0.5%).
 CaseResult momentum_balance(Collision collision);
 
 // Torque on a sphere rotating in a periodic box, extrapolated in (a/L)^3 from two box sizes,

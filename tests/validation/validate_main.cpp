@@ -1,5 +1,5 @@
 // Runs the validation cases and writes one JSON file per case.
-// Usage: lbm_validate [--quick] [--stokes CHI D] [OUTDIR]
+// Usage: lbm_validate [--quick] [--stokes CHI D [--tau T] [--weighting nt|linear]] [OUTDIR]
 //   (default: full mode, all cases, OUTDIR = out/validation); --stokes runs only the periodic
 //   array drag at solid fraction CHI = D/L and D cells per diameter, for BGK and TRT.
 #include <cstdio>
@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
     std::string outdir = "out/validation";
     double stokes_chi = 0;
     int stokes_d = 0;
+    double stokes_tau = 1.0;
+    lbm::Weighting stokes_w = lbm::Weighting::NobleTorczynski;
     for (int k = 1; k < argc; ++k) {
         if (std::strcmp(argv[k], "--quick") == 0)
             full = false;
@@ -25,6 +27,22 @@ int main(int argc, char** argv) {
                 std::fprintf(stderr, "--stokes CHI D: CHI in [0.2, 0.7], D >= 4 cells\n");
                 return 2;
             }
+        } else if (std::strcmp(argv[k], "--tau") == 0 && k + 1 < argc) {
+            stokes_tau = std::atof(argv[++k]);
+            if (!(stokes_tau > 0.5 && stokes_tau <= 3.0)) {
+                std::fprintf(stderr, "--tau T: T in (0.5, 3]\n");
+                return 2;
+            }
+        } else if (std::strcmp(argv[k], "--weighting") == 0 && k + 1 < argc) {
+            const std::string w = argv[++k];
+            if (w != "nt" && w != "linear") {
+                std::fprintf(stderr, "--weighting: 'nt' or 'linear', not '%s'\n", w.c_str());
+                return 2;
+            }
+            stokes_w = w == "nt" ? lbm::Weighting::NobleTorczynski : lbm::Weighting::Linear;
+        } else if (argv[k][0] == '-') {
+            std::fprintf(stderr, "lbm_validate: unknown option '%s'\n", argv[k]);
+            return 2;
         } else
             outdir = argv[k];
     }
@@ -40,7 +58,7 @@ int main(int argc, char** argv) {
     };
     if (stokes_d > 0) {
         for (auto col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
-            const auto r = lbm::validation::stokes_array(stokes_chi, stokes_d, col);
+            const auto r = lbm::validation::stokes_array(stokes_chi, stokes_d, col, stokes_tau, stokes_w);
             record(r);
             if (!r.passed()) ++failed;
         }

@@ -28,10 +28,12 @@ def engines(lbm, gravity=(0, 0, 0)):
             NewtonIntegrator(gravity=gravity, damping=0.0)]
 
 
-def fixed_bed():
+def fixed_bed(drive="pressure", tau=0.9, tol=0.02):
     """Spheres held fixed, pressure drop along x, periodic sides: at steady state the fluid
     force on the spheres balances dp * A (the lateral faces are periodic, so no wall takes any
-    share), and inflow equals outflow."""
+    share), and inflow equals outflow. drive="body_force" imposes the same dp as a body force
+    on the periodic fluid plus V dp / h on each sphere."""
+    print(f"fixed bed, drive = {drive}, tau = {tau}")
     O.reset()
     dx = 1e-3
     L = (0.048, 0.024, 0.024)
@@ -41,20 +43,21 @@ def fixed_bed():
     for c in centres:
         O.bodies.append(utils.sphere(c, 0.004, material=mat, fixed=True))
     dp = 0.1  # Pa: 1.6e-3 in lattice density difference
-    lbm = yadelbm.LBMEngine(box=((0, 0, 0), L), dx=dx, nu=1e-4, rho=1000.0, tau=0.9,
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), L), dx=dx, nu=1e-4, rho=1000.0, tau=tau,
                             boundary=("pressure", "periodic", "periodic"), flow_axis="x",
-                            pressure_drop=dp, buoyancy=False, label="lbm", report_at_exit=False)
+                            pressure_drop=dp, buoyancy=False, label="lbm", report_at_exit=False,
+                            drive=drive)
     O.engines = engines(lbm)
     O.run(1, True)
     prev = None
-    for k in range(60):
+    for k in range(600):
         O.run(100 * lbm.substeps, True)
         fx = sum(O.forces.permF(b.id)[0] for b in O.bodies)
         if prev is not None and abs(fx - prev) < 1e-5 * abs(fx):
             break
         prev = fx
     area = L[1] * L[2]
-    check("fixed bed: sum of fluid forces on spheres vs dp * A", fx, dp * area, 0.02)
+    check(f"fixed bed ({drive}, tau {tau}): fluid force on spheres vs dp A", fx, dp * area, tol)
     u = lbm.lattice.velocity()
     rho = lbm.lattice.density()
     q_in = float((rho[0] * u[0, :, :, 0]).sum())
@@ -181,7 +184,14 @@ def paper_parameters_warn():
         failures.append("paper parameters not reported as unstable")
 
 
-for test in (bad_input, paper_parameters_warn, fixed_bed, erase_mid_run, spinning_sphere):
+def fixed_bed_body_force():
+    # The fluid takes (1 - eps) F per coupled cell and each sphere V F: the total is exact up to
+    # the steady-state convergence (without the (1 - eps) / (1 - B) scaling it is 0.6% and 1.1%).
+    fixed_bed("body_force", 0.9, tol=1e-3)
+    fixed_bed("body_force", 0.6, tol=1e-3)
+
+
+for test in (bad_input, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere):
     print(f"{test.__name__}:", flush=True)
     try:
         test()

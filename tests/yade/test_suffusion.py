@@ -1,0 +1,122 @@
+"""Suffusion scenes and detachment analyzers end to end, at the "tiny" scale (2 coarse grains and
+~860 fines). Run with /usr/bin/python3 (it starts YADE itself):
+
+    python3 tests/yade/test_suffusion.py [BUILD_PYTHON_DIR]
+
+Checks, each printed with its measured value and tolerance:
+  - preparation reaches sigma_v within 2% and the fines content 30% within 1 point;
+  - a short case-1 run erodes fines through the permeable walls (x faces only), lets no coarse
+    grain pass, and the detachment recorder records every eroded grain, with a critical time
+    for those that had a contact;
+  - the yade-batch table of the repository parses, and a batch of two tiny cases completes.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PYDIR = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else os.path.join(ROOT, "build", "python")
+SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
+failures = []
+
+
+def check(name, ok, detail):
+    print(f"  {name:60s} {detail}  {'PASS' if ok else 'FAIL'}", flush=True)
+    if not ok:
+        failures.append(name)
+
+
+def env():
+    e = dict(os.environ)
+    e["PYTHONPATH"] = PYDIR + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
+    e.setdefault("OMP_NUM_THREADS", "2")
+    return e
+
+
+def yade(args, cwd, timeout=900):
+    r = subprocess.run(["yade", "-j2", "-n", "-x", SCRIPT] + args, cwd=cwd, env=env(),
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
+    tail = "\n".join(r.stdout.splitlines()[-15:])
+    if r.returncode != 0:
+        print(tail)
+    return r.returncode, r.stdout
+
+
+def main():
+    work = tempfile.mkdtemp(prefix="yadelbm_suffusion_")
+    out = os.path.join(work, "out")
+    try:
+        # The tiny sample (2 coarse grains) is denser than the quick one: I = 5 makes it erode
+        # within 10 ms.
+        print("case 1, tiny scale, I = 5 (preparation and a short suffusion run)", flush=True)
+        rc, log = yade(["case=1", "scale='tiny'", f"out='{out}'", "duration=0.01", "gradient=5"], work)
+        check("case 1 tiny: exit code", rc == 0, f"rc {rc}")
+        if rc != 0:
+            return
+        with open(os.path.join(out, "case1_tiny", "summary.json")) as f:
+            s = json.load(f)
+        info = s["sample"]
+        sv = info["stresses_pa_x_vertical_z"][1]
+        err = abs(sv - info["sigma_v_target_pa"]) / info["sigma_v_target_pa"]
+        check("preparation: vertical stress vs target", err <= 0.02,
+              f"measured {sv:.1f} Pa, target {info['sigma_v_target_pa']:.1f} Pa, error {err:.4f}, tolerance 0.02")
+        fc = info["fines_mass_fraction"]
+        check("preparation: fines content by mass vs 0.30", abs(fc - 0.30) <= 0.01,
+              f"measured {fc:.4f}, tolerance +-0.01")
+        check("preparation: eta and porosity reported",
+              all(isinstance(info.get(k), float) for k in ("stress_ratio_eta_q_over_p", "porosity")),
+              f"eta {info.get('stress_ratio_eta_q_over_p'):.3f}, porosity {info.get('porosity'):.3f}")
+        n_er = s["eroded_grains"]
+        check("suffusion: fines eroded", n_er > 0, f"{n_er} grains, {100 * s['eroded_mass_fraction']:.3f}% of fines mass")
+        faces = s["eroded_faces"]
+        check("suffusion: fines leave through the permeable x faces only",
+              set(faces) <= {"+x", "-x"}, f"faces {faces}")
+        check("suffusion: no coarse grain passes a wall", s["coarse_grains_outside_sample"] == 0,
+              f"{s['coarse_grains_outside_sample']} coarse grains outside")
+        d = s["detachment"]
+        check("detachment: every eroded grain recorded", d["eroded_grains"] == n_er,
+              f"recorder {d['eroded_grains']}, tracker {n_er}")
+        check("detachment: critical times found", d["with_critical_time"] >= 1,
+              f"{d['with_critical_time']} of {d['eroded_grains']} with a critical time")
+        for name in ("fig2a_fluid_force.png", "fig2b_tmsd.png", "fig3_cr.png", "fig4_delta.png",
+                     "detachment_report.txt", "detachment.npz", "eroded.png", "fluid.vti"):
+            p = os.path.join(out, "case1_tiny", name)
+            check(f"output {name}", os.path.exists(p) and os.path.getsize(p) > 0, "written" if os.path.exists(p) else "missing")
+        # A bad parameter is refused with a message naming it.
+        rc, log = yade(["case=9", "scale='tiny'", f"out='{out}'"], work, timeout=120)
+        check("bad case refused", rc != 0 and "case = 9" in log, f"rc {rc}")
+
+        print("yade-batch: the repository table parses; two tiny cases complete", flush=True)
+        table_src = os.path.join(ROOT, "scripts", "suffusion_cases.table")
+        r = subprocess.run(["yade-batch", "--dry-run", table_src, SCRIPT], cwd=work, env=env(),
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
+        jobs = sum(1 for line in r.stdout.splitlines() if "case" in line and "Job" in line)
+        check("yade-batch --dry-run of scripts/suffusion_cases.table", r.returncode == 0 and jobs >= 6,
+              f"rc {r.returncode}, {jobs} job lines")
+        if r.returncode != 0 or jobs < 6:
+            print(r.stdout[-2000:])
+        table = os.path.join(work, "tiny.table")
+        with open(table, "w") as f:
+            f.write("description case scale duration out\n")
+            f.write(f"tiny1 1 'tiny' 0.002 '{out}'\n")
+            f.write(f"tiny5 5 'tiny' 0.002 '{out}'\n")
+        r = subprocess.run(["yade-batch", "-j", "1", "--job-threads", "2", "--disable-pynotify",
+                            f"--log={work}/$.log", table, SCRIPT], cwd=work, env=env(),
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=900)
+        done = [os.path.exists(os.path.join(out, f"case{c}_tiny", "summary.json")) for c in (1, 5)]
+        check("yade-batch: two tiny cases complete", r.returncode == 0 and all(done),
+              f"rc {r.returncode}, summaries {done}")
+        if r.returncode != 0:
+            print(r.stdout[-3000:])
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+main()
+if failures:
+    print("FAILED:", ", ".join(failures))
+    sys.exit(1)
+print("all suffusion checks passed")
