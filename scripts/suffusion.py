@@ -403,8 +403,15 @@ def suffusion(info):
                                 fast_particles="clamp", clamp_speed=0.1)
         k = [i for i, e in enumerate(O.engines) if isinstance(e, NewtonIntegrator)][0]
         O.engines = O.engines[:k] + [lbm] + O.engines[k:]
-        # Detachment analyzers (doc/detachment.md): every fine, every 5 lattice steps.
-        rec = yadelbm.DetachmentRecorder(ids=fine_ids, lbm=lbm, iterPeriod=5 * substeps, label="detach")
+        # Detachment analyzers (doc/detachment.md), every 5 lattice steps, on the fines that
+        # start in the central cube (the paper analyses the central 0.10 m of its 0.11 m
+        # sample: the same 10/11 of the edge, away from the walls at every scale).
+        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * (10.0 / 11.0)
+        candidates = [i for i in fine_ids
+                      if all(abs(O.bodies[i].state.pos[k] - centre[k]) <= half[k] for k in range(3))]
+        rec = yadelbm.DetachmentRecorder(ids=candidates, lbm=lbm, iterPeriod=5 * substeps, label="detach")
+        log(f"detachment analyzers: {len(candidates)} of {len(fine_ids)} fines start in the central cube "
+            f"(edge 10/11 of the sample's), recorded every {5 * substeps} DEM steps")
         O.engines = O.engines + [rec]
         recorder.append(rec)
         log(f"suffusion case {P.case}: I = {gradient}, dp = {dp:.4g} Pa over {h * 1e3:.2f} mm along "

@@ -77,8 +77,15 @@ def main():
         check("suffusion: no coarse grain passes a wall", s["coarse_grains_outside_sample"] == 0,
               f"{s['coarse_grains_outside_sample']} coarse grains outside")
         d = s["detachment"]
-        check("detachment: every eroded grain recorded", d["eroded_grains"] == n_er,
-              f"recorder {d['eroded_grains']}, tracker {n_er}")
+        import csv
+        import numpy as np
+        z = np.load(os.path.join(out, "case1_tiny", "detachment.npz"))
+        with open(os.path.join(out, "case1_tiny", "eroded_grains.csv")) as f:
+            tracked = {int(r["id"]) for r in csv.DictReader(f)}
+        expected = tracked & set(int(i) for i in z["ids"])  # eroded candidates (central cube)
+        check("detachment: every eroded candidate recorded", set(int(i) for i in z["eroded_ids"]) == expected,
+              f"recorder {len(z['eroded_ids'])}, eroded candidates {len(expected)} (of {n_er} eroded, "
+              f"{len(z['ids'])} candidates)")
         check("detachment: critical times found", d["with_critical_time"] >= 1,
               f"{d['with_critical_time']} of {d['eroded_grains']} with a critical time")
         for name in ("fig2a_fluid_force.png", "fig2b_tmsd.png", "fig3_cr.png", "fig4_delta.png",
