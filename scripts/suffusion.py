@@ -395,7 +395,10 @@ def suffusion(info):
             # stays uniform and no compressibility limit caps the step.
             dt_lbm = S["tau_excess"] * dx * dx / (3 * nu)
             substeps = max(1, int(round(dt_lbm / dt_dem)))
-        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi)), dx=dx, nu=nu, rho=RHO_F,
+        # The lattice covers the sample with whole cells, up to one cell beyond its upper
+        # faces, so that no grain inside the sample is left out of the fluid.
+        hi_lattice = lo + np.ceil((hi - lo) / dx - 1e-6) * dx
+        lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi_lattice)), dx=dx, nu=nu, rho=RHO_F,
                                 dt=substeps * dt_dem, substeps=substeps, collision="trt",
                                 precision="float", boundary=("wall", "wall", "wall"), flow_axis=flow_axis,
                                 pressure_drop=sign * dp, drive="body_force", buoyancy=False,

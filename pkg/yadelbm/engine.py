@@ -130,9 +130,9 @@ def make_engine_class():
             self._tau_request = tau
             if tau is not None:
                 _core.UnitConverter.from_tau(self.dx, self.nu, self.rho, float(tau))  # validates
-            # Whole cells covering the box (a box that is not a multiple of dx is covered up to
-            # one cell beyond its upper faces, so that no sphere inside it is left uncoupled).
-            shape = np.ceil((hi - lo) / self.dx - 1e-6).astype(int)
+            # The nearest whole number of cells (a scene that needs the box covered entirely
+            # passes a box of whole cells, as scripts/suffusion.py does).
+            shape = np.rint((hi - lo) / self.dx).astype(int)
             if (shape < 1).any():
                 raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
             self.shape = tuple(int(s) for s in shape)

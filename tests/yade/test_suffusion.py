@@ -100,20 +100,25 @@ def main():
         table_src = os.path.join(ROOT, "scripts", "suffusion_cases.table")
         r = subprocess.run(["yade-batch", "--dry-run", table_src, SCRIPT], cwd=work, env=env(),
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
-        jobs = sum(1 for line in r.stdout.splitlines() if "case" in line and "Job" in line)
+        import re
+        jobs = sum(1 for line in r.stdout.splitlines() if re.match(r"\s*#\d+ \(case\d\):", line))
         check("yade-batch --dry-run of scripts/suffusion_cases.table", r.returncode == 0 and jobs >= 6,
               f"rc {r.returncode}, {jobs} job lines")
         if r.returncode != 0 or jobs < 6:
             print(r.stdout[-2000:])
+        # Both cases start from the prepared 0.1 MPa sample (copied), so the two jobs can run
+        # side by side without preparing it twice.
+        out_b = os.path.join(work, "out_batch")
+        shutil.copytree(os.path.join(out, "samples"), os.path.join(out_b, "samples"))
         table = os.path.join(work, "tiny.table")
         with open(table, "w") as f:
             f.write("description case scale duration out\n")
-            f.write(f"tiny1 1 'tiny' 0.002 '{out}'\n")
-            f.write(f"tiny5 5 'tiny' 0.002 '{out}'\n")
-        r = subprocess.run(["yade-batch", "-j", "1", "--job-threads", "2", "--disable-pynotify",
-                            f"--log={work}/$.log", table, SCRIPT], cwd=work, env=env(),
+            f.write(f"tiny1 1 'tiny' 0.002 '{out_b}'\n")
+            f.write(f"tiny5 5 'tiny' 0.002 '{out_b}'\n")
+        r = subprocess.run(["yade-batch", "-j", "2", "--job-threads", "1", "--disable-pynotify",
+                            f"--log={work}/@.log", table, SCRIPT], cwd=work, env=env(),
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=900)
-        done = [os.path.exists(os.path.join(out, f"case{c}_tiny", "summary.json")) for c in (1, 5)]
+        done = [os.path.exists(os.path.join(out_b, f"case{c}_tiny", "summary.json")) for c in (1, 5)]
         check("yade-batch: two tiny cases complete", r.returncode == 0 and all(done),
               f"rc {r.returncode}, summaries {done}")
         if r.returncode != 0:
