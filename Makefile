@@ -6,7 +6,7 @@ PY := /usr/bin/python3
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) $(EXTRA_CMAKE_FLAGS)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: all deps configure build test demo suffusion channel validate bench clean
+.PHONY: all deps configure build test demo suffusion channel validate bench sanitize clean
 
 all: build
 
@@ -47,8 +47,22 @@ validate: build
 	    out/validation/settling_$$1_D$$2_N$$3.json || exit 1; done
 	$(PY) scripts/validation_report.py out/validation doc/validation.md
 
+# Roofline table, speed against error, paper-scale coupled step -> out/bench/, doc/performance.md
+# (about 20 minutes on 2 cores; BENCH_QUICK=--quick skips D = 24 in the speed/error sweep).
 bench: build
 	$(BUILD)/bench/lbm_bench
+	$(PY) bench/speed_vs_error.py $(BUILD) $(BENCH_QUICK)
+	PYTHONPATH=$(BUILD)/python yade -j2 -n -x bench/coupled_step.py 4 5
+	$(PY) bench/performance_report.py doc/performance.md
+
+# The C++ tests under AddressSanitizer and UndefinedBehaviorSanitizer, in their own build folder.
+SAN_BUILD ?= build-asan
+sanitize: deps
+	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DYADELBM_PYTHON=OFF -DYADELBM_BENCH=OFF \
+	  -DYADELBM_NATIVE=OFF -DYADELBM_WERROR=ON \
+	  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+	cmake --build $(SAN_BUILD) -j$(JOBS)
+	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j1
 
 clean:
-	rm -rf $(BUILD) out
+	rm -rf $(BUILD) $(SAN_BUILD) out

@@ -1,12 +1,29 @@
-// Quick throughput probe: MLUPS of the plain-fluid sweep next to a STREAM-like triad measured in
-// the same run, so that the ratio (fraction of the bandwidth roofline) is meaningful.
-// Usage: lbm_bench [N] [steps]
+// Lattice update rate against the machine's measured memory bandwidth, all in one run so that the
+// ratios are meaningful on a shared, noisy machine.
+//
+// For 1 and 2 threads: a STREAM-like triad (best of 5), then the lattice update in MLUPS for
+//   plain    an N^3 periodic box of fluid, and
+//   packing  the same box holding the dense binary packing of bench/packing.hpp (partially
+//            saturated cells, NT weighting, interior cells updated),
+// in double and float, BGK and TRT (tau = 0.8, body force 1e-6 along x). Each configuration is
+// timed over `steps` steps, best of 3 repetitions interleaved with the others.
+// Effective bandwidth = bytes per cell update x MLUPS, with the minimum D3Q19 traffic of
+// 2 x 19 values per cell update (304 B in double, 152 B in float); the roofline fraction is that
+// over the triad bandwidth at the same thread count.
+//
+// Usage: lbm_bench [N] [steps]   (defaults 120 and 6; N >= 40, steps >= 1)
+// Writes a table to stdout and out/bench/lbm.json (one record per configuration).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "lbm/lattice.hpp"
+#include "packing.hpp"
 
 namespace {
 
@@ -14,9 +31,9 @@ double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// Triad a = b + s c over arrays much larger than the caches; best of several repetitions.
+// Triad a = b + s c over arrays much larger than the caches (3 x 256 MiB), 3 x 8 B per element.
 double triad_gb_per_s() {
-    const size_t n = size_t(1) << 25;  // 3 x 256 MiB
+    const size_t n = size_t(1) << 25;
     std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
     double best = 0;
     for (int rep = 0; rep < 5; ++rep) {
@@ -30,29 +47,112 @@ double triad_gb_per_s() {
     return best;
 }
 
+struct Config {
+    std::string kase;
+    lbm::Precision prec;
+    lbm::Collision col;
+    int threads;
+    std::unique_ptr<lbm::LatticeBase> lat;
+    double best_s = 1e300;
+};
+
+const char* name(lbm::Precision p) { return p == lbm::Precision::Double ? "double" : "float"; }
+const char* name(lbm::Collision c) { return c == lbm::Collision::BGK ? "bgk" : "trt"; }
+
+bool parse(const char* s, int& out, int lo) {
+    char* end = nullptr;
+    const long v = std::strtol(s, &end, 10);
+    if (end == s || *end != '\0' || v < lo || v > 100000) return false;
+    out = int(v);
+    return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-    const int N = argc > 1 ? std::atoi(argv[1]) : 96;
-    const int steps = argc > 2 ? std::atoi(argv[2]) : 40;
-    const double bw = triad_gb_per_s();
-    std::printf("triad bandwidth: %.1f GB/s (%d threads)\n", bw, lbm::num_threads());
-    for (auto p : {lbm::Precision::Double, lbm::Precision::Float})
-        for (auto col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
+    int N = 120, steps = 6;
+    if ((argc > 1 && !parse(argv[1], N, 40)) || (argc > 2 && !parse(argv[2], steps, 1)) || argc > 3) {
+        std::fprintf(stderr, "usage: %s [N >= 40, default 120] [steps >= 1, default 6]\n", argv[0]);
+        return 2;
+    }
+    const int max_threads = std::max(1, lbm::num_threads());
+    std::vector<int> thread_counts = {1};
+    if (max_threads >= 2) thread_counts.push_back(2);
+    const double cells = double(N) * N * N;
+    const auto pk = yadelbm_bench::make_packing(N);
+    std::printf("lbm_bench: %d^3 = %.0f cells, %d steps per repetition, best of 3; packing: %ld coarse + "
+                "%ld fine spheres\n",
+                N, cells, steps, pk.n_coarse, pk.n_fine);
+    std::vector<double> bw(3, 0.0);
+    std::vector<Config> cfgs;
+    for (int t : thread_counts)
+        for (const char* kase : {"plain", "packing"})
+            for (auto p : {lbm::Precision::Double, lbm::Precision::Float})
+                for (auto c : {lbm::Collision::BGK, lbm::Collision::TRT}) {
+                    Config k{kase, p, c, t, nullptr};
+                    cfgs.push_back(std::move(k));
+                }
+    // Lattices are built once per (case, precision, collision) and shared by the thread counts.
+    std::vector<std::unique_ptr<lbm::LatticeBase>> lats;
+    auto lattice_for = [&](const Config& k) -> lbm::LatticeBase* {
+        const size_t idx = (k.kase == "packing" ? 4 : 0) + (k.prec == lbm::Precision::Float ? 2 : 0) +
+                           (k.col == lbm::Collision::TRT ? 1 : 0);
+        if (lats.size() < 8) lats.resize(8);
+        if (!lats[idx]) {
             lbm::LatticeConfig cfg;
             cfg.shape = {N, N, N};
             cfg.tau = 0.8;
-            cfg.collision = col;
-            auto lat = lbm::make_lattice(cfg, p);
-            lat->step(3);
+            cfg.collision = k.col;
+            cfg.body_force = {1e-6, 0, 0};
+            cfg.skip_interior_cells = false;
+            lats[idx] = lbm::make_lattice(cfg, k.prec);
+            if (k.kase == "packing") lats[idx]->set_particles(pk.set);
+            lats[idx]->step(1);
+        }
+        return lats[idx].get();
+    };
+    for (int rep = 0; rep < 3; ++rep) {
+        for (int t : thread_counts) {
+            lbm::set_num_threads(t);
+            bw[size_t(t)] = std::max(bw[size_t(t)], triad_gb_per_s());
+        }
+        for (auto& k : cfgs) {
+            lbm::set_num_threads(k.threads);
+            lbm::LatticeBase* lat = lattice_for(k);
             const double t0 = now();
             lat->step(steps);
-            const double t = now() - t0;
-            const double mlups = double(lat->cells()) * steps / t / 1e6;
-            const double gbs = mlups * 1e6 * lat->bytes_per_cell_update() / 1e9;
-            std::printf("%-6s %-3s  %7.1f MLUPS  %6.1f GB/s  roofline fraction %.2f\n",
-                        p == lbm::Precision::Double ? "double" : "float",
-                        col == lbm::Collision::BGK ? "BGK" : "TRT", mlups, gbs, gbs / bw);
+            k.best_s = std::min(k.best_s, (now() - t0) / steps);
         }
+    }
+    lbm::set_num_threads(max_threads);
+    std::filesystem::create_directories("out/bench");
+    std::FILE* f = std::fopen("out/bench/lbm.json", "w");
+    if (!f) {
+        std::fprintf(stderr, "lbm_bench: cannot write out/bench/lbm.json\n");
+        return 1;
+    }
+    std::fprintf(f, "[\n");
+    std::printf("%-8s %-6s %-4s %7s %9s %9s %12s %9s\n", "case", "prec", "col", "threads", "MLUPS",
+                "GB/s", "triad GB/s", "roofline");
+    for (size_t i = 0; i < cfgs.size(); ++i) {
+        const auto& k = cfgs[i];
+        const double mlups = cells / k.best_s / 1e6;
+        const double bytes = 2.0 * 19.0 * (k.prec == lbm::Precision::Double ? 8.0 : 4.0);
+        const double gbs = bytes * mlups / 1e3;
+        const double roof = gbs / bw[size_t(k.threads)];
+        std::printf("%-8s %-6s %-4s %7d %9.1f %9.2f %12.2f %9.3f\n", k.kase.c_str(), name(k.prec), name(k.col),
+                    k.threads, mlups, gbs, bw[size_t(k.threads)], roof);
+        std::fprintf(f,
+                     "  {\"case\": \"%s\", \"precision\": \"%s\", \"collision\": \"%s\", \"threads\": %d, "
+                     "\"cells\": %.0f, \"mlups\": %.4g, \"bytes_per_cell_update\": %.0f, \"gb_per_s\": %.4g, "
+                     "\"bandwidth_gb_per_s\": %.4g, \"roofline_fraction\": %.4g, \"seconds_per_step\": %.5g, "
+                     "\"coarse\": %ld, \"fines\": %ld}%s\n",
+                     k.kase.c_str(), name(k.prec), name(k.col), k.threads, cells, mlups, bytes, gbs,
+                     bw[size_t(k.threads)], roof, k.best_s, pk.n_coarse, pk.n_fine,
+                     i + 1 < cfgs.size() ? "," : "");
+    }
+    std::fprintf(f, "]\n");
+    std::fclose(f);
+    std::printf("wrote out/bench/lbm.json\n");
     return 0;
 }

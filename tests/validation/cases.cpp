@@ -345,7 +345,8 @@ struct ArrayFlow {
 
 // Body-force driven flow through a periodic array (one sphere per cube of side L).
 ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol,
-                     Weighting weighting = Weighting::NobleTorczynski) {
+                     Weighting weighting = Weighting::NobleTorczynski,
+                     Precision precision = Precision::Double) {
     LatticeConfig cfg;
     cfg.shape = {L, L, L};
     cfg.tau = tau;
@@ -353,7 +354,7 @@ ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol,
     cfg.weighting = weighting;
     const double f = 1e-6;
     cfg.body_force = {f, 0, 0};
-    auto lat = make_lattice(cfg);
+    auto lat = make_lattice(cfg, precision);
     lat->set_particles(one_sphere(0.5 * L, 0.5 * L, 0.5 * L, 0.5 * D));
     const auto eps = lat->solid_fraction();
     auto superficial = [&]() {
@@ -402,11 +403,14 @@ double stokes_array_reference(double chi) {
     return s;
 }
 
-CaseResult stokes_array(double chi, int D, Collision col, double tau, Weighting weighting) {
+CaseResult stokes_array(double chi, int D, Collision col, double tau, Weighting weighting,
+                        Precision precision) {
     const auto t0 = Clock::now();
     const int L = static_cast<int>(std::lround(D / chi));
     const double chi_act = double(D) / L;
-    const auto a = array_flow(L, D, col, tau, 1e-6, weighting);
+    // Float cannot resolve a relative change of 1e-6 per 250 steps: stop at 1e-5 there.
+    const auto a = array_flow(L, D, col, tau, precision == Precision::Float ? 1e-5 : 1e-6, weighting,
+                              precision);
     CaseResult r;
     char nm[128];
     std::snprintf(nm, sizeof nm, "stokes_array_chi%.2f_D%d_%s", chi_act, D,
@@ -414,6 +418,8 @@ CaseResult stokes_array(double chi, int D, Collision col, double tau, Weighting 
     if (tau != 1.0 || weighting != Weighting::NobleTorczynski)
         std::snprintf(nm + std::strlen(nm), sizeof nm - std::strlen(nm), "_tau%.4g_%s", tau,
                       weighting == Weighting::Linear ? "linear" : "nt");
+    if (precision == Precision::Float)
+        std::snprintf(nm + std::strlen(nm), sizeof nm - std::strlen(nm), "_float");
     r.name = nm;
     r.quantity = "dimensionless drag K (simple cubic array)";
     r.measured = a.K;

@@ -64,7 +64,8 @@ double stokes_array_reference(double chi);
 // f L^3 (f the body force per fluid volume), U the superficial velocity.
 // tau and weighting default to the validated setting (tau = 1, Noble-Torczynski).
 CaseResult stokes_array(double chi, int D, Collision collision, double tau = 1.0,
-                        Weighting weighting = Weighting::NobleTorczynski);
+                        Weighting weighting = Weighting::NobleTorczynski,
+                        Precision precision = Precision::Double);
 
 // Momentum balance of the same flow: total force on the spheres against the body force put
 // into the fluid, f * sum over cells of (1 - eps) (tolerance 0.5%).

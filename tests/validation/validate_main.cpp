@@ -1,5 +1,6 @@
 // Runs the validation cases and writes one JSON file per case.
-// Usage: lbm_validate [--quick] [--stokes CHI D [--tau T] [--weighting nt|linear]] [OUTDIR]
+// Usage: lbm_validate [--quick] [--stokes CHI D [--tau T] [--weighting nt|linear]
+//                     [--precision double|float] [--collision bgk|trt|both]] [OUTDIR]
 //   (default: full mode, all cases, OUTDIR = out/validation); --stokes runs only the periodic
 //   array drag at solid fraction CHI = D/L and D cells per diameter, for BGK and TRT.
 #include <cstdio>
@@ -17,6 +18,8 @@ int main(int argc, char** argv) {
     int stokes_d = 0;
     double stokes_tau = 1.0;
     lbm::Weighting stokes_w = lbm::Weighting::NobleTorczynski;
+    lbm::Precision stokes_p = lbm::Precision::Double;
+    std::string stokes_col = "both";
     for (int k = 1; k < argc; ++k) {
         if (std::strcmp(argv[k], "--quick") == 0)
             full = false;
@@ -40,6 +43,19 @@ int main(int argc, char** argv) {
                 return 2;
             }
             stokes_w = w == "nt" ? lbm::Weighting::NobleTorczynski : lbm::Weighting::Linear;
+        } else if (std::strcmp(argv[k], "--precision") == 0 && k + 1 < argc) {
+            const std::string w = argv[++k];
+            if (w != "double" && w != "float") {
+                std::fprintf(stderr, "--precision: 'double' or 'float', not '%s'\n", w.c_str());
+                return 2;
+            }
+            stokes_p = w == "double" ? lbm::Precision::Double : lbm::Precision::Float;
+        } else if (std::strcmp(argv[k], "--collision") == 0 && k + 1 < argc) {
+            stokes_col = argv[++k];
+            if (stokes_col != "bgk" && stokes_col != "trt" && stokes_col != "both") {
+                std::fprintf(stderr, "--collision: 'bgk', 'trt' or 'both', not '%s'\n", stokes_col.c_str());
+                return 2;
+            }
         } else if (argv[k][0] == '-') {
             std::fprintf(stderr, "lbm_validate: unknown option '%s'\n", argv[k]);
             return 2;
@@ -58,7 +74,9 @@ int main(int argc, char** argv) {
     };
     if (stokes_d > 0) {
         for (auto col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
-            const auto r = lbm::validation::stokes_array(stokes_chi, stokes_d, col, stokes_tau, stokes_w);
+            if (stokes_col != "both" && stokes_col != (col == lbm::Collision::BGK ? "bgk" : "trt")) continue;
+            const auto r = lbm::validation::stokes_array(stokes_chi, stokes_d, col, stokes_tau, stokes_w,
+                                                         stokes_p);
             record(r);
             if (!r.passed()) ++failed;
         }
