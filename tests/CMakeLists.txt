@@ -39,4 +39,8 @@ if(YADELBM_PYTHON AND YADE_EXECUTABLE)
   add_test(NAME yade.suffusion
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_suffusion.py ${CMAKE_BINARY_DIR}/python)
   set_tests_properties(yade.suffusion PROPERTIES TIMEOUT 1500 ENVIRONMENT "OMP_NUM_THREADS=2")
+  # Checkpoint, SIGKILL and bitwise restart (starts YADE itself).
+  add_test(NAME yade.checkpoint
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_checkpoint.py ${CMAKE_BINARY_DIR}/python)
+  set_tests_properties(yade.checkpoint PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=2")
 endif()

@@ -284,6 +284,24 @@ public:
             for (long c = 0; c < n_; ++c) a_[at(i, c)] = static_cast<T>(f[i * n_ + c] - L::w[i]);
     }
 
+    std::vector<double> state() const override {
+        std::vector<double> s(static_cast<size_t>(Q) * n_);
+        for (int i = 0; i < Q; ++i)
+            for (long c = 0; c < n_; ++c) s[i * n_ + c] = double(a_[at(i, c)]);
+        return s;
+    }
+    void set_state(const std::vector<double>& s) override {
+        if (s.size() != static_cast<size_t>(Q) * n_)
+            throw ConfigError("state has " + std::to_string(s.size()) + " values; expected 19 per cell (" +
+                              std::to_string(Q * n_) + ")");
+        for (size_t k = 0; k < s.size(); ++k)
+            if (!std::isfinite(s[k]) || double(static_cast<T>(s[k])) != s[k])
+                throw ConfigError("state value at index " + std::to_string(k) +
+                                  " is not finite or not representable in the lattice's precision");
+        for (int i = 0; i < Q; ++i)
+            for (long c = 0; c < n_; ++c) a_[at(i, c)] = static_cast<T>(s[i * n_ + c]);
+    }
+
     double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
 
     // Places the spheres (lattice units) and rebuilds the coupled-cell table (paper Eqs. 8-10).

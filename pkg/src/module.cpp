@@ -484,6 +484,30 @@ void set_populations(Lattice& L, const py::object& f_obj) {
     L.impl().set_populations(f);
 }
 
+py::array_t<double> lattice_state(Lattice& L) {
+    std::vector<double> s;
+    {
+        auto lk = L.lock();
+        py::gil_scoped_release release;
+        s = L.impl().state();
+    }
+    const Index n = static_cast<Index>(s.size());
+    return owning_array(std::move(s), std::vector<Index>{n}, std::vector<Index>{Index(sizeof(double))});
+}
+
+void set_lattice_state(Lattice& L, const py::object& s_obj) {
+    const DArray a = as_double_array(s_obj, "state", "a flat array from Lattice.state()");
+    if (a.ndim() != 1 || a.shape(0) != static_cast<Index>(Q * L.cells()))
+        throw ConfigError("state has shape " + std::to_string(a.ndim() == 1 ? a.shape(0) : -1) +
+                          " is not allowed: give the flat array of 19 x cells values that state() returned");
+    const auto r = a.unchecked<1>();
+    std::vector<double> s(static_cast<size_t>(a.shape(0)));
+    for (Index k = 0; k < a.shape(0); ++k) s[static_cast<size_t>(k)] = r(k);
+    auto lk = L.lock();
+    py::gil_scoped_release release;
+    L.impl().set_state(s);
+}
+
 void write_vti(Lattice& L, const py::object& path, double spacing, const py::object& origin) {
     const std::string p = py::module_::import("os").attr("fspath")(path).cast<std::string>();
     const std::array<double, 3> o = parse_vec3(origin, "origin");
@@ -941,6 +965,13 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
                 "Returns the populations f_i (lattice units, unshifted, as stored after the last "
                 "step, i.e. post-collision) as a float64 array of shape (19, nx, ny, nz), "
                 "direction first.");
+    lattice.def("state", &lattice_state,
+                "Returns the stored state exactly (shifted populations in the storage precision, "
+                "widened to float64), flat: set_state(state()) restores the lattice bit for bit. "
+                "For checkpoints.");
+    lattice.def("set_state", &set_lattice_state, py::arg("state"),
+                "Restores a state returned by state() on a lattice of the same shape and precision; "
+                "anything else raises ConfigError and leaves the lattice unchanged.");
     lattice.def("set_populations", &set_populations, py::arg("f"),
                 "Overwrites the stored populations with f, an array of shape (19, nx, ny, nz) in "
                 "the layout populations() returns (lattice units). The step counter is kept. A "

@@ -93,4 +93,8 @@ def __getattr__(name):
         from . import analyzers
 
         return analyzers.DetachmentRecorder
+    if name == "CheckpointEngine":
+        from . import checkpoint
+
+        return checkpoint.CheckpointEngine
     raise AttributeError(f"module 'yadelbm' has no attribute {name!r}")

@@ -222,6 +222,32 @@ def make_recorder_class():
             self.sliding.append(sliding)
             self.record_s += time.perf_counter() - t0
 
+        # ------------------------------------------------------------------ checkpoints
+        def checkpoint_state(self):
+            """The history as numpy arrays for yadelbm.checkpoint."""
+            a = self.arrays()
+            er = self.eroded_rows
+            return {**{k: v for k, v in a.items() if k != "ids"}, "ids": self.ids, "alive": self.alive,
+                    "eroded_row": np.array([e[0] for e in er], dtype=np.int64),
+                    "eroded_time": np.array([e[1] for e in er], dtype=float),
+                    "eroded_face": np.array([e[2] for e in er], dtype="U4"),
+                    "eroded_record": np.array([e[3] for e in er], dtype=np.int64),
+                    "record_s": np.array(self.record_s)}
+
+        def restore_state(self, st):
+            if not np.array_equal(np.asarray(st["ids"]), self.ids):
+                from . import _core
+                raise _core.ConfigError("checkpoint: the recorder's candidate ids differ from the checkpoint's")
+            self.alive = np.array(st["alive"], dtype=bool)
+            self.times = [float(t) for t in st["t"]]
+            self.pos = list(st["pos"])
+            self.ffluid = list(st["fluid_force"])
+            for name in ("cr", "delta", "cn", "p_neg", "p_pos", "sliding"):
+                setattr(self, name, list(st[name]))
+            self.eroded_rows = [(int(r), float(t), str(f), int(k)) for r, t, f, k in
+                                zip(st["eroded_row"], st["eroded_time"], st["eroded_face"], st["eroded_record"])]
+            self.record_s = float(st["record_s"])
+
         # ------------------------------------------------------------------ results
         def records(self):
             return len(self.times)

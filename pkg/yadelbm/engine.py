@@ -360,6 +360,48 @@ def make_engine_class():
             self._last_ids = ids[inside]
             self._last_f = f_si
 
+        # ------------------------------------------------------------------ checkpoints
+        def checkpoint_state(self):
+            """The engine's state as numpy arrays for yadelbm.checkpoint: the lattice exactly
+            (Lattice.state()), the counters and the fluid forces and torques held on the bodies."""
+            if self.lattice is None:
+                return {"initialised": np.array(False)}
+            held = np.array(sorted(self._held), dtype=np.int64)
+            forces = np.array([tuple(O.forces.permF(int(i))) for i in held]).reshape(-1, 3)
+            torques = np.array([tuple(O.forces.permT(int(i))) for i in held]).reshape(-1, 3)
+            return {"initialised": np.array(True), "state": self.lattice.state(),
+                    "shape": np.array(self.shape), "substeps": np.array(self.substeps),
+                    "dt": np.array(self.conv.dt), "lattice_steps": np.array(self.lattice_steps),
+                    "clamped_particles": np.array(self.clamped_particles), "held": held,
+                    "held_forces": forces, "held_torques": torques,
+                    "last_ids": getattr(self, "_last_ids", np.zeros(0, np.int64)),
+                    "last_f": getattr(self, "_last_f", np.zeros((0, 3)))}
+
+        def restore_state(self, st):
+            """Restores checkpoint_state() after O.load of the matching scene; the engine must have
+            been built with the same parameters (checked: lattice shape, sub-cycling, dt)."""
+            if not bool(st["initialised"]):
+                return
+            self._setup()
+            if tuple(int(v) for v in st["shape"]) != tuple(self.shape) or int(st["substeps"]) != self.substeps \
+                    or float(st["dt"]) != self.conv.dt:
+                raise _core.ConfigError(
+                    f"checkpoint: lattice {tuple(int(v) for v in st['shape'])}, substeps {int(st['substeps'])}, "
+                    f"dt {float(st['dt'])} do not match this engine's {self.shape}, {self.substeps}, "
+                    f"{self.conv.dt}: build the engine with the parameters of the run that wrote the checkpoint")
+            self.lattice.set_state(st["state"])
+            self.lattice_steps = int(st["lattice_steps"])
+            self.clamped_particles = int(st["clamped_particles"])
+            self._held = set(int(i) for i in st["held"])
+            for i, f, t in zip(st["held"], st["held_forces"], st["held_torques"]):
+                O.forces.setPermF(int(i), tuple(float(v) for v in f))
+                if self.couple_torques:
+                    O.forces.setPermT(int(i), tuple(float(v) for v in t))
+            self._last_ids = np.asarray(st["last_ids"], dtype=np.int64)
+            self._last_f = np.asarray(st["last_f"], dtype=float)
+            self.last_forces = dict(zip(self._last_ids.tolist(), self._last_f.tolist()))
+            self.initRun = False
+
         def fluid_forces_by_id(self, ids):
             """The fluid force (N) held on each body of ids since the last lattice step, as an
             (len(ids), 3) array; zero for bodies outside the fluid or not coupled."""

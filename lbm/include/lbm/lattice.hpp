@@ -107,6 +107,11 @@ public:
     // Raw populations f_i (unshifted), index i * cells() + cell, as stored after the last step.
     virtual std::vector<double> populations() const = 0;
     virtual void set_populations(const std::vector<double>& f) = 0;
+    // The stored state exactly (shifted populations f_i - w_i, in the storage precision, widened
+    // to double), index i * cells() + cell: set_state(state()) restores the lattice bit for bit,
+    // which populations() cannot promise in double (f - w + w is not always f). For checkpoints.
+    virtual std::vector<double> state() const = 0;
+    virtual void set_state(const std::vector<double>& s) = 0;
 
     // Writes rho, p - p0 = cs^2 (rho - 1), u and the solid flag as VTK ImageData.
     void write_vti(const std::string& path, double spacing = 1.0,
