@@ -312,6 +312,16 @@ def make_engine_class():
             t_read = time.perf_counter()
             v_lat = vel[inside] * dt / self.dx
             w_lat = angvel[inside] * dt
+            if self.fast_particles == "refuse" and len(v_lat):
+                speed = np.sqrt((v_lat ** 2).sum(axis=1))
+                k = int(np.argmax(speed))
+                if speed[k] >= 1.0:
+                    bid = int(ids[inside][k])
+                    raise _core.ConfigError(
+                        f"body {bid}: speed {speed[k] * self.dx / dt:.4g} m/s is {speed[k]:.3g} cells per lattice "
+                        f"step (dx = {self.dx} m, dt = {dt:.4g} s); a sphere may move less than one cell per step. "
+                        "Use a smaller lattice time step, or fast_particles='clamp' to let the fluid see it at "
+                        "clamp_speed cells per step")
             if self.fast_particles == "clamp" and len(v_lat):
                 speed = np.sqrt((v_lat ** 2).sum(axis=1))
                 cap = self.clamp_speed
