@@ -66,7 +66,16 @@ L += ["",
       "plain sweep should be bandwidth-bound; the measured fraction above says how far it is from that bound. "
       "Coupled cells are updated one at a time by a scalar solid collision (per sphere share: 19 solid "
       "equilibria with their own link velocity, the mass correction, the momentum booking), which is what "
-      "makes the packing slower per cell.", ""]
+      "makes the packing slower per cell.", "",
+      "What limits the plain sweep here: one thread reaches only about 0.19 of the one-thread triad, and "
+      "two threads double the rate, so a single core does not saturate memory. A profile "
+      "(`OMP_NUM_THREADS=1 perf record build/bench/lbm_bench`, then `perf annotate`) puts about 30% of the "
+      "samples of the sweep on the loads of the 19 source streams of the SIMD path and 5-7% in the per-cell "
+      "path of the rows' wrap cells: the core waits on 38 concurrent streams (19 read, 19 written) that the "
+      "hardware prefetchers do not keep ahead of, rather than on arithmetic; float halves the bytes but not "
+      "the streams, hence its small gain. Tried and not kept: longer bursts per stream (32 cells instead of "
+      "8: no gain, 16.9 vs 20.1 MLUPS in double) and an explicit SIMD reduction of the density check (within "
+      "noise).", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "
