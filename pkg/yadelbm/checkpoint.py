@@ -129,7 +129,7 @@ def latest(folder):
 
 def restore(path, engines=()):
     """Loads the checkpoint at path: O.load of its scene, then each engine's state from
-    <label>.npz, and puts the engines in place of their placeholders in O.engines."""
+    <label>.npz, and puts the engines in place of the plain PyRunners YADE saved for them in O.engines."""
     O = _O()
     labels = _check_engines(engines)
     meta_p = os.path.join(path, "meta.json")
@@ -139,10 +139,10 @@ def restore(path, engines=()):
     with open(meta_p) as f:
         meta = json.load(f)
     O.load(os.path.join(path, "scene.yade.gz"))
-    placeholders = {getattr(e, "label", ""): k for k, e in enumerate(O.engines)}
+    saved_at = {getattr(e, "label", ""): k for k, e in enumerate(O.engines)}
     eng = list(O.engines)
     for e, label in zip(engines, labels):
-        k = placeholders.get(label)
+        k = saved_at.get(label)
         if k is None:
             from . import _core
             raise _core.ConfigError(f"checkpoint {path}: no engine labelled {label!r} in the saved scene")
