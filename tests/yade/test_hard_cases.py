@@ -184,7 +184,33 @@ def all_eroded():
        f"{s['eroded_grains']} eroded, {s['records']} records")
 
 
-for test in (no_bodies, tiny_and_shared, fast_particle_refused, fast_particle_clamped, crossing_faces,
+def paper_geometry_gradient_one():
+    """I = 1 over the paper's 0.11 m cube at its resolution (0.65 mm cells, 169^3) with a layer of
+    fixed fines, at the paper's time steps (tau - 1/2 = 3e-6, TRT): warned, and the first lattice
+    steps stay finite at low Mach."""
+    O.reset()
+    O.dt = 4.45e-8
+    m = mat()
+    rng = np.random.default_rng(1)
+    for k in range(400):
+        O.bodies.append(utils.sphere(tuple(rng.uniform(0.01, 0.10, size=3)), 0.0013, material=m, fixed=True))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.11, 0.11, 0.11)), dx=0.65e-3, nu=1.01e-6, rho=1000.0,
+                                dt=4.45e-7, collision="trt", precision="float", flow_axis="x",
+                                drive="body_force", hydraulic_gradient=1.0, gravity=(0, 0, -9.81),
+                                boundary=("wall", "wall", "wall"), buoyancy=False, label="lbm",
+                                report_at_exit=False, verbose=False)
+        scene(lbm)
+        O.run(50, True)  # 10 DEM steps per lattice step: 5 lattice steps
+    d = lbm.lattice.diagnostics()
+    warned = any("tau" in str(x.message) for x in w)
+    ok("paper geometry (169^3), I = 1, paper time steps: warned, finite",
+       warned and math.isfinite(d["max_mach"]) and d["max_mach"] < 0.3,
+       f"shape {lbm.shape}, tau - 1/2 = {lbm.conv.tau - 0.5:.1e}, {lbm.lattice_steps} steps, max Mach {d['max_mach']:.2e}")
+
+
+for test in (paper_geometry_gradient_one, no_bodies, tiny_and_shared, fast_particle_refused, fast_particle_clamped, crossing_faces,
              lambda: paper_tau("bgk"), lambda: paper_tau("trt"), high_mach, all_eroded):
     try:
         test()
