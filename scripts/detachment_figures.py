@@ -40,16 +40,7 @@ def main(argv):
         print(f"flow {direction}: {len(wc)} eroded grains with a critical time from {len(runs)} run(s); "
               f"P < 0: {100 * neg / max(1, neg + pos):.1f}% of {neg + pos} contacts; "
               f"Delta < 0: {100 * (d < 0).mean() if len(d) else float('nan'):.1f}%")
-        if wc:
-            cns = sorted(set(e["cn"] for e in wc))
-            deltas = np.arange(-max(cns), max(cns) + 1)
-            width = 0.8 / len(cns)
-            for j, c in enumerate(cns):
-                dd = [e["delta"] for e in wc if e["cn"] == c]
-                ax.bar(deltas + (j - (len(cns) - 1) / 2) * width, [dd.count(v) for v in deltas], width=width,
-                       label=f"CN = {c}")
-            ax.set_xticks(deltas)
-            ax.legend(fontsize=7)
+        dr.delta_bars(ax, wc)
         ax.set_title(f"flow {direction} ({', '.join(os.path.basename(r) for r, _, _ in runs)})", fontsize=9)
         ax.set_xlabel("$\\Delta$ at the critical time")
         ax.set_ylabel("eroded grains")

@@ -75,6 +75,21 @@ def tmsd_of_eroded(arr, crit, t0):
     return arr["t"][:n_rec] - t0, _analysis.tmsd(pos), len(rows)
 
 
+def delta_bars(ax, with_critical):
+    """Fig. 4's bars on ax: eroded grains by Delta at the critical time, one bar group per CN."""
+    if not with_critical:
+        return
+    cns = sorted(set(e["cn"] for e in with_critical))
+    deltas = np.arange(-max(cns), max(cns) + 1)
+    width = 0.8 / len(cns)
+    for j, c in enumerate(cns):
+        d = [e["delta"] for e in with_critical if e["cn"] == c]
+        ax.bar(deltas + (j - (len(cns) - 1) / 2) * width, [d.count(v) for v in deltas], width=width,
+               label=f"CN = {c}")
+    ax.set_xticks(deltas)
+    ax.legend(fontsize=7)
+
+
 def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None):
     import matplotlib
     matplotlib.use("Agg")
@@ -143,17 +158,7 @@ def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None):
     # Fig. 4: Delta at the critical time by contact number.
     s = summary(arr, crit)
     fig, ax = plt.subplots(figsize=(6, 4))
-    wc = [e for e in crit if e["critical_record"] is not None]
-    if wc:
-        cns = sorted(set(e["cn"] for e in wc))
-        deltas = np.arange(-max(cns), max(cns) + 1)
-        width = 0.8 / len(cns)
-        for j, c in enumerate(cns):
-            d = [e["delta"] for e in wc if e["cn"] == c]
-            counts = [d.count(v) for v in deltas]
-            ax.bar(deltas + (j - (len(cns) - 1) / 2) * width, counts, width=width, label=f"CN = {c}")
-        ax.set_xticks(deltas)
-        ax.legend(fontsize=7)
+    delta_bars(ax, [e for e in crit if e["critical_record"] is not None])
     ax.set_xlabel("$\\Delta$ = #(P > 0) - #(P < 0) at the critical time")
     ax.set_ylabel("eroded grains")
     ax.set_title(f"Fig. 4: $\\Delta$ of eroded grains at the critical time, flow {flow_direction or '?'}", fontsize=9)
