@@ -366,7 +366,6 @@ def make_engine_class():
             self.timing_s["geometry"] += t1 - t_read
             self.timing_s["exchange"] += (t_read - t0) + (t3 - t2)
             self.lattice_steps += 1
-            self.last_forces = dict(zip(in_ids, f_list))
             self._last_ids = ids[inside]
             self._last_f = f_si
 
@@ -409,8 +408,15 @@ def make_engine_class():
                     O.forces.setPermT(int(i), tuple(float(v) for v in t))
             self._last_ids = np.asarray(st["last_ids"], dtype=np.int64)
             self._last_f = np.asarray(st["last_f"], dtype=float)
-            self.last_forces = dict(zip(self._last_ids.tolist(), self._last_f.tolist()))
             self.initRun = False
+
+        @property
+        def last_forces(self):
+            """Body id -> fluid force (N) held since the last lattice step (built on request)."""
+            last = getattr(self, "_last_ids", None)
+            if last is None:
+                return {}
+            return dict(zip(last.tolist(), self._last_f.tolist()))
 
         def fluid_forces_by_id(self, ids):
             """The fluid force (N) held on each body of ids since the last lattice step, as an
