@@ -5,7 +5,9 @@ Run one case:   yade -n -x scripts/suffusion.py                (case 1, quick sc
 Batch (Table 1): yade-batch scripts/suffusion_cases.table scripts/suffusion.py
 Parameters come from readParamsFromTable (or key=value arguments): case (1-6), scale ("quick",
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
-default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case).
+default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
+viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
+step), both 0 = the scale's value.
 
 Stages:
  1. Sample preparation (saved and reused, one per scale and vertical stress): a binary mixture,
@@ -41,7 +43,7 @@ from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Box
 from yade.utils import readParamsFromTable
 
 DEFAULTS = dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
-                gradient=0.0)
+                gradient=0.0, viscosity_factor=0.0, tau_excess=0.0)
 # Without a batch table, parameters can be given on the command line as key=value
 # (e.g. `yade -n -x scripts/suffusion.py case=5 duration=0.01`).
 for arg in sys.argv[1:]:
@@ -104,7 +106,15 @@ if not (isinstance(P.out, str) and P.out):
     fail(f"out = {P.out!r}: a folder name (quote it in a batch table: 'out/suffusion')")
 if not (isinstance(P.gradient, (int, float)) and 0 <= P.gradient <= 20):
     fail(f"gradient = {P.gradient!r}: hydraulic gradient I in [0, 20] (0 = Table 1's value)")
-S = SCALES[P.scale]
+for name, hi in (("viscosity_factor", 100.0), ("tau_excess", 1.0)):
+    v = getattr(P, name)
+    if not (isinstance(v, (int, float)) and 0 <= v <= hi):
+        fail(f"{name} = {v!r}: a number in [0, {hi:g}] (0 = the scale's value)")
+S = dict(SCALES[P.scale])
+if P.viscosity_factor:
+    S["viscosity_factor"] = float(P.viscosity_factor)
+if P.tau_excess:
+    S["tau_excess"] = float(P.tau_excess)
 sigma_v, gradient, direction = CASES[P.case]
 if P.gradient and gradient is not None:
     gradient = float(P.gradient)
