@@ -69,13 +69,14 @@ L += ["",
       "makes the packing slower per cell.", "",
       "What limits the plain sweep here: one thread reaches only about 0.19 of the one-thread triad, and "
       "two threads double the rate, so a single core does not saturate memory. A profile "
-      "(`OMP_NUM_THREADS=1 perf record build/bench/lbm_bench`, then `perf annotate`) puts about 30% of the "
+      "(`OMP_NUM_THREADS=1 perf record build/bench/lbm_bench`, then `perf annotate` on the plain sweep) put "
+      "about 30% of the "
       "samples of the sweep on the loads of the 19 source streams of the SIMD path and 5-7% in the per-cell "
       "path of the rows' wrap cells: the core waits on 38 concurrent streams (19 read, 19 written) that the "
       "hardware prefetchers do not keep ahead of, rather than on arithmetic; float halves the bytes but not "
-      "the streams, hence its small gain. Tried and not kept: longer bursts per stream (32 cells instead of "
-      "8: no gain, 16.9 vs 20.1 MLUPS in double) and an explicit SIMD reduction of the density check (within "
-      "noise).", ""]
+      "the streams, hence its small gain. Tried and not kept, since neither gained in side-by-side runs: "
+      "longer bursts per stream (32 cells instead of 8) and an explicit SIMD reduction of the density "
+      "check.", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "

@@ -30,6 +30,8 @@ import time
 
 import numpy as np
 
+from . import _lazy
+
 from . import _analysis
 
 _KEYS = itertools.count()
@@ -316,13 +318,4 @@ def make_recorder_class():
     return DetachmentRecorder
 
 
-_CLASS = None
-
-
-def __getattr__(name):
-    global _CLASS
-    if name == "DetachmentRecorder":
-        if _CLASS is None:
-            _CLASS = make_recorder_class()
-        return _CLASS
-    raise AttributeError(name)
+__getattr__ = _lazy.class_getattr(__name__, "DetachmentRecorder", make_recorder_class)

@@ -28,6 +28,8 @@ import sys
 
 import numpy as np
 
+from . import _lazy
+
 
 def _O():
     if "yade" not in sys.modules:
@@ -220,13 +222,4 @@ def _run_checkpoint(key):
     _CHECKPOINTERS[key]._run()
 
 
-_CLASS = None
-
-
-def __getattr__(name):
-    global _CLASS
-    if name == "CheckpointEngine":
-        if _CLASS is None:
-            _CLASS = make_checkpoint_class()
-        return _CLASS
-    raise AttributeError(name)
+__getattr__ = _lazy.class_getattr(__name__, "CheckpointEngine", make_checkpoint_class)

@@ -25,6 +25,8 @@ import warnings
 
 import numpy as np
 
+from . import _lazy
+
 from . import _core
 
 _ENGINES = {}
@@ -485,13 +487,4 @@ def make_engine_class():
     return LBMEngine
 
 
-_CLASS = None
-
-
-def __getattr__(name):
-    global _CLASS
-    if name == "LBMEngine":
-        if _CLASS is None:
-            _CLASS = make_engine_class()
-        return _CLASS
-    raise AttributeError(name)
+__getattr__ = _lazy.class_getattr(__name__, "LBMEngine", make_engine_class)

@@ -20,24 +20,9 @@ import tempfile
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-PYDIR = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else os.path.join(ROOT, "build", "python")
+from driver_support import ROOT, check, env, finish, failures  # noqa: F401
 SCENE = os.path.join(ROOT, "tests", "yade", "checkpoint_scene.py")
 STEPS, PERIOD = 900, 150
-failures = []
-
-
-def check(name, ok, detail):
-    print(f"  {name:62s} {detail}  {'PASS' if ok else 'FAIL'}", flush=True)
-    if not ok:
-        failures.append(name)
-
-
-def env():
-    e = dict(os.environ)
-    e["PYTHONPATH"] = PYDIR
-    e["OMP_NUM_THREADS"] = "2"
-    return e
 
 
 def yade(mode, folder, kill_after=None, steps=STEPS):
@@ -103,7 +88,4 @@ def main():
 
 
 main()
-if failures:
-    print("FAILED:", ", ".join(failures))
-    sys.exit(1)
-print("all checkpoint checks passed")
+finish("checkpoint")

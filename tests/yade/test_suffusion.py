@@ -17,23 +17,8 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-PYDIR = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else os.path.join(ROOT, "build", "python")
+from driver_support import ROOT, check, env, finish, failures  # noqa: F401
 SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
-failures = []
-
-
-def check(name, ok, detail):
-    print(f"  {name:60s} {detail}  {'PASS' if ok else 'FAIL'}", flush=True)
-    if not ok:
-        failures.append(name)
-
-
-def env():
-    e = dict(os.environ)
-    e["PYTHONPATH"] = PYDIR + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
-    e.setdefault("OMP_NUM_THREADS", "2")
-    return e
 
 
 def yade(args, cwd, timeout=900):
@@ -128,7 +113,4 @@ def main():
 
 
 main()
-if failures:
-    print("FAILED:", ", ".join(failures))
-    sys.exit(1)
-print("all suffusion checks passed")
+finish("suffusion")
