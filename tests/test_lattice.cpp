@@ -185,24 +185,30 @@ TEST(Streaming, InteriorAndGeneralPathsAgree) {
 
 // The general link rules and the SIMD interior sweep (with its periodic shortcuts) give the
 // same flow, for both collisions and precisions.
+// Row lengths: 20 (partial first and last blocks), 37 (odd), 5 (shorter than one block) and 64
+// (whole blocks only); streaming stores off (these lattices fit in the cache) and on.
 TEST(Streaming, GeneralRulesMatchInteriorSweep) {
+    for (int N : {20, 37, 5, 64})
+    for (int streaming : {-1, 1})
     for (Precision p : {Precision::Double, Precision::Float})
         for (Collision col : {Collision::BGK, Collision::TRT}) {
-            const int N = 20;
+            const int ny = N == 64 ? 6 : 17, nz = 15;
             LatticeConfig cfg;
-            cfg.shape = {N, N - 3, N - 5};
+            cfg.shape = {N, ny, nz};
             cfg.tau = 0.7;
             cfg.collision = col;
             cfg.body_force = {2e-5, 1e-5, 0};
+            cfg.streaming_stores = streaming;
             LatticeConfig cg = cfg;
             cg.general_links_only = true;
+            cg.streaming_stores = 0;
             auto a = lbm::make_lattice(cfg, p), b = lbm::make_lattice(cg, p);
             std::vector<double> u(3 * static_cast<size_t>(a->cells()));
-            for (int z = 0; z < N - 5; ++z)
-                for (int y = 0; y < N - 3; ++y)
+            for (int z = 0; z < nz; ++z)
+                for (int y = 0; y < ny; ++y)
                     for (int x = 0; x < N; ++x) {
                         const long c = a->index(x, y, z);
-                        u[3 * c] = 0.03 * std::sin(2 * M_PI * (y + 0.3 * z) / (N - 3));
+                        u[3 * c] = 0.03 * std::sin(2 * M_PI * (y + 0.3 * z) / ny);
                         u[3 * c + 1] = 0.02 * std::cos(2 * M_PI * x / N);
                         u[3 * c + 2] = 0.01 * std::sin(2 * M_PI * (x + y) / N);
                     }
@@ -216,7 +222,9 @@ TEST(Streaming, GeneralRulesMatchInteriorSweep) {
             double err = 0;
             for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
             const double tol = p == Precision::Double ? 1e-15 : 1e-7;
-            report("general rules vs interior sweep: max |du|", err, tol);
+            report(("general rules vs interior sweep, nx = " + std::to_string(N) +
+                    (streaming == 1 ? ", streaming stores" : "") + ": max |du|").c_str(),
+                   err, tol);
             EXPECT_LE(err, tol);
         }
 }

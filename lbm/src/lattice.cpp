@@ -9,6 +9,10 @@
 #include <limits>
 #include <new>
 #include <sstream>
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+#include <unistd.h>
 
 #include "lbm/errors.hpp"
 #include "lbm/psc.hpp"
@@ -31,6 +35,100 @@ constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a p
 constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
 constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
 constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from it bounce back
+
+// Allocator of 64-byte aligned storage (one cache line, one AVX-512 vector), so that the
+// population arrays can be written with aligned streaming stores.
+template <class T>
+struct LineAligned {
+    using value_type = T;
+    LineAligned() = default;
+    template <class U>
+    LineAligned(const LineAligned<U>&) {}
+    T* allocate(size_t n) {
+        void* p = ::operator new(n * sizeof(T), std::align_val_t(64));
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, size_t) { ::operator delete(p, std::align_val_t(64)); }
+    template <class U>
+    bool operator==(const LineAligned<U>&) const { return true; }
+    template <class U>
+    bool operator!=(const LineAligned<U>&) const { return false; }
+};
+
+// Stores one cache line (64 bytes, 64-byte aligned) bypassing the caches, so that the sweep's
+// writes do not first read the line they overwrite (write-allocate): the destination arrays are
+// not read again before the next sweep, by which time they would have left the caches anyway.
+template <class T>
+inline void stream_line(T* d, const T* s) {
+#if defined(__AVX512F__)
+    if constexpr (sizeof(T) == 8)
+        _mm512_stream_pd(reinterpret_cast<double*>(d), _mm512_loadu_pd(reinterpret_cast<const double*>(s)));
+    else
+        _mm512_stream_ps(reinterpret_cast<float*>(d), _mm512_loadu_ps(reinterpret_cast<const float*>(s)));
+#elif defined(__AVX__)
+    if constexpr (sizeof(T) == 8) {
+        _mm256_stream_pd(reinterpret_cast<double*>(d), _mm256_loadu_pd(reinterpret_cast<const double*>(s)));
+        _mm256_stream_pd(reinterpret_cast<double*>(d) + 4, _mm256_loadu_pd(reinterpret_cast<const double*>(s) + 4));
+    } else {
+        _mm256_stream_ps(reinterpret_cast<float*>(d), _mm256_loadu_ps(reinterpret_cast<const float*>(s)));
+        _mm256_stream_ps(reinterpret_cast<float*>(d) + 8, _mm256_loadu_ps(reinterpret_cast<const float*>(s) + 8));
+    }
+#elif defined(__SSE2__)
+    for (int k = 0; k < 4; ++k) {
+        if constexpr (sizeof(T) == 8)
+            _mm_stream_pd(reinterpret_cast<double*>(d) + 2 * k, _mm_loadu_pd(reinterpret_cast<const double*>(s) + 2 * k));
+        else
+            _mm_stream_ps(reinterpret_cast<float*>(d) + 4 * k, _mm_loadu_ps(reinterpret_cast<const float*>(s) + 4 * k));
+    }
+#else
+    for (int l = 0; l < int(64 / sizeof(T)); ++l) d[l] = s[l];
+#endif
+}
+
+// Lanes l of one cache line (64 bytes) with bit l of mask set are loaded from p (the others are
+// zero; masked lanes are not read) or stored to p (masked lanes are left untouched).
+template <class T>
+inline void load_lanes(T* out, const T* p, unsigned mask) {
+#if defined(__AVX512F__)
+    if constexpr (sizeof(T) == 8)
+        _mm512_storeu_pd(reinterpret_cast<double*>(out), _mm512_maskz_loadu_pd(__mmask8(mask), p));
+    else
+        _mm512_storeu_ps(reinterpret_cast<float*>(out), _mm512_maskz_loadu_ps(__mmask16(mask), p));
+#else
+    constexpr int W = 64 / int(sizeof(T));
+    for (int l = 0; l < W; ++l) out[l] = (mask >> l) & 1u ? p[l] : T(0);
+#endif
+}
+template <class T>
+inline void store_lanes(T* p, const T* in, unsigned mask) {
+#if defined(__AVX512F__)
+    if constexpr (sizeof(T) == 8)
+        _mm512_mask_storeu_pd(p, __mmask8(mask), _mm512_loadu_pd(reinterpret_cast<const double*>(in)));
+    else
+        _mm512_mask_storeu_ps(p, __mmask16(mask), _mm512_loadu_ps(reinterpret_cast<const float*>(in)));
+#else
+    constexpr int W = 64 / int(sizeof(T));
+    for (int l = 0; l < W; ++l)
+        if ((mask >> l) & 1u) p[l] = in[l];
+#endif
+}
+
+// Size of the last-level cache in bytes (32 MiB if the system does not say).
+long last_level_cache_bytes() {
+    long b = -1;
+#ifdef _SC_LEVEL3_CACHE_SIZE
+    b = sysconf(_SC_LEVEL3_CACHE_SIZE);
+    if (b <= 0) b = sysconf(_SC_LEVEL2_CACHE_SIZE);
+#endif
+    return b > 0 ? b : 32L << 20;
+}
+
+// Orders this thread's streaming stores before whatever follows (the end of the sweep).
+inline void fence_streams() {
+#if defined(__SSE2__)
+    _mm_sfence();
+#endif
+}
 
 const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
 
@@ -130,6 +228,11 @@ public:
             a_.assign(static_cast<size_t>(Q) * stride_, T(0));
             b_.assign(static_cast<size_t>(Q) * stride_, T(0));
             flags_.assign(static_cast<size_t>(n_), 0);
+            // Streaming stores only pay when the arrays do not stay in the caches between
+            // sweeps; a small lattice keeps its populations cached and is written normally.
+            stream_ = cfg_.streaming_stores == 1 ||
+                      (cfg_.streaming_stores == -1 &&
+                       double(2 * Q) * double(stride_) * sizeof(T) > double(last_level_cache_bytes()));
         } catch (const std::bad_alloc&) {
             throw ConfigError("shape = (" + std::to_string(nx_) + ", " + std::to_string(ny_) +
                               ", " + std::to_string(nz_) + ") needs " +
@@ -444,6 +547,15 @@ public:
 private:
     // Cells per SIMD block of the interior sweep: one 64-byte vector.
     static constexpr int kLanes = 64 / int(sizeof(T));
+    // The SIMD sweep asks for each source stream's line this many blocks ahead: with 19 streams
+    // read and 19 written, the hardware prefetchers alone leave the core waiting on the loads
+    // (measured: 1.3x the single-thread rate with 4 lines ahead; 2 to 16 do about as well).
+    static constexpr int kPrefetchLines = 4;
+
+    // Bits a..b-1 set (empty if b <= a).
+    static unsigned lane_mask(int a, int b) {
+        return b <= a ? 0u : (((1u << (b - a)) - 1u) << a);
+    }
 
     // The one place that knows the memory layout: structure of arrays, direction-major.
     inline long at(int i, long c) const { return i * stride_ + c; }
@@ -765,7 +877,9 @@ private:
         const T Fx = T(cfg_.body_force[0]), Fy = T(cfg_.body_force[1]), Fz = T(cfg_.body_force[2]);
         const T lo = T(cfg_.rho_min), hi = T(cfg_.rho_max);
         long bad = 0;
-#pragma omp parallel for collapse(2) schedule(static) reduction(+ : bad)
+#pragma omp parallel reduction(+ : bad)
+        {
+#pragma omp for collapse(2) schedule(static) nowait
         for (int z = 0; z < nz_; ++z)
             for (int y = 0; y < ny_; ++y) {
                 const long row = index(0, y, z);
@@ -785,32 +899,57 @@ private:
                         bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
                     for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];
                 };
-                // Blocks of kLanes cells with no flag at all go through the SIMD collision; any
-                // other cell (faces, solids, coupled cells) is updated on its own.
+                // The row is swept in blocks of kLanes cells aligned to cache lines of the arrays
+                // (cell index a multiple of kLanes), the first and last blocks partial. A block
+                // whose cells carry no flag other than kWrapX goes through the SIMD collision;
+                // any other cell (faces, solids, coupled cells) is updated on its own. Lanes
+                // outside the row hold the rest state (f~ = 0, always a valid density) and are
+                // not stored.
                 const std::uint8_t* frow = flags_.data() + row;
-                int x = 0;
-                for (; x + kLanes <= nx_; x += kLanes) {
+                const int head = int((kLanes - row % kLanes) % kLanes);
+                for (int xb = head > 0 ? head - kLanes : 0; xb < nx_; xb += kLanes) {
+                    const int l0 = std::max(0, -xb), l1 = std::min(kLanes, nx_ - xb);
+                    const bool full = l0 == 0 && l1 == kLanes;
                     std::uint8_t any = 0;
-                    for (int l = 0; l < kLanes; ++l) any |= frow[x + l];
-                    if (any) {
-                        for (int l = 0; l < kLanes; ++l) update(x + l);
+                    for (int l = l0; l < l1; ++l) any |= frow[xb + l];
+                    if (any & ~kWrapX) {
+                        for (int l = l0; l < l1; ++l) update(xb + l);
                         continue;
                     }
                     T f[Q][kLanes];
+                    if (full && !any) {
 #pragma GCC unroll 19
-                    for (int i = 0; i < Q; ++i) {
-                        const T* sp = src + srow[i] + x;
-                        for (int l = 0; l < kLanes; ++l) f[i][l] = sp[l];
+                        for (int i = 0; i < Q; ++i) {
+                            const T* sp = src + srow[i] + xb;
+                            __builtin_prefetch(sp + kPrefetchLines * kLanes, 0, 0);
+                            for (int l = 0; l < kLanes; ++l) f[i][l] = sp[l];
+                        }
+                    } else {  // row ends: periodic x wraps the upstream x of links with c_x != 0
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i) {
+                            const int cx = L::c[i][0];
+                            const T* sp = src + srow[i] + xb;
+                            // lanes whose upstream x lies in the row: [l0 + (cx > 0), l1 - (cx < 0))
+                            const int a = std::max(l0, cx - xb), b = std::min(l1, nx_ + cx - xb);
+                            load_lanes(f[i], sp, lane_mask(a, b));
+                            if (cx != 0) {  // the one cell whose upstream wraps around
+                                const int l = (cx > 0 ? 0 : nx_ - 1) - xb;
+                                if (l >= l0 && l < l1) f[i][l] = src[srow[i] + cx + (cx > 0 ? nx_ - 1 : 0)];
+                            }
+                        }
                     }
                     bad += collide<T, Forced, kLanes>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    if (full && stream_) {
 #pragma GCC unroll 19
-                    for (int i = 0; i < Q; ++i) {
-                        T* d = dst + at(i, row + x);
-                        for (int l = 0; l < kLanes; ++l) d[l] = f[i][l];
+                        for (int i = 0; i < Q; ++i) stream_line(dst + at(i, row + xb), f[i]);
+                    } else {
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i) store_lanes(dst + at(i, row + xb), f[i], lane_mask(l0, l1));
                     }
                 }
-                for (; x < nx_; ++x) update(x);
             }
+        fence_streams();
+        }
         return bad;
     }
 
@@ -861,7 +1000,7 @@ private:
     int nx_ = 1, ny_ = 1, nz_ = 1;
     long n_ = 1;
     long stride_ = 1;       // distance between two directions' arrays, see padded_stride
-    std::vector<T> a_, b_;  // post-collision populations (shifted), at(i, cell)
+    std::vector<T, LineAligned<T>> a_, b_;  // post-collision populations (shifted), at(i, cell)
     std::vector<std::uint8_t> flags_;
     // Partially saturated cells.
     ParticleSet particles_;
@@ -873,6 +1012,7 @@ private:
     std::vector<double> forces_, torques_;
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
+    bool stream_ = false;   // full blocks are written with streaming stores (large lattices)
     long steps_ = 0;
 };
 
@@ -909,6 +1049,9 @@ void validate(const LatticeConfig& c) {
                           "(tau - 1/2)/3 must be positive); tau >= 0.51 is comfortably stable");
     if (c.collision == Collision::TRT)
         check_finite_positive("magic", c.magic, "the TRT magic parameter (default 3/16)");
+    if (c.streaming_stores < -1 || c.streaming_stores > 1)
+        throw ConfigError("streaming_stores = " + std::to_string(c.streaming_stores) +
+                          " is not allowed: use -1 (automatic), 0 (never) or 1 (always)");
     int pressure_axes = 0;
     for (int k = 0; k < 3; ++k) {
         const auto b = static_cast<int>(c.boundary[k]);

@@ -53,6 +53,10 @@ struct LatticeConfig {
     // Testing aid: every cell takes the general link rules instead of the SIMD interior sweep
     // and the periodic shortcuts; results must be identical (to round-off), only slower.
     bool general_links_only = false;
+    // Streaming (non-temporal) stores for the SIMD sweep's full blocks: -1 when the two
+    // population arrays are larger than the last-level cache (the default), 0 never, 1 always.
+    // The results are the same either way; only the speed differs.
+    int streaming_stores = -1;
     // Partially saturated cells (spheres): weighting function of the solid term, whether the
     // solid velocity is taken at the link midpoint (paper Eq. 10) or at the cell centre, and
     // whether cells deep inside a sphere (fully covered, all neighbours fully covered) are
