@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include "lbm/errors.hpp"
 #include "lbm/lattice.hpp"
@@ -256,6 +257,66 @@ TEST(SolidCollision, ConservesMassWithSpinningSpheres) {
     const double dm = std::abs(l->diagnostics().mass - m0) / m0;
     report("relative mass change, spinning spheres, 200 steps", dm, 1e-12);
     EXPECT_LE(dm, 1e-12);
+}
+
+
+// The SIMD collision of blocks holding coupled cells and the per-cell collision of the general
+// path give the same flow and the same forces and torques: moving, spinning spheres, some
+// overlapping (cells shared by two spheres), with a body force, in both precisions and with
+// both collisions, rows of 29 cells (partial blocks) and a skipped interior.
+TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
+    for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float})
+        for (lbm::Collision col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
+            lbm::LatticeConfig c;
+            c.shape = {29, 20, 18};
+            c.tau = 0.7;
+            c.collision = col;
+            c.body_force = {2e-5, 0, 1e-5};
+            lbm::LatticeConfig cg = c;
+            cg.general_links_only = true;
+            auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(cg, prec);
+            auto p = spheres({{8.3, 9.7, 9.1, 5.2},   // with a skipped interior
+                              {15.0, 9.9, 8.6, 2.6},  // overlaps the first
+                              {24.6, 4.2, 15.3, 3.1}, // wraps around x, y and z
+                              {3.4, 16.2, 3.3, 1.2},
+                              {20.2, 14.8, 6.1, 0.7}});
+            p.vel = {0.01, -0.004, 0.002, -0.006, 0.0, 0.003, 0.0, 0.005, -0.002,
+                     0.004, 0.004, 0.0, -0.003, 0.0, 0.001};
+            p.omega = {0.002, 0.0, -0.001, 0.0, 0.004, 0.0, 0.003, -0.002, 0.001,
+                       0.0, 0.0, 0.006, 0.005, 0.002, 0.0};
+            a->set_particles(p);
+            b->set_particles(p);
+            EXPECT_GT(a->coupling_stats().interior_cells, 0);
+            double du = 0, dF = 0, Fmax = 0;
+            for (int round = 0; round < 3; ++round) {
+                a->step(10);
+                b->step(10);
+                std::vector<double> ra, va, rb, vb;
+                a->macroscopic(ra, va);
+                b->macroscopic(rb, vb);
+                for (size_t k = 0; k < va.size(); ++k) du = std::max(du, std::abs(va[k] - vb[k]));
+                for (size_t k = 0; k < ra.size(); ++k) du = std::max(du, std::abs(ra[k] - rb[k]));
+                const auto &Fa = a->particle_forces(), &Fb = b->particle_forces();
+                const auto &Ta = a->particle_torques(), &Tb = b->particle_torques();
+                for (size_t k = 0; k < Fa.size(); ++k) {
+                    dF = std::max({dF, std::abs(Fa[k] - Fb[k]), std::abs(Ta[k] - Tb[k])});
+                    Fmax = std::max(Fmax, std::abs(Fa[k]));
+                }
+                for (size_t q = 0; q < 5; ++q)  // the spheres move: the table is rebuilt
+                    for (int k = 0; k < 3; ++k) p.pos[3 * q + k] += 20 * p.vel[3 * q + k];
+                a->set_particles(p);
+                b->set_particles(p);
+            }
+            const bool dbl = prec == lbm::Precision::Double;
+            const double tol_u = dbl ? 1e-14 : 2e-6, tol_F = (dbl ? 1e-11 : 1e-4) * Fmax;
+            report((std::string("SIMD vs per-cell PSC, ") + (dbl ? "double " : "float ") +
+                    (col == lbm::Collision::BGK ? "BGK" : "TRT") + ": max |d rho|, |du|").c_str(),
+                   du, tol_u);
+            report("  and max |dF|, |dT| (tolerance relative to max |F|)", dF, tol_F);
+            EXPECT_LE(du, tol_u);
+            EXPECT_LE(dF, tol_F);
+            EXPECT_GT(Fmax, 0.0);
+        }
 }
 
 }  // namespace

@@ -139,16 +139,53 @@ std::string fmt(double v) {
     return s.str();
 }
 
+// c_a v_a for a lattice direction c (components -1, 0 or 1, known at compile time once the
+// direction loops are unrolled): the zero components are left out rather than multiplied (a
+// product with 0 is not folded away, since 0 * inf is not 0).
+template <class T>
+inline T cdot(int cx, int cy, int cz, T vx, T vy, T vz) {
+    T s = T(0);
+    if (cx) s = cx > 0 ? vx : -vx;
+    if (cy) s = cy > 0 ? s + vy : s - vy;
+    if (cz) s = cz > 0 ? s + vz : s - vz;
+    return s;
+}
+
+// The solid term of a block of partially saturated cells (paper Eq. 8 with Eq. 9 and Eq. 10),
+// summed over the spheres s that cover each cell, with weights B_s (sum B):
+//   sum_s B_s Omega^s_i = B (f_opp(i) - f^eq_opp(i)(rho, u) - f_i) + sum_s B_s f^eq_i(rho, v_s,i),
+// v_s,i = u_s + omega_s x c_i / 2 the sphere's velocity at the link midpoint. Since
+// c_i . (omega x c_i) = 0 and v_s,i^2 = u_s^2 + c_i . (u_s x omega_s) + |omega_s x c_i|^2 / 4,
+//   sum_s B_s f^eq_i(v_s,i) = w_i [B drho + rho (c_i . L + c_i . T c_i - S - |c_i|^2 R)]
+// with L = sum B_s (3 u_s - 1.5 u_s x omega_s), T = sum B_s (4.5 u_s u_s + 0.375 omega_s omega_s),
+// S = sum B_s 1.5 u_s^2 and R = sum B_s 0.375 omega_s^2: one evaluation per direction whatever
+// the number of spheres. The isotropic mass correction w_i (rho - sum_i f^eq_i(v_s,i)) of
+// per-link velocities is, summed over i, rho |omega_s|^2 / 4 for each sphere: w_i rho Mc with
+// Mc = sum B_s |omega_s|^2 / 4. (The per-sphere momentum, also closed form, is in
+// collide_coupled.)
+template <class T, int W>
+struct SolidTerm {
+    T B[W];
+    T L[3][W];
+    T Txx[W], Tyy[W], Tzz[W], Txy[W], Txz[W], Tyz[W];
+    T S[W], R[W], Mc[W];
+    // Out: the cell's rho - 1 and sum c_i f_i (before collision).
+    T drho[W], j[3][W];
+};
+
 // The collision of a block of W cells (paper Eq. 1 for BGK; TRT otherwise) with Guo's
 // second-order forcing. Populations are shifted (f~ = f - w). The pair form below is TRT; BGK is
 // the case omega_minus == omega_plus. With forcing, the velocity is u = (sum c f + F/2) / rho
 // and the source term S_i = (1 - omega/2) w_i [3 (c_i - u).F + 9 (c_i.u)(c_i.F)] is split into
 // its symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
+// With a solid term st (partially saturated cells), the result is
+//   f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i    (paper Eq. 8, see SolidTerm).
 // Every operation is a loop over the W lanes, which the compiler turns into SIMD instructions
-// (W = 1 is the scalar collision of the general path). Returns the number of lanes whose
-// density is outside (lo, hi) or not finite.
-template <class T, bool Forced, int W>
-inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
+// (W = 1 is the scalar collision of the general path). F is the force per volume of each lane.
+// Returns the number of lanes whose density is outside (lo, hi) or not finite.
+template <class T, bool Forced, int W, bool Solid = false>
+inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
+                   SolidTerm<T, W>* st = nullptr) {
     T drho[W], rho[W], ux[W], uy[W], uz[W], usq15[W], uF3[W];
     for (int l = 0; l < W; ++l) drho[l] = f[0][l];
 #pragma GCC unroll 18
@@ -162,14 +199,20 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
                      f[16][l] + f[17][l] - f[18][l];
         const T jz = f[5][l] - f[6][l] + f[11][l] - f[12][l] - f[13][l] + f[14][l] + f[15][l] -
                      f[16][l] - f[17][l] + f[18][l];
+        if constexpr (Solid) {
+            st->drho[l] = drho[l];
+            st->j[0][l] = jx;
+            st->j[1][l] = jy;
+            st->j[2][l] = jz;
+        }
         rho[l] = T(1) + drho[l];
         bad += (rho[l] > lo && rho[l] < hi) ? 0 : 1;
         const T inv_rho = T(1) / rho[l];
         if constexpr (Forced) {
-            ux[l] = (jx + T(0.5) * Fx) * inv_rho;
-            uy[l] = (jy + T(0.5) * Fy) * inv_rho;
-            uz[l] = (jz + T(0.5) * Fz) * inv_rho;
-            uF3[l] = T(3) * (ux[l] * Fx + uy[l] * Fy + uz[l] * Fz);
+            ux[l] = (jx + T(0.5) * F[0][l]) * inv_rho;
+            uy[l] = (jy + T(0.5) * F[1][l]) * inv_rho;
+            uz[l] = (jz + T(0.5) * F[2][l]) * inv_rho;
+            uF3[l] = T(3) * (ux[l] * F[0][l] + uy[l] * F[1][l] + uz[l] * F[2][l]);
         } else {
             ux[l] = jx * inv_rho;
             uy[l] = jy * inv_rho;
@@ -184,8 +227,15 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
         const T w0 = T(L::w[0]);
         for (int l = 0; l < W; ++l) {
             const T eq0 = w0 * (drho[l] - rho[l] * usq15[l]);
-            f[0][l] -= om_p * (f[0][l] - eq0);
-            if constexpr (Forced) f[0][l] -= sp * w0 * uF3[l];
+            T d0 = -om_p * (f[0][l] - eq0);
+            if constexpr (Forced) d0 -= sp * w0 * uF3[l];
+            if constexpr (Solid) {
+                const T B = st->B[l];
+                const T s0 = w0 * (B * drho[l] + rho[l] * (st->Mc[l] - st->S[l]));
+                f[0][l] += (T(1) - B) * d0 - B * eq0 + s0;
+            } else {
+                f[0][l] += d0;
+            }
         }
     }
 #pragma GCC unroll 9
@@ -193,9 +243,9 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
         const int i = 2 * k - 1;
         const int o = 2 * k;
         const T w = T(L::w[i]);
-        const T cx = T(L::c[i][0]), cy = T(L::c[i][1]), cz = T(L::c[i][2]);
+        const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
         for (int l = 0; l < W; ++l) {
-            const T cu = cx * ux[l] + cy * uy[l] + cz * uz[l];
+            const T cu = cdot(cx, cy, cz, ux[l], uy[l], uz[l]);
             const T eqp = w * (drho[l] + rho[l] * (T(4.5) * cu * cu - usq15[l]));
             const T eqm = w * rho[l] * T(3) * cu;
             const T fp = T(0.5) * (f[i][l] + f[o][l]);
@@ -203,12 +253,31 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, T Fx, T Fy, T Fz, T lo, T hi) {
             T dp = -om_p * (fp - eqp);
             T dm = -om_m * (fm - eqm);
             if constexpr (Forced) {
-                const T cF = cx * Fx + cy * Fy + cz * Fz;
+                const T cF = cdot(cx, cy, cz, F[0][l], F[1][l], F[2][l]);
                 dp += sp * w * (T(9) * cu * cF - uF3[l]);
                 dm += sm * w * T(3) * cF;
             }
-            f[i][l] += dp + dm;
-            f[o][l] += dp - dm;
+            if constexpr (Solid) {
+                // Omega^f_i = dp + dm, Omega^f_o = dp - dm; f^eq_i = eqp + eqm, f^eq_o = eqp - eqm.
+                const T B = st->B[l];
+                const T cL = cdot(cx, cy, cz, st->L[0][l], st->L[1][l], st->L[2][l]);
+                T cTc = T(0);
+                if (cx) cTc += st->Txx[l];
+                if (cy) cTc += st->Tyy[l];
+                if (cz) cTc += st->Tzz[l];
+                if (cx && cy) cTc += (cx == cy ? T(2) : T(-2)) * st->Txy[l];
+                if (cx && cz) cTc += (cx == cz ? T(2) : T(-2)) * st->Txz[l];
+                if (cy && cz) cTc += (cy == cz ? T(2) : T(-2)) * st->Tyz[l];
+                const T c2 = T(cx * cx + cy * cy + cz * cz);
+                const T even = w * (B * drho[l] + rho[l] * (cTc - st->S[l] - c2 * st->R[l] + st->Mc[l]));
+                const T odd = w * rho[l] * cL;
+                const T fi = f[i][l], fo = f[o][l];
+                f[i][l] = fi + (T(1) - B) * (dp + dm) + B * (fo - (eqp - eqm) - fi) + even + odd;
+                f[o][l] = fo + (T(1) - B) * (dp - dm) + B * (fi - (eqp + eqm) - fo) + even - odd;
+            } else {
+                f[i][l] += dp + dm;
+                f[o][l] += dp - dm;
+            }
         }
     }
     return bad;
@@ -728,95 +797,139 @@ private:
     // the moving-wall term of the sphere's velocity at the half-way point,
     // f_i += 2 w_i rho0 (c_i . u_w) / cs^2, and the momentum the fluid takes from that wall,
     // (f_i + f*_opp(i)) c_i, is booked on the sphere too, so that momentum is conserved.
-    template <bool Forced>
-    int collide_psc(T (&f)[Q][1], std::uint32_t inner, const CoupledCell& cc, T om_p, T om_m,
-                    T Fx, T Fy, T Fz, T lo, T hi) {
-        T dP_wall[3] = {0, 0, 0};
-        if (inner) {
-            const Share& s0 = shares_[cc.first];
-            const double* w = &particles_.omega[3 * s0.pid];
-            for (int i = 1; i < Q; ++i) {
-                if (!(inner & (1u << i))) continue;
-                const double hc[3] = {0.5 * L::c[i][0], 0.5 * L::c[i][1], 0.5 * L::c[i][2]};
-                const double uw[3] = {s0.us[0] - (w[1] * hc[2] - w[2] * hc[1]),
-                                      s0.us[1] - (w[2] * hc[0] - w[0] * hc[2]),
-                                      s0.us[2] - (w[0] * hc[1] - w[1] * hc[0])};
-                const T f_bb = f[i][0];
-                const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
-                f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
-                const T sum = f[i][0] + f_bb + T(2.0 * L::w[i]);  // unshifted f_i + f*_opp
-                for (int k = 0; k < 3; ++k) dP_wall[k] += sum * T(L::c[i][k]);
-            }
+    // Links bounced back from skipped interior cells (bit i of `inner`) get the moving-wall
+    // term of the sphere's velocity at the half-way point, f_i += 2 w_i rho0 (c_i . u_w) / cs^2;
+    // the momentum the fluid takes from that wall, (f_i + f*_opp(i)) c_i, is returned in dP so
+    // that it is booked on the sphere and momentum is conserved.
+    void interior_wall_links(T (&f)[Q][1], std::uint32_t inner, const CoupledCell& cc,
+                             T (&dP)[3][1]) const {
+        for (int k = 0; k < 3; ++k) dP[k][0] = T(0);
+        if (!inner) return;
+        const Share& s0 = shares_[cc.first];
+        const double* w = &particles_.omega[3 * s0.pid];
+        for (int i = 1; i < Q; ++i) {
+            if (!(inner & (1u << i))) continue;
+            const double hc[3] = {0.5 * L::c[i][0], 0.5 * L::c[i][1], 0.5 * L::c[i][2]};
+            const double uw[3] = {s0.us[0] - (w[1] * hc[2] - w[2] * hc[1]),
+                                  s0.us[1] - (w[2] * hc[0] - w[0] * hc[2]),
+                                  s0.us[2] - (w[0] * hc[1] - w[1] * hc[0])};
+            const T f_bb = f[i][0];
+            const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
+            f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
+            const T sum = f[i][0] + f_bb + T(2.0 * L::w[i]);  // unshifted f_i + f*_opp
+            for (int k = 0; k < 3; ++k) dP[k][0] += sum * T(L::c[i][k]);
         }
+    }
+
+    // Partially saturated cells (paper Eq. 8 with Eq. 9 and Eq. 10), for a block of W cells:
+    //   f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i,
+    //   Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, u_s) - f_i,
+    // where Omega^f is the fluid collision (BGK or TRT, with the body force), B the total weight
+    // and B_s each covering sphere's share of it. u_s is the sphere's velocity at the link
+    // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
+    // The spheres enter through the sums of SolidTerm (one pass over each cell's shares), the
+    // collision through collide<..., Solid>.
+    // The momentum given to the fluid by sphere s, B_s sum_i Omega^s_i c_i, is closed form on
+    // D3Q19: sum_i (f_opp - f^eq_opp(rho, u) - f_i) c_i = rho u - 2 j and
+    // sum_i f^eq_i(v_s,i) c_i = rho (u_s - (u_s x omega_s) / 2), so
+    //   dP_s = B_s (F/2 - j + rho (u_s - (u_s x omega_s) / 2))    (j = sum c_i f_i, rho u = j + F/2)
+    // plus dP_wall (see interior_wall_links) for the first sphere. It is stored per sphere in
+    // dP; the force on the sphere is its negative (Eq. 11 with the sign of a force on the
+    // particle).
+    // slot[l] is lane l's entry in coupled_, or -1 for a lane without spheres (B = 0: the
+    // plain fluid collision). W = 1 is the per-cell collision of the general path, with the
+    // same arithmetic.
+    template <bool Forced, int W>
+    int collide_coupled(T (&f)[Q][W], const int (&slot)[W], T om_p, T om_m, const T (&F)[3][W],
+                        T lo, T hi, const T (&dP_wall)[3][W]) {
         // The body force acts on the fluid part of the cell only: the fluid collision enters
         // with weight (1 - B), so the force is scaled by (1 - eps) / (1 - B) and the cell's
         // fluid receives (1 - eps) F whatever the weighting (for NT the factor is
         // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting). The solid
         // part's share, the pressure-gradient force V F on the sphere, is the caller's.
-        if (Forced) {
-            const double one_b = 1.0 - double(cc.B);
-            const T scale = one_b > 1e-12 ? T((1.0 - double(cc.eps)) / one_b) : T(0);
-            Fx *= scale;
-            Fy *= scale;
-            Fz *= scale;
-        }
-        T g[Q][1];
-        for (int i = 0; i < Q; ++i) g[i][0] = f[i][0];
-        const int bad = collide<T, Forced, 1>(g, om_p, om_m, Fx, Fy, Fz, lo, hi);
-        T drho = 0, j[3] = {0, 0, 0};
-        for (int i = 0; i < Q; ++i) {
-            drho += f[i][0];
-            for (int k = 0; k < 3; ++k) j[k] += T(L::c[i][k]) * f[i][0];
-        }
-        const T rho = T(1) + drho;
-        T u[3];
-        const T F[3] = {Fx, Fy, Fz};
-        for (int k = 0; k < 3; ++k) u[k] = (j[k] + (Forced ? T(0.5) * F[k] : T(0))) / rho;
-        const T usq15 = T(1.5) * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-        auto feq = [&](int i, const T (&v)[3], T vsq15) {
-            const T cu = T(L::c[i][0]) * v[0] + T(L::c[i][1]) * v[1] + T(L::c[i][2]) * v[2];
-            return T(L::w[i]) * (drho + rho * (T(3) * cu + T(4.5) * cu * cu - vsq15));
-        };
-        T fneq_opp[Q];  // f_opp(i) - f^eq_opp(i)(rho, u), the same for every sphere
-        for (int i = 0; i < Q; ++i) {
-            const int o = L::opp(i);
-            fneq_opp[i] = f[o][0] - feq(o, u, usq15);
-        }
-        const T B = T(cc.B);
-        T out[Q];
-        for (int i = 0; i < Q; ++i) out[i] = f[i][0] + (T(1) - B) * (g[i][0] - f[i][0]);
-        for (int s = 0; s < cc.count; ++s) {
-            Share& sh = shares_[cc.first + s];
-            const T Bs = T(sh.Bs);
-            const double* w = &particles_.omega[3 * sh.pid];
-            T dP[3] = {0, 0, 0};
-            T feq_s[Q];
-            T sum_feq = 0;
-            for (int i = 0; i < Q; ++i) {
-                T us[3] = {T(sh.us[0]), T(sh.us[1]), T(sh.us[2])};
-                if (cfg_.link_velocity) {  // + omega x c_i / 2
-                    us[0] += T(0.5) * T(w[1] * L::c[i][2] - w[2] * L::c[i][1]);
-                    us[1] += T(0.5) * T(w[2] * L::c[i][0] - w[0] * L::c[i][2]);
-                    us[2] += T(0.5) * T(w[0] * L::c[i][1] - w[1] * L::c[i][0]);
+        SolidTerm<T, W> st;
+        T Fs[3][W];
+        const bool spin = cfg_.link_velocity;
+        for (int l = 0; l < W; ++l) {
+            T scale = T(1), B = T(0);
+            T Lx = 0, Ly = 0, Lz = 0, xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0, S = 0, R = 0, Mc = 0;
+            if (slot[l] >= 0) {
+                const CoupledCell& cc = coupled_[slot[l]];
+                B = T(cc.B);
+                const double one_b = 1.0 - double(cc.B);
+                scale = one_b > 1e-12 ? T((1.0 - double(cc.eps)) / one_b) : T(0);
+                for (int q = 0; q < cc.count; ++q) {
+                    const Share& sh = shares_[cc.first + q];
+                    const T b = T(sh.Bs);
+                    const T ux = T(sh.us[0]), uy = T(sh.us[1]), uz = T(sh.us[2]);
+                    T ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
+                    if (spin) {
+                        const double* om = &particles_.omega[3 * sh.pid];
+                        wx = T(om[0]);
+                        wy = T(om[1]);
+                        wz = T(om[2]);
+                        ax = uy * wz - uz * wy;  // u_s x omega_s
+                        ay = uz * wx - ux * wz;
+                        az = ux * wy - uy * wx;
+                    }
+                    Lx += b * (T(3) * ux - T(1.5) * ax);
+                    Ly += b * (T(3) * uy - T(1.5) * ay);
+                    Lz += b * (T(3) * uz - T(1.5) * az);
+                    xx += b * (T(4.5) * ux * ux + T(0.375) * wx * wx);
+                    yy += b * (T(4.5) * uy * uy + T(0.375) * wy * wy);
+                    zz += b * (T(4.5) * uz * uz + T(0.375) * wz * wz);
+                    xy += b * (T(4.5) * ux * uy + T(0.375) * wx * wy);
+                    xz += b * (T(4.5) * ux * uz + T(0.375) * wx * wz);
+                    yz += b * (T(4.5) * uy * uz + T(0.375) * wy * wz);
+                    const T w2 = wx * wx + wy * wy + wz * wz;
+                    S += b * T(1.5) * (ux * ux + uy * uy + uz * uz);
+                    R += b * T(0.375) * w2;
+                    Mc += b * T(0.25) * w2;
                 }
-                const T ussq15 = T(1.5) * (us[0] * us[0] + us[1] * us[1] + us[2] * us[2]);
-                feq_s[i] = feq(i, us, ussq15);
-                sum_feq += feq_s[i];
             }
-            // With a different solid velocity per link, the f^eq_i(rho, u_s,i) no longer sum
-            // exactly to rho (their quadratic terms differ): the isotropic correction
-            // w_i (rho - sum) restores mass conservation and leaves the momentum unchanged.
-            const T mass_fix = drho - sum_feq;
-            for (int i = 0; i < Q; ++i) {
-                const T om_s = fneq_opp[i] + feq_s[i] + T(L::w[i]) * mass_fix - f[i][0];
-                out[i] += Bs * om_s;
-                for (int k = 0; k < 3; ++k) dP[k] += Bs * om_s * T(L::c[i][k]);
-            }
-            if (s == 0)
-                for (int k = 0; k < 3; ++k) dP[k] += dP_wall[k];
-            for (int k = 0; k < 3; ++k) sh.dP[k] = double(dP[k]);
+            st.B[l] = B;
+            st.L[0][l] = Lx;
+            st.L[1][l] = Ly;
+            st.L[2][l] = Lz;
+            st.Txx[l] = xx;
+            st.Tyy[l] = yy;
+            st.Tzz[l] = zz;
+            st.Txy[l] = xy;
+            st.Txz[l] = xz;
+            st.Tyz[l] = yz;
+            st.S[l] = S;
+            st.R[l] = R;
+            st.Mc[l] = Mc;
+            for (int k = 0; k < 3; ++k) Fs[k][l] = Forced ? F[k][l] * scale : F[k][l];
         }
-        for (int i = 0; i < Q; ++i) f[i][0] = out[i];
+        const int bad = collide<T, Forced, W, true>(f, om_p, om_m, Fs, lo, hi, &st);
+        for (int l = 0; l < W; ++l) {
+            if (slot[l] < 0) continue;
+            const CoupledCell& cc = coupled_[slot[l]];
+            const T rho = T(1) + st.drho[l];
+            T base[3];
+            for (int k = 0; k < 3; ++k)
+                base[k] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
+            for (int q = 0; q < cc.count; ++q) {
+                Share& sh = shares_[cc.first + q];
+                const T b = T(sh.Bs);
+                T v[3] = {T(sh.us[0]), T(sh.us[1]), T(sh.us[2])};
+                if (spin) {
+                    const double* om = &particles_.omega[3 * sh.pid];
+                    const T wx = T(om[0]), wy = T(om[1]), wz = T(om[2]);
+                    const T ax = v[1] * wz - v[2] * wy, ay = v[2] * wx - v[0] * wz,
+                            az = v[0] * wy - v[1] * wx;
+                    v[0] -= T(0.5) * ax;
+                    v[1] -= T(0.5) * ay;
+                    v[2] -= T(0.5) * az;
+                }
+                for (int k = 0; k < 3; ++k) {
+                    T d = b * (base[k] + rho * v[k]);
+                    if (q == 0) d += dP_wall[k][l];
+                    sh.dP[k] = double(d);
+                }
+            }
+        }
         return bad;
     }
 
@@ -874,8 +987,13 @@ private:
         const T* src = a_.data();
         T* dst = b_.data();
         const T om_p = om_p_, om_m = om_m_;
-        const T Fx = T(cfg_.body_force[0]), Fy = T(cfg_.body_force[1]), Fz = T(cfg_.body_force[2]);
         const T lo = T(cfg_.rho_min), hi = T(cfg_.rho_max);
+        T F1[3][1], FL[3][kLanes];  // the body force, for one lane and for a block
+        for (int k = 0; k < 3; ++k) {
+            F1[k][0] = T(cfg_.body_force[k]);
+            for (int l = 0; l < kLanes; ++l) FL[k][l] = F1[k][0];
+        }
+        static const T no_wall[3][kLanes] = {};
         long bad = 0;
 #pragma omp parallel reduction(+ : bad)
         {
@@ -892,19 +1010,23 @@ private:
                     T f[Q][1];
                     std::uint32_t inner = 0;
                     gather(src, x, y, z, c, srow, f, &inner);
-                    if (fl & kCoupled)
-                        bad += collide_psc<Forced>(f, inner, coupled_[slot_[c]], om_p, om_m, Fx, Fy,
-                                                   Fz, lo, hi);
-                    else
-                        bad += collide<T, Forced, 1>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    if (fl & kCoupled) {
+                        const int sl[1] = {slot_[c]};
+                        T dP_wall[3][1];
+                        interior_wall_links(f, inner, coupled_[sl[0]], dP_wall);
+                        bad += collide_coupled<Forced, 1>(f, sl, om_p, om_m, F1, lo, hi, dP_wall);
+                    } else {
+                        bad += collide<T, Forced, 1>(f, om_p, om_m, F1, lo, hi);
+                    }
                     for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];
                 };
                 // The row is swept in blocks of kLanes cells aligned to cache lines of the arrays
                 // (cell index a multiple of kLanes), the first and last blocks partial. A block
-                // whose cells carry no flag other than kWrapX goes through the SIMD collision;
-                // any other cell (faces, solids, coupled cells) is updated on its own. Lanes
-                // outside the row hold the rest state (f~ = 0, always a valid density) and are
-                // not stored.
+                // whose cells carry no flag other than kWrapX and kCoupled goes through the SIMD
+                // collision (with the solid term if any of its cells is coupled); any other
+                // cell (faces, solids and their neighbours) is updated on its own. Lanes outside
+                // the row hold the rest state (f~ = 0, always a valid density), have no sphere
+                // and are not stored.
                 const std::uint8_t* frow = flags_.data() + row;
                 const int head = int((kLanes - row % kLanes) % kLanes);
                 for (int xb = head > 0 ? head - kLanes : 0; xb < nx_; xb += kLanes) {
@@ -912,12 +1034,12 @@ private:
                     const bool full = l0 == 0 && l1 == kLanes;
                     std::uint8_t any = 0;
                     for (int l = l0; l < l1; ++l) any |= frow[xb + l];
-                    if (any & ~kWrapX) {
+                    if (any & ~(kWrapX | kCoupled)) {
                         for (int l = l0; l < l1; ++l) update(xb + l);
                         continue;
                     }
                     T f[Q][kLanes];
-                    if (full && !any) {
+                    if (full && !(any & kWrapX)) {
 #pragma GCC unroll 19
                         for (int i = 0; i < Q; ++i) {
                             const T* sp = src + srow[i] + xb;
@@ -938,7 +1060,14 @@ private:
                             }
                         }
                     }
-                    bad += collide<T, Forced, kLanes>(f, om_p, om_m, Fx, Fy, Fz, lo, hi);
+                    if (any & kCoupled) {
+                        int sl[kLanes];
+                        for (int l = 0; l < kLanes; ++l)
+                            sl[l] = (l >= l0 && l < l1) ? slot_[row + xb + l] : -1;
+                        bad += collide_coupled<Forced, kLanes>(f, sl, om_p, om_m, FL, lo, hi, no_wall);
+                    } else {
+                        bad += collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
+                    }
                     if (full && stream_) {
 #pragma GCC unroll 19
                         for (int i = 0; i < Q; ++i) stream_line(dst + at(i, row + xb), f[i]);

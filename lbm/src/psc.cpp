@@ -176,27 +176,25 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     constexpr int K = CoupledCell::kMaxShare;
     auto& seen = work.seen;
     seen.clear();
-    // Pass 1: one record per covered cell (through the lattice-sized slot map, -1 = none yet),
-    // counting the spheres that cover it.
+    // Pass 1: count the spheres that cover each cell, in the lattice-sized slot map itself
+    // (-1 = none, -1 - m = m spheres so far).
     for (const auto& v : local)
-        for (const Entry& en : v) {
-            int s = slot[en.cell];
-            if (s < 0) {
-                s = int(cells.size());
-                slot[en.cell] = s;
-                cells.emplace_back();
-                cells.back().cell = en.cell;
-                seen.push_back(0);
-            }
-            ++seen[s];
-        }
-    // Pass 2: room for at most K shares per cell.
+        for (const Entry& en : v) --slot[en.cell];
+    // Pass 2: one record per covered cell, in cell order (the collision sweep visits the cells
+    // in that order, so its reads of the table are sequential), with room for at most K shares.
+    const long ncells = static_cast<long>(shape[0]) * shape[1] * shape[2];
     int total = 0;
-    for (size_t s = 0; s < cells.size(); ++s) {
-        cells[s].first = total;
-        total += std::min(seen[s], K);
-        stats.max_share = std::max(stats.max_share, seen[s]);
-        if (seen[s] > K) ++stats.overflow_cells;
+    for (long c = 0; c < ncells; ++c) {
+        if (slot[c] >= -1) continue;
+        const int m = -1 - slot[c];
+        slot[c] = int(cells.size());
+        cells.emplace_back();
+        cells.back().cell = c;
+        cells.back().first = total;
+        seen.push_back(m);
+        total += std::min(m, K);
+        stats.max_share = std::max(stats.max_share, m);
+        if (m > K) ++stats.overflow_cells;
     }
     shares.resize(static_cast<size_t>(total));
     // Pass 3: fill; a cell with more than K spheres keeps the K largest fractions.
