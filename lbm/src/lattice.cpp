@@ -206,7 +206,7 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
             st->j[2][l] = jz;
         }
         rho[l] = T(1) + drho[l];
-        bad += (rho[l] > lo && rho[l] < hi) ? 0 : 1;
+        bad += ((rho[l] > lo) & (rho[l] < hi)) ? 0 : 1;  // no branch: the loop stays SIMD
         const T inv_rho = T(1) / rho[l];
         if constexpr (Forced) {
             ux[l] = (jx + T(0.5) * F[0][l]) * inv_rho;
@@ -548,7 +548,7 @@ public:
                         }
                     }
                     if (!inner) break;
-                    const int sl = slot_[index(q[0], q[1], q[2])];
+                    const int sl = slot_[idx(q[0], q[1], q[2])];
                     inner = sl >= 0 && coupled_[sl].eps >= 1.0;
                 }
                 if (inner) interior_.push_back(c);
@@ -588,10 +588,11 @@ public:
                         q[k] = (q[k] + nk) % nk;
                     }
                 }
-                if (ok) classify_cell(index(q[0], q[1], q[2]));
+                if (ok) classify_cell(idx(q[0], q[1], q[2]));
             }
         }
         particles_ = p;
+        solid_sums();
         forces_.assign(static_cast<size_t>(3 * p.size()), 0.0);
         torques_.assign(static_cast<size_t>(3 * p.size()), 0.0);
         st.interior_cells = static_cast<long>(interior_.size());
@@ -625,6 +626,9 @@ private:
     static unsigned lane_mask(int a, int b) {
         return b <= a ? 0u : (((1u << (b - a)) - 1u) << a);
     }
+
+    // Cell index of (x, y, z), x fastest (LatticeBase::index without the virtual call).
+    inline long idx(int x, int y, int z) const { return x + long(nx_) * (y + long(ny_) * z); }
 
     // The one place that knows the memory layout: structure of arrays, direction-major.
     inline long at(int i, long c) const { return i * stride_ + c; }
@@ -670,7 +674,7 @@ private:
                 if (k == 0) wrapx = true;
                 s[k] = (s[k] + n[k]) % n[k];
             }
-            if (!slow && (flags_[index(s[0], s[1], s[2])] & kClosed)) slow = true;
+            if (!slow && (flags_[idx(s[0], s[1], s[2])] & kClosed)) slow = true;
         }
         if (slow)
             flags_[c] |= kSlow;
@@ -689,9 +693,9 @@ private:
     void row_sources(int y, int z, long (&srow)[Q]) const {
         for (int i = 0; i < Q; ++i) {
             int ys = y - L::c[i][1], zs = z - L::c[i][2];
-            ys = (ys + ny_) % ny_;
-            zs = (zs + nz_) % nz_;
-            srow[i] = at(i, index(0, ys, zs)) - L::c[i][0];
+            ys = ys < 0 ? ys + ny_ : (ys >= ny_ ? ys - ny_ : ys);
+            zs = zs < 0 ? zs + nz_ : (zs >= nz_ ? zs - nz_ : zs);
+            srow[i] = at(i, idx(0, ys, zs)) - L::c[i][0];
         }
     }
 
@@ -736,7 +740,7 @@ private:
             }
             const int o = L::opp(i);
             if (!wall && pface < 0) {
-                const long sc = index(s[0], s[1], s[2]);
+                const long sc = idx(s[0], s[1], s[2]);
                 if (!(flags_[sc] & kClosed)) {
                     f[i] = src[at(i, sc)];
                     continue;
@@ -753,7 +757,7 @@ private:
             // Zheng & Shi 2002): f_g = f*(m) + feq(rho_g, u_m) - feq(rho_m, u_m), with the ghost
             // density rho_g = 2 rho_w - rho_m so that rho_w holds at the half-way face.
             s[pface_axis] = pface == 0 ? 0 : n[pface_axis] - 1;
-            const long m = index(s[0], s[1], s[2]);
+            const long m = idx(s[0], s[1], s[2]);
             if (flags_[m] & kClosed) {
                 f[i] = src[at(o, c)];  // the ghost behind a solid cell is solid
                 continue;
@@ -827,118 +831,117 @@ private:
     // where Omega^f is the fluid collision (BGK or TRT, with the body force), B the total weight
     // and B_s each covering sphere's share of it. u_s is the sphere's velocity at the link
     // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
-    // The spheres enter through the sums of SolidTerm (one pass over each cell's shares), the
-    // collision through collide<..., Solid>.
-    // The momentum given to the fluid by sphere s, B_s sum_i Omega^s_i c_i, is closed form on
-    // D3Q19: sum_i (f_opp - f^eq_opp(rho, u) - f_i) c_i = rho u - 2 j and
-    // sum_i f^eq_i(v_s,i) c_i = rho (u_s - (u_s x omega_s) / 2), so
-    //   dP_s = B_s (F/2 - j + rho (u_s - (u_s x omega_s) / 2))    (j = sum c_i f_i, rho u = j + F/2)
-    // plus dP_wall (see interior_wall_links) for the first sphere. It is stored per sphere in
-    // dP; the force on the sphere is its negative (Eq. 11 with the sign of a force on the
-    // particle).
+    // The spheres enter through the per-cell sums of SolidTerm, computed once per geometry
+    // update (solid_sums), the collision through collide<..., Solid>. What the spheres'
+    // momentum needs of the fluid (rho and F/2 - j, see reduce_particle_forces) is kept per
+    // coupled cell in moments_, with the moving-wall momentum dP_wall of the interior links.
     // slot[l] is lane l's entry in coupled_, or -1 for a lane without spheres (B = 0: the
     // plain fluid collision). W = 1 is the per-cell collision of the general path, with the
     // same arithmetic.
     template <bool Forced, int W>
     int collide_coupled(T (&f)[Q][W], const int (&slot)[W], T om_p, T om_m, const T (&F)[3][W],
                         T lo, T hi, const T (&dP_wall)[3][W]) {
-        // The body force acts on the fluid part of the cell only: the fluid collision enters
-        // with weight (1 - B), so the force is scaled by (1 - eps) / (1 - B) and the cell's
-        // fluid receives (1 - eps) F whatever the weighting (for NT the factor is
-        // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting). The solid
-        // part's share, the pressure-gradient force V F on the sphere, is the caller's.
         SolidTerm<T, W> st;
-        T Fs[3][W];
-        const bool spin = cfg_.link_velocity;
+        T scale[W];
+        T* const fields[kSolidFields] = {st.B, scale, st.L[0], st.L[1], st.L[2], st.Txx,
+                                         st.Tyy, st.Tzz, st.Txy, st.Txz, st.Tyz, st.S,
+                                         st.R};
         for (int l = 0; l < W; ++l) {
-            T scale = T(1), B = T(0);
-            T Lx = 0, Ly = 0, Lz = 0, xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0, S = 0, R = 0, Mc = 0;
             if (slot[l] >= 0) {
-                const CoupledCell& cc = coupled_[slot[l]];
-                B = T(cc.B);
-                const double one_b = 1.0 - double(cc.B);
-                scale = one_b > 1e-12 ? T((1.0 - double(cc.eps)) / one_b) : T(0);
-                for (int q = 0; q < cc.count; ++q) {
-                    const Share& sh = shares_[cc.first + q];
-                    const T b = T(sh.Bs);
-                    const T ux = T(sh.us[0]), uy = T(sh.us[1]), uz = T(sh.us[2]);
-                    T ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
-                    if (spin) {
-                        const double* om = &particles_.omega[3 * sh.pid];
-                        wx = T(om[0]);
-                        wy = T(om[1]);
-                        wz = T(om[2]);
-                        ax = uy * wz - uz * wy;  // u_s x omega_s
-                        ay = uz * wx - ux * wz;
-                        az = ux * wy - uy * wx;
-                    }
-                    Lx += b * (T(3) * ux - T(1.5) * ax);
-                    Ly += b * (T(3) * uy - T(1.5) * ay);
-                    Lz += b * (T(3) * uz - T(1.5) * az);
-                    xx += b * (T(4.5) * ux * ux + T(0.375) * wx * wx);
-                    yy += b * (T(4.5) * uy * uy + T(0.375) * wy * wy);
-                    zz += b * (T(4.5) * uz * uz + T(0.375) * wz * wz);
-                    xy += b * (T(4.5) * ux * uy + T(0.375) * wx * wy);
-                    xz += b * (T(4.5) * ux * uz + T(0.375) * wx * wz);
-                    yz += b * (T(4.5) * uy * uz + T(0.375) * wy * wz);
-                    const T w2 = wx * wx + wy * wy + wz * wz;
-                    S += b * T(1.5) * (ux * ux + uy * uy + uz * uz);
-                    R += b * T(0.375) * w2;
-                    Mc += b * T(0.25) * w2;
-                }
+                const float* rec = solid_.data() + long(slot[l]) * kSolidFields;
+                if (W > 1) __builtin_prefetch(rec + 4 * W * kSolidFields, 0, 0);
+                for (int q = 0; q < kSolidFields; ++q) fields[q][l] = T(rec[q]);
+            } else {  // no sphere: B = 0, force scale 1
+                for (int q = 0; q < kSolidFields; ++q) fields[q][l] = q == 1 ? T(1) : T(0);
             }
-            st.B[l] = B;
-            st.L[0][l] = Lx;
-            st.L[1][l] = Ly;
-            st.L[2][l] = Lz;
-            st.Txx[l] = xx;
-            st.Tyy[l] = yy;
-            st.Tzz[l] = zz;
-            st.Txy[l] = xy;
-            st.Txz[l] = xz;
-            st.Tyz[l] = yz;
-            st.S[l] = S;
-            st.R[l] = R;
-            st.Mc[l] = Mc;
-            for (int k = 0; k < 3; ++k) Fs[k][l] = Forced ? F[k][l] * scale : F[k][l];
+            // Mc = sum B_s |omega_s|^2 / 4 = (2/3) R, taken as S + R - tr(T) / 3 (the same in
+            // exact arithmetic) so that the solid term conserves mass to round-off in T with
+            // the sums rounded to float.
+            st.Mc[l] = st.S[l] + st.R[l] - (st.Txx[l] + st.Tyy[l] + st.Tzz[l]) * T(1.0 / 3.0);
         }
+        // The body force acts on the fluid part of the cell only, scaled by (1 - eps) / (1 - B)
+        // (see solid_sums); the solid part's share, V F on the sphere, is the caller's.
+        T Fs[3][W];
+        for (int k = 0; k < 3; ++k)
+            for (int l = 0; l < W; ++l) Fs[k][l] = Forced ? F[k][l] * scale[l] : F[k][l];
         const int bad = collide<T, Forced, W, true>(f, om_p, om_m, Fs, lo, hi, &st);
+        T m[kMomentFields][W];
+        for (int l = 0; l < W; ++l) {
+            for (int k = 0; k < 3; ++k) m[k][l] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
+            m[3][l] = T(1) + st.drho[l];
+        }
         for (int l = 0; l < W; ++l) {
             if (slot[l] < 0) continue;
-            const CoupledCell& cc = coupled_[slot[l]];
-            const T rho = T(1) + st.drho[l];
-            T base[3];
-            for (int k = 0; k < 3; ++k)
-                base[k] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
-            for (int q = 0; q < cc.count; ++q) {
-                Share& sh = shares_[cc.first + q];
-                const T b = T(sh.Bs);
-                T v[3] = {T(sh.us[0]), T(sh.us[1]), T(sh.us[2])};
-                if (spin) {
-                    const double* om = &particles_.omega[3 * sh.pid];
-                    const T wx = T(om[0]), wy = T(om[1]), wz = T(om[2]);
-                    const T ax = v[1] * wz - v[2] * wy, ay = v[2] * wx - v[0] * wz,
-                            az = v[0] * wy - v[1] * wx;
-                    v[0] -= T(0.5) * ax;
-                    v[1] -= T(0.5) * ay;
-                    v[2] -= T(0.5) * az;
-                }
-                for (int k = 0; k < 3; ++k) {
-                    T d = b * (base[k] + rho * v[k]);
-                    if (q == 0) d += dP_wall[k][l];
-                    sh.dP[k] = double(d);
-                }
-            }
+            T* rec = moments_.data() + long(slot[l]) * kMomentFields;
+            for (int q = 0; q < kMomentFields; ++q) rec[q] = m[q][l];
+            if (W == 1)  // the general path: links from skipped interior cells
+                for (int k = 0; k < 3; ++k) wall_[3 * long(slot[l]) + k] = dP_wall[k][l];
         }
         return bad;
     }
 
+    // The per-cell sums over the covering spheres that the solid term needs (SolidTerm), and
+    // the force scale (1 - eps) / (1 - B), one record per coupled cell (index = slot). The fluid collision enters with weight (1 - B), so with the scale the cell's fluid
+    // receives (1 - eps) F whatever the weighting (for NT the factor is
+    // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting).
+    void solid_sums() {
+        const long nc = static_cast<long>(coupled_.size());
+        solid_.assign(static_cast<size_t>(kSolidFields * nc), 0.0f);
+        moments_.assign(static_cast<size_t>(kMomentFields * nc), T(0));
+        wall_.assign(static_cast<size_t>(3 * nc), T(0));
+        const bool spin = cfg_.link_velocity;
+        float* const out = solid_.data();
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < nc; ++c) {
+            const CoupledCell& cc = coupled_[c];
+            double acc[kSolidFields] = {};
+            acc[0] = double(cc.B);
+            const double one_b = 1.0 - double(cc.B);
+            acc[1] = one_b > 1e-12 ? (1.0 - double(cc.eps)) / one_b : 0.0;
+            for (int q = 0; q < cc.count; ++q) {
+                const Share& sh = shares_[cc.first + q];
+                const double b = sh.Bs;
+                const double ux = sh.us[0], uy = sh.us[1], uz = sh.us[2];
+                double ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
+                if (spin) {
+                    const double* om = &particles_.omega[3 * sh.pid];
+                    wx = om[0];
+                    wy = om[1];
+                    wz = om[2];
+                    ax = uy * wz - uz * wy;  // u_s x omega_s
+                    ay = uz * wx - ux * wz;
+                    az = ux * wy - uy * wx;
+                }
+                acc[2] += b * (3.0 * ux - 1.5 * ax);
+                acc[3] += b * (3.0 * uy - 1.5 * ay);
+                acc[4] += b * (3.0 * uz - 1.5 * az);
+                acc[5] += b * (4.5 * ux * ux + 0.375 * wx * wx);
+                acc[6] += b * (4.5 * uy * uy + 0.375 * wy * wy);
+                acc[7] += b * (4.5 * uz * uz + 0.375 * wz * wz);
+                acc[8] += b * (4.5 * ux * uy + 0.375 * wx * wy);
+                acc[9] += b * (4.5 * ux * uz + 0.375 * wx * wz);
+                acc[10] += b * (4.5 * uy * uz + 0.375 * wy * wz);
+                acc[11] += b * 1.5 * (ux * ux + uy * uy + uz * uz);
+                acc[12] += b * 0.375 * (wx * wx + wy * wy + wz * wz);
+            }
+            for (int q = 0; q < kSolidFields; ++q) out[c * kSolidFields + q] = float(acc[q]);
+        }
+    }
+
     // Force and torque on each sphere from the last sweep (paper Eqs. 11-12, on the particle):
     // F_p = -sum_cells dP, T_p = -sum_cells (x - x_p) x dP, summed per thread, then combined.
+    // dP, the momentum that sphere s gave the fluid of a cell, B_s sum_i Omega^s_i c_i, is
+    // closed form on D3Q19: sum_i (f_opp - f^eq_opp(rho, u) - f_i) c_i = rho u - 2 j and
+    // sum_i f^eq_i(v_s,i) c_i = rho (u_s - (u_s x omega_s) / 2), so
+    //   dP_s = B_s (F/2 - j + rho (u_s - (u_s x omega_s) / 2))   (j = sum c_i f_i, rho u = j + F/2)
+    // with the cell's moments before collision (moments_), plus, for the first sphere, the
+    // moving-wall momentum of the links from skipped interior cells (interior_wall_links).
     void reduce_particle_forces() {
         const long np = particles_.size();
         std::fill(forces_.begin(), forces_.end(), 0.0);
         std::fill(torques_.begin(), torques_.end(), 0.0);
+        const bool spin = cfg_.link_velocity;
+        const T* moments = moments_.data();
 #pragma omp parallel
         {
             std::vector<double> F(static_cast<size_t>(3 * np), 0.0), Tq(F.size(), 0.0);
@@ -946,9 +949,24 @@ private:
             for (long k = 0; k < static_cast<long>(coupled_.size()); ++k) {
                 const CoupledCell& cc = coupled_[k];
                 if (flags_[cc.cell] & kClosed) continue;
+                const T* mom = moments + k * kMomentFields;
+                const double base[3] = {double(mom[0]), double(mom[1]), double(mom[2])};
+                const double rho = double(mom[3]);
+                const bool general = flags_[cc.cell] & kSlow;  // only they have interior links
                 for (int s = 0; s < cc.count; ++s) {
                     const Share& sh = shares_[cc.first + s];
-                    const double* d = sh.dP;
+                    double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
+                    if (spin) {
+                        const double* om = &particles_.omega[3 * sh.pid];
+                        const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
+                                             v[0] * om[1] - v[1] * om[0]};
+                        for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
+                    }
+                    double d[3];
+                    for (int q = 0; q < 3; ++q) {
+                        d[q] = sh.Bs * (base[q] + rho * v[q]);
+                        if (s == 0 && general) d[q] += double(wall_[3 * k + q]);
+                    }
                     const double r[3] = {sh.r[0], sh.r[1], sh.r[2]};
                     double* fp = &F[3 * sh.pid];
                     double* tp = &Tq[3 * sh.pid];
@@ -1000,7 +1018,7 @@ private:
 #pragma omp for collapse(2) schedule(static) nowait
         for (int z = 0; z < nz_; ++z)
             for (int y = 0; y < ny_; ++y) {
-                const long row = index(0, y, z);
+                const long row = idx(0, y, z);
                 long srow[Q];
                 row_sources(y, z, srow);
                 auto update = [&](int x) {
@@ -1139,6 +1157,14 @@ private:
     std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
     std::vector<long> interior_;   // skipped cells inside spheres
     std::vector<double> forces_, torques_;
+    // One record per coupled cell (index = slot), in cell order like the sweep: the solid sums
+    // (B, force scale, L, T, S, R in float, as the shares' velocities are; solid_sums) and what
+    // the spheres' momentum needs of the last sweep (F/2 - j, rho; collide_coupled).
+    static constexpr int kSolidFields = 13;
+    static constexpr int kMomentFields = 4;
+    std::vector<float, LineAligned<float>> solid_;
+    std::vector<T, LineAligned<T>> moments_;
+    std::vector<T> wall_;  // dP_wall of the cells on the general path
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
     bool stream_ = false;   // full blocks are written with streaming stores (large lattices)
