@@ -1,6 +1,9 @@
 add_executable(lbm_bench lbm_bench.cpp)
 target_link_libraries(lbm_bench PRIVATE yadelbm::lbm yadelbm_warnings)
 target_compile_options(lbm_bench PRIVATE -O3)
+if(YADELBM_NATIVE)
+  target_compile_options(lbm_bench PRIVATE -march=native)  # streaming stores in the triad
+endif()
 
 add_executable(psc_bench psc_bench.cpp)
 target_link_libraries(psc_bench PRIVATE yadelbm::lbm yadelbm_warnings)

@@ -5,8 +5,13 @@
 //   plain    an N^3 periodic box of fluid, and
 //   packing  the same box holding the dense binary packing of bench/packing.hpp (partially
 //            saturated cells, NT weighting, interior cells updated),
+//   cached   plain fluid on 256 x 4 x 4 cells, small enough to stay in the caches (the compute
+//            ceiling of the update, without memory traffic),
+//   plain-nostream  plain, with normal instead of streaming stores (what streaming buys),
 // in double and float, BGK and TRT (tau = 0.8, body force 1e-6 along x). Each configuration is
-// timed over `steps` steps, best of 3 repetitions interleaved with the others.
+// timed over `steps` steps (cached: as many cell updates), best of 5 repetitions interleaved with
+// the others. The triad is measured with normal and with streaming stores; the roofline is the
+// faster of the two.
 // Effective bandwidth = bytes per cell update x MLUPS, with the minimum D3Q19 traffic of
 // 2 x 19 values per cell update (304 B in double, 152 B in float); the roofline fraction is that
 // over the triad bandwidth at the same thread count.
@@ -14,6 +19,8 @@
 // Usage: lbm_bench [N] [steps]   (defaults 120 and 6; N >= 40, steps >= 1)
 // Writes a table to stdout and out/bench/lbm.json (one record per configuration).
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +30,9 @@
 #include <vector>
 
 #include "lbm/lattice.hpp"
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 #include "packing.hpp"
 
 namespace {
@@ -31,19 +41,44 @@ double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-// Triad a = b + s c over arrays much larger than the caches (3 x 256 MiB), 3 x 8 B per element.
-double triad_gb_per_s() {
+// Triad a = b + s c over arrays much larger than the caches (3 x 256 MiB), 3 x 8 B per element,
+// best of 5; with `streaming`, a is written with streaming stores (no write-allocate read of a),
+// as STREAM is usually built and as the lattice sweep writes its large arrays.
+double triad_gb_per_s(bool streaming) {
     const size_t n = size_t(1) << 25;
-    std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
+    std::vector<double> a(n + 8, 0.0), b(n, 1.0), c(n, 2.0);
+    // 64-byte aligned start of a for the streaming stores
+    double* pa = a.data() + ((64 - reinterpret_cast<std::uintptr_t>(a.data()) % 64) % 64) / 8;
     double best = 0;
     for (int rep = 0; rep < 5; ++rep) {
         const double t0 = now();
+#if defined(__AVX512F__)
+        if (streaming) {
 #pragma omp parallel for schedule(static)
-        for (long i = 0; i < long(n); ++i) a[i] = b[i] + 3.0 * c[i];
+            for (long i = 0; i < long(n); i += 8)
+                _mm512_stream_pd(pa + i, _mm512_add_pd(_mm512_loadu_pd(&b[size_t(i)]),
+                                                       _mm512_mul_pd(_mm512_set1_pd(3.0),
+                                                                     _mm512_loadu_pd(&c[size_t(i)]))));
+            _mm_sfence();
+        } else
+#elif defined(__AVX__)
+        if (streaming) {
+#pragma omp parallel for schedule(static)
+            for (long i = 0; i < long(n); i += 4)
+                _mm256_stream_pd(pa + i, _mm256_add_pd(_mm256_loadu_pd(&b[size_t(i)]),
+                                                       _mm256_mul_pd(_mm256_set1_pd(3.0),
+                                                                     _mm256_loadu_pd(&c[size_t(i)]))));
+            _mm_sfence();
+        } else
+#endif
+        {
+#pragma omp parallel for schedule(static)
+            for (long i = 0; i < long(n); ++i) pa[i] = b[size_t(i)] + 3.0 * c[size_t(i)];
+        }
         const double t = now() - t0;
         best = std::max(best, 3.0 * 8.0 * double(n) / t / 1e9);
     }
-    if (a[n / 2] != 7.0) std::abort();
+    if (pa[n / 2] != 7.0) std::abort();
     return best;
 }
 
@@ -80,13 +115,19 @@ int main(int argc, char** argv) {
     if (max_threads >= 2) thread_counts.push_back(2);
     const double cells = double(N) * N * N;
     const auto pk = yadelbm_bench::make_packing(N);
-    std::printf("lbm_bench: %d^3 = %.0f cells, %d steps per repetition, best of 3; packing: %ld coarse + "
+    constexpr int kReps = 5;
+    // 'cached': plain fluid on 256 x 4 x 4 cells, whose two population arrays (1.2 MB in double)
+    // stay in the caches: the update rate without memory traffic, i.e. the compute ceiling.
+    const std::array<int, 3> cached_shape = {256, 4, 4};
+    const double cached_cells = 256.0 * 4 * 4;
+    const int cached_steps = std::max(1, int(steps * cells / cached_cells));
+    std::printf("lbm_bench: %d^3 = %.0f cells, %d steps per repetition, best of 5; packing: %ld coarse + "
                 "%ld fine spheres\n",
                 N, cells, steps, pk.n_coarse, pk.n_fine);
-    std::vector<double> bw(3, 0.0);
+    std::vector<double> bw(3, 0.0), bw_plain(3, 0.0), bw_stream(3, 0.0);
     std::vector<Config> cfgs;
     for (int t : thread_counts)
-        for (const char* kase : {"plain", "packing"})
+        for (const char* kase : {"plain", "packing", "cached", "plain-nostream"})
             for (auto p : {lbm::Precision::Double, lbm::Precision::Float})
                 for (auto c : {lbm::Collision::BGK, lbm::Collision::TRT}) {
                     Config k{kase, p, c, t, nullptr};
@@ -95,33 +136,38 @@ int main(int argc, char** argv) {
     // Lattices are built once per (case, precision, collision) and shared by the thread counts.
     std::vector<std::unique_ptr<lbm::LatticeBase>> lats;
     auto lattice_for = [&](const Config& k) -> lbm::LatticeBase* {
-        const size_t idx = (k.kase == "packing" ? 4 : 0) + (k.prec == lbm::Precision::Float ? 2 : 0) +
-                           (k.col == lbm::Collision::TRT ? 1 : 0);
-        if (lats.size() < 8) lats.resize(8);
+        const size_t idx = (k.kase == "packing" ? 4 : (k.kase == "cached" ? 8 : (k.kase == "plain" ? 0 : 12))) +
+                           (k.prec == lbm::Precision::Float ? 2 : 0) + (k.col == lbm::Collision::TRT ? 1 : 0);
+        if (lats.size() < 16) lats.resize(16);
         if (!lats[idx]) {
             lbm::LatticeConfig cfg;
-            cfg.shape = {N, N, N};
+            cfg.shape = k.kase == "cached" ? cached_shape : std::array<int, 3>{N, N, N};
             cfg.tau = 0.8;
             cfg.collision = k.col;
             cfg.body_force = {1e-6, 0, 0};
             cfg.skip_interior_cells = false;
+            if (k.kase == "plain-nostream") cfg.streaming_stores = 0;
             lats[idx] = lbm::make_lattice(cfg, k.prec);
             if (k.kase == "packing") lats[idx]->set_particles(pk.set);
             lats[idx]->step(1);
         }
         return lats[idx].get();
     };
-    for (int rep = 0; rep < 3; ++rep) {
+    for (int rep = 0; rep < kReps; ++rep) {
         for (int t : thread_counts) {
             lbm::set_num_threads(t);
-            bw[size_t(t)] = std::max(bw[size_t(t)], triad_gb_per_s());
+            bw_plain[size_t(t)] = std::max(bw_plain[size_t(t)], triad_gb_per_s(false));
+            bw_stream[size_t(t)] = std::max(bw_stream[size_t(t)], triad_gb_per_s(true));
+            // the roofline: the faster of the two triads (the stricter bound)
+            bw[size_t(t)] = std::max(bw_plain[size_t(t)], bw_stream[size_t(t)]);
         }
         for (auto& k : cfgs) {
             lbm::set_num_threads(k.threads);
             lbm::LatticeBase* lat = lattice_for(k);
+            const int n = k.kase == "cached" ? cached_steps : steps;
             const double t0 = now();
-            lat->step(steps);
-            k.best_s = std::min(k.best_s, (now() - t0) / steps);
+            lat->step(n);
+            k.best_s = std::min(k.best_s, (now() - t0) / n);
         }
     }
     lbm::set_num_threads(max_threads);
@@ -132,23 +178,27 @@ int main(int argc, char** argv) {
         return 1;
     }
     std::fprintf(f, "[\n");
-    std::printf("%-8s %-6s %-4s %7s %9s %9s %12s %9s\n", "case", "prec", "col", "threads", "MLUPS",
+    std::printf("%-14s %-6s %-4s %7s %9s %9s %12s %9s\n", "case", "prec", "col", "threads", "MLUPS",
                 "GB/s", "triad GB/s", "roofline");
     for (size_t i = 0; i < cfgs.size(); ++i) {
         const auto& k = cfgs[i];
-        const double mlups = cells / k.best_s / 1e6;
+        const double kcells = k.kase == "cached" ? cached_cells : cells;
+        const double mlups = kcells / k.best_s / 1e6;
         const double bytes = 2.0 * 19.0 * (k.prec == lbm::Precision::Double ? 8.0 : 4.0);
         const double gbs = bytes * mlups / 1e3;
         const double roof = gbs / bw[size_t(k.threads)];
-        std::printf("%-8s %-6s %-4s %7d %9.1f %9.2f %12.2f %9.3f\n", k.kase.c_str(), name(k.prec), name(k.col),
+        std::printf("%-14s %-6s %-4s %7d %9.1f %9.2f %12.2f %9.3f\n", k.kase.c_str(), name(k.prec), name(k.col),
                     k.threads, mlups, gbs, bw[size_t(k.threads)], roof);
         std::fprintf(f,
                      "  {\"case\": \"%s\", \"precision\": \"%s\", \"collision\": \"%s\", \"threads\": %d, "
                      "\"cells\": %.0f, \"mlups\": %.4g, \"bytes_per_cell_update\": %.0f, \"gb_per_s\": %.4g, "
                      "\"bandwidth_gb_per_s\": %.4g, \"roofline_fraction\": %.4g, \"seconds_per_step\": %.5g, "
+                     "\"triad_gb_per_s\": %.4g, \"triad_streaming_gb_per_s\": %.4g, "
                      "\"coarse\": %ld, \"fines\": %ld}%s\n",
-                     k.kase.c_str(), name(k.prec), name(k.col), k.threads, cells, mlups, bytes, gbs,
-                     bw[size_t(k.threads)], roof, k.best_s, pk.n_coarse, pk.n_fine,
+                     k.kase.c_str(), name(k.prec), name(k.col), k.threads, kcells, mlups, bytes, gbs,
+                     bw[size_t(k.threads)], roof, k.best_s, bw_plain[size_t(k.threads)],
+                     bw_stream[size_t(k.threads)], k.kase == "packing" ? pk.n_coarse : 0L,
+                     k.kase == "packing" ? pk.n_fine : 0L,
                      i + 1 < cfgs.size() ? "," : "");
     }
     std::fprintf(f, "]\n");

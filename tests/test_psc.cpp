@@ -272,6 +272,7 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
             c.tau = 0.7;
             c.collision = col;
             c.body_force = {2e-5, 0, 1e-5};
+            c.skip_interior_cells = true;  // the links from a skipped interior are covered too
             lbm::LatticeConfig cg = c;
             cg.general_links_only = true;
             auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(cg, prec);
