@@ -237,7 +237,6 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             sh.us[0] = float(v[0] + w[1] * r[2] - w[2] * r[1]);
             sh.us[1] = float(v[1] + w[2] * r[0] - w[0] * r[2]);
             sh.us[2] = float(v[2] + w[0] * r[1] - w[1] * r[0]);
-            for (double& d : sh.dP) d = 0.0;
         }
         if (eps >= 1.0) ++covered;
         volume += eps;

@@ -41,7 +41,6 @@ struct Share {
     float r[3] = {};      // cell centre minus sphere centre (minimum image), cells
     float us[3] = {};     // solid velocity at the cell centre, u_p + omega x r
     double Bs = 0.0;      // B * eps_s / sum eps: the sphere's share of the weight
-    double dP[3] = {};    // momentum given to the fluid by the solid term, last step
 };
 
 // One coupled cell: its shares are shares[first .. first + count).
