@@ -89,8 +89,10 @@ if "trt" in fl and "trt" in p1:
           f"MLUPS ({p1['trt']['mlups'] / fl['trt']['mlups']:.2f} and {q1['trt']['mlups'] / ff['trt']['mlups']:.2f} "
           "of the ceiling). So memory, not arithmetic, sets the large-lattice rate."]
 L += ["",
-      "What was done for the plain sweep (each change checked side by side, and the SIMD path is tested "
-      "against the per-cell general rules, tests/test_lattice.cpp `GeneralRulesMatchInteriorSweep`):",
+      "What was done for the plain sweep (each change was compared side by side with the previous "
+      "version during development; the bench measures the end state, and 'plain-nostream' isolates the "
+      "streaming stores; the SIMD path is tested against the per-cell general rules, "
+      "tests/test_lattice.cpp `GeneralRulesMatchInteriorSweep`):",
       "- SIMD blocks aligned to cache lines of the arrays, the row ends included (masked loads and stores, "
       "the periodic wrap of one lane patched in): before, the blocks at both ends of each row took the "
       "scalar per-cell path;",

@@ -162,7 +162,7 @@ inline T cdot(int cx, int cy, int cz, T vx, T vy, T vz) {
 // the number of spheres. The isotropic mass correction w_i (rho - sum_i f^eq_i(v_s,i)) of
 // per-link velocities is, summed over i, rho |omega_s|^2 / 4 for each sphere: w_i rho Mc with
 // Mc = sum B_s |omega_s|^2 / 4. (The per-sphere momentum, also closed form, is in
-// collide_coupled.)
+// reduce_particle_forces.)
 template <class T, int W>
 struct SolidTerm {
     T B[W];
@@ -619,7 +619,7 @@ private:
     static constexpr int kLanes = 64 / int(sizeof(T));
     // The SIMD sweep asks for each source stream's line this many blocks ahead: with 19 streams
     // read and 19 written, the hardware prefetchers alone leave the core waiting on the loads
-    // (measured: 1.3x the single-thread rate with 4 lines ahead; 2 to 16 do about as well).
+    // (faster with it in side-by-side runs during development; 2 to 16 lines did about as well).
     static constexpr int kPrefetchLines = 4;
 
     // Bits a..b-1 set (empty if b <= a).
@@ -788,19 +788,6 @@ private:
         }
     }
 
-    // Partially saturated cell (paper Eq. 8 with Eq. 9 and Eq. 10):
-    //   f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i,
-    //   Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, u_s) - f_i,
-    // where Omega^f is the fluid collision (BGK or TRT, with the body force), B the total weight
-    // and B_s each covering sphere's share of it. u_s is the sphere's velocity at the link
-    // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
-    // The momentum given to the fluid, B_s sum_i Omega^s_i c_i, is stored per sphere in dP; the
-    // force on the sphere is its negative (Eq. 11 with the sign of a force on the particle).
-    //
-    // Links from skipped interior cells were bounced back in gather; here the bounce-back gets
-    // the moving-wall term of the sphere's velocity at the half-way point,
-    // f_i += 2 w_i rho0 (c_i . u_w) / cs^2, and the momentum the fluid takes from that wall,
-    // (f_i + f*_opp(i)) c_i, is booked on the sphere too, so that momentum is conserved.
     // Links bounced back from skipped interior cells (bit i of `inner`) get the moving-wall
     // term of the sphere's velocity at the half-way point, f_i += 2 w_i rho0 (c_i . u_w) / cs^2;
     // the momentum the fluid takes from that wall, (f_i + f*_opp(i)) c_i, is returned in dP so
