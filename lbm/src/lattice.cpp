@@ -114,13 +114,37 @@ inline void store_lanes(T* p, const T* in, unsigned mask) {
 }
 
 // Size of the last-level cache in bytes (32 MiB if the system does not say).
+// The largest cache that the first CPU shares with others, from sysfs (the cache that the
+// lattice's threads actually have). sysconf(_SC_LEVEL3_CACHE_SIZE) is not used first: glibc reports
+// the level-3 cache of the whole package there, ten times too large on a virtualised 2-core slice
+// of a Zen 4 (320 MiB instead of the 32 MiB that its cores see), which left lattices of up to
+// 320 MiB of populations without streaming stores.
 long last_level_cache_bytes() {
-    long b = -1;
+    long best_level = 0, best = -1;
+    for (int k = 0; k < 8; ++k) {
+        const std::string dir = "/sys/devices/system/cpu/cpu0/cache/index" + std::to_string(k) + "/";
+        std::FILE* fl = std::fopen((dir + "level").c_str(), "r");
+        if (!fl) break;
+        long level = 0;
+        const bool ok = std::fscanf(fl, "%ld", &level) == 1;
+        std::fclose(fl);
+        std::FILE* fs = std::fopen((dir + "size").c_str(), "r");
+        if (!fs) continue;
+        long size = 0;
+        char unit = 0;
+        const int got = std::fscanf(fs, "%ld%c", &size, &unit);
+        std::fclose(fs);
+        if (!ok || got < 1 || size <= 0) continue;
+        if (got == 2 && (unit == 'K' || unit == 'k')) size <<= 10;
+        if (got == 2 && (unit == 'M' || unit == 'm')) size <<= 20;
+        if (level > best_level) best_level = level, best = size;
+    }
+    if (best > 0) return best;
 #ifdef _SC_LEVEL3_CACHE_SIZE
-    b = sysconf(_SC_LEVEL3_CACHE_SIZE);
-    if (b <= 0) b = sysconf(_SC_LEVEL2_CACHE_SIZE);
+    best = sysconf(_SC_LEVEL3_CACHE_SIZE);
+    if (best <= 0) best = sysconf(_SC_LEVEL2_CACHE_SIZE);
 #endif
-    return b > 0 ? b : 32L << 20;
+    return best > 0 ? best : 32L << 20;
 }
 
 // Orders this thread's streaming stores before whatever follows (the end of the sweep).
