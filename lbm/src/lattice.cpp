@@ -247,6 +247,25 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
     }
     const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
     const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
+    // Solid term, per lane: the spheres' sums scaled by rho (the off-diagonal T doubled, as
+    // c.T c counts them twice), and the isotropic part B drho + rho (Mc - S - |c|^2 R) for
+    // |c|^2 = 1 and 2, so that each direction pair only adds up its components.
+    T one_b[W], E1[W], E2[W], rL[3][W], rT[6][W];
+    if constexpr (Solid) {
+        for (int l = 0; l < W; ++l) {
+            one_b[l] = T(1) - st->B[l];
+            const T iso = st->B[l] * drho[l] + rho[l] * (st->Mc[l] - st->S[l]);
+            E1[l] = iso - rho[l] * st->R[l];
+            E2[l] = iso - T(2) * rho[l] * st->R[l];
+            for (int k = 0; k < 3; ++k) rL[k][l] = rho[l] * st->L[k][l];
+            rT[0][l] = rho[l] * st->Txx[l];
+            rT[1][l] = rho[l] * st->Tyy[l];
+            rT[2][l] = rho[l] * st->Tzz[l];
+            rT[3][l] = T(2) * rho[l] * st->Txy[l];
+            rT[4][l] = T(2) * rho[l] * st->Txz[l];
+            rT[5][l] = T(2) * rho[l] * st->Tyz[l];
+        }
+    }
     {
         const T w0 = T(L::w[0]);
         for (int l = 0; l < W; ++l) {
@@ -282,22 +301,26 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
                 dm += sm * w * T(3) * cF;
             }
             if constexpr (Solid) {
-                // Omega^f_i = dp + dm, Omega^f_o = dp - dm; f^eq_i = eqp + eqm, f^eq_o = eqp - eqm.
+                // Omega^f_i = dp + dm, Omega^f_o = dp - dm; f^eq_i = eqp + eqm, f^eq_o = eqp - eqm;
+                // sum_s B_s Omega^s_i = B (f_o - f^eq_o - f_i) + even + odd. In the pair's
+                // symmetric and antisymmetric parts (f_i = fp + fm, f_o = fp - fm):
+                //   fp* = fp + (1 - B) dp - B eqp + even,  fm* = fm + (1 - B) dm + B (eqm - 2 fm) + odd.
                 const T B = st->B[l];
-                const T cL = cdot(cx, cy, cz, st->L[0][l], st->L[1][l], st->L[2][l]);
+                const T cL = cdot(cx, cy, cz, rL[0][l], rL[1][l], rL[2][l]);
                 T cTc = T(0);
-                if (cx) cTc += st->Txx[l];
-                if (cy) cTc += st->Tyy[l];
-                if (cz) cTc += st->Tzz[l];
-                if (cx && cy) cTc += (cx == cy ? T(2) : T(-2)) * st->Txy[l];
-                if (cx && cz) cTc += (cx == cz ? T(2) : T(-2)) * st->Txz[l];
-                if (cy && cz) cTc += (cy == cz ? T(2) : T(-2)) * st->Tyz[l];
-                const T c2 = T(cx * cx + cy * cy + cz * cz);
-                const T even = w * (B * drho[l] + rho[l] * (cTc - st->S[l] - c2 * st->R[l] + st->Mc[l]));
-                const T odd = w * rho[l] * cL;
-                const T fi = f[i][l], fo = f[o][l];
-                f[i][l] = fi + (T(1) - B) * (dp + dm) + B * (fo - (eqp - eqm) - fi) + even + odd;
-                f[o][l] = fo + (T(1) - B) * (dp - dm) + B * (fi - (eqp + eqm) - fo) + even - odd;
+                if (cx) cTc += rT[0][l];
+                if (cy) cTc += rT[1][l];
+                if (cz) cTc += rT[2][l];
+                if (cx && cy) cTc += cx == cy ? rT[3][l] : -rT[3][l];
+                if (cx && cz) cTc += cx == cz ? rT[4][l] : -rT[4][l];
+                if (cy && cz) cTc += cy == cz ? rT[5][l] : -rT[5][l];
+                const bool diag = cx * cx + cy * cy + cz * cz == 2;
+                const T even = w * ((diag ? E2[l] : E1[l]) + cTc);
+                const T odd = w * cL;
+                const T ps = fp + one_b[l] * dp - B * eqp + even;
+                const T ms = fm + one_b[l] * dm + B * (eqm - T(2) * fm) + odd;
+                f[i][l] = ps + ms;
+                f[o][l] = ps - ms;
             } else {
                 f[i][l] += dp + dm;
                 f[o][l] += dp - dm;
@@ -654,6 +677,14 @@ private:
     // Cell index of (x, y, z), x fastest (LatticeBase::index without the virtual call).
     inline long idx(int x, int y, int z) const { return x + long(nx_) * (y + long(ny_) * z); }
 
+    // Offset of cell c's first field in a per-block record array of `fields` fields (solid_,
+    // moments_; see solid_sums); its field q is kLanes further per q. c must be in a block
+    // that holds a coupled cell.
+    inline long record_offset(long c, int fields) const {
+        return (long(block_slot_[c / kLanes]) * fields) * kLanes + c % kLanes;
+    }
+    inline float* solid_record(long c) { return solid_.data() + record_offset(c, kSolidFields); }
+
     // The one place that knows the memory layout: structure of arrays, direction-major.
     inline long at(int i, long c) const { return i * stride_ + c; }
 
@@ -845,26 +876,25 @@ private:
     // The spheres enter through the per-cell sums of SolidTerm, computed once per geometry
     // update (solid_sums), the collision through collide<..., Solid>. What the spheres'
     // momentum needs of the fluid (rho and F/2 - j, see reduce_particle_forces) is kept per
-    // coupled cell in moments_, with the moving-wall momentum dP_wall of the interior links.
-    // slot[l] is lane l's entry in coupled_, or -1 for a lane without spheres (B = 0: the
-    // plain fluid collision). W = 1 is the per-cell collision of the general path, with the
-    // same arithmetic.
+    // coupled cell in moments_ (the caller keeps the moving-wall momentum dP_wall of the
+    // interior links in wall_).
+    // The records are stored by SIMD block (see solid_sums): rec[q * kLanes + l] is field q
+    // of lane l, mom[q * kLanes + l] receives moment q of lane l, for lanes l0 <= l < l1 (the
+    // lanes of a block outside the row belong to other rows and are not stored). W = kLanes
+    // is a block, whose fields are then whole vectors; W = 1 is the per-cell collision of the
+    // general path (rec and mom pointing at its lane), with the same arithmetic.
     template <bool Forced, int W>
-    int collide_coupled(T (&f)[Q][W], const int (&slot)[W], T om_p, T om_m, const T (&F)[3][W],
-                        T lo, T hi, const T (&dP_wall)[3][W]) {
+    int collide_coupled(T (&f)[Q][W], const float* rec, T* mom, int l0, int l1, T om_p, T om_m,
+                        const T (&F)[3][W], T lo, T hi) {
         SolidTerm<T, W> st;
         T scale[W];
         T* const fields[kSolidFields] = {st.B, scale, st.L[0], st.L[1], st.L[2], st.Txx,
                                          st.Tyy, st.Tzz, st.Txy, st.Txz, st.Tyz, st.S,
                                          st.R};
+#pragma GCC unroll 13
+        for (int q = 0; q < kSolidFields; ++q)
+            for (int l = 0; l < W; ++l) fields[q][l] = T(rec[q * kLanes + l]);
         for (int l = 0; l < W; ++l) {
-            if (slot[l] >= 0) {
-                const float* rec = solid_.data() + long(slot[l]) * kSolidFields;
-                if (W > 1) __builtin_prefetch(rec + 4 * W * kSolidFields, 0, 0);
-                for (int q = 0; q < kSolidFields; ++q) fields[q][l] = T(rec[q]);
-            } else {  // no sphere: B = 0, force scale 1
-                for (int q = 0; q < kSolidFields; ++q) fields[q][l] = q == 1 ? T(1) : T(0);
-            }
             // Mc = sum B_s |omega_s|^2 / 4 = (2/3) R, taken as S + R - tr(T) / 3 (the same in
             // exact arithmetic) so that the solid term conserves mass to round-off in T with
             // the sums rounded to float.
@@ -881,30 +911,45 @@ private:
             for (int k = 0; k < 3; ++k) m[k][l] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
             m[3][l] = T(1) + st.drho[l];
         }
-        for (int l = 0; l < W; ++l) {
-            if (slot[l] < 0) continue;
-            T* rec = moments_.data() + long(slot[l]) * kMomentFields;
-            for (int q = 0; q < kMomentFields; ++q) rec[q] = m[q][l];
-            if (W == 1)  // the general path: links from skipped interior cells
-                for (int k = 0; k < 3; ++k) wall_[3 * long(slot[l]) + k] = dP_wall[k][l];
+        if (l0 == 0 && l1 == W) {
+            for (int q = 0; q < kMomentFields; ++q)
+                for (int l = 0; l < W; ++l) mom[q * kLanes + l] = m[q][l];
+        } else {
+            for (int q = 0; q < kMomentFields; ++q)
+                for (int l = l0; l < l1; ++l) mom[q * kLanes + l] = m[q][l];
         }
         return bad;
     }
 
     // The per-cell sums over the covering spheres that the solid term needs (SolidTerm), and
-    // the force scale (1 - eps) / (1 - B), one record per coupled cell (index = slot). The fluid collision enters with weight (1 - B), so with the scale the cell's fluid
+    // the force scale (1 - eps) / (1 - B), one record per coupled cell. The fluid collision enters with weight (1 - B), so with the
+    // scale the cell's fluid
     // receives (1 - eps) F whatever the weighting (for NT the factor is
     // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting).
+    //
+    // Records are kept per SIMD block of the sweep (kLanes cells from a multiple of kLanes) that
+    // holds a coupled cell, numbered in cell order (block_slot_): block b's field q for lane l
+    // is solid_[(b * kSolidFields + q) * kLanes + l], and its moments are laid out the same way
+    // in moments_. A block's records are thus whole vectors, loaded without gathers; lanes
+    // without spheres hold B = 0 and force scale 1 (the plain fluid collision).
     void solid_sums() {
         const long nc = static_cast<long>(coupled_.size());
-        solid_.assign(static_cast<size_t>(kSolidFields * nc), 0.0f);
-        moments_.assign(static_cast<size_t>(kMomentFields * nc), T(0));
+        block_slot_.assign(static_cast<size_t>((n_ + kLanes - 1) / kLanes), -1);
+        for (const auto& cc : coupled_)
+            if (flags_[cc.cell] & kCoupled) block_slot_[cc.cell / kLanes] = 0;
+        long nb = 0;
+        for (auto& b : block_slot_)
+            if (b == 0) b = int(nb++);
+        solid_.assign(static_cast<size_t>(kSolidFields * kLanes * nb), 0.0f);
+        for (long b = 0; b < nb; ++b)
+            for (int l = 0; l < kLanes; ++l) solid_[(b * kSolidFields + 1) * kLanes + l] = 1.0f;
+        moments_.assign(static_cast<size_t>(kMomentFields * kLanes * nb), T(0));
         wall_.assign(static_cast<size_t>(3 * nc), T(0));
         const bool spin = cfg_.link_velocity;
-        float* const out = solid_.data();
 #pragma omp parallel for schedule(static)
         for (long c = 0; c < nc; ++c) {
             const CoupledCell& cc = coupled_[c];
+            if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
             double acc[kSolidFields] = {};
             acc[0] = double(cc.B);
             const double one_b = 1.0 - double(cc.B);
@@ -935,7 +980,8 @@ private:
                 acc[11] += b * 1.5 * (ux * ux + uy * uy + uz * uz);
                 acc[12] += b * 0.375 * (wx * wx + wy * wy + wz * wz);
             }
-            for (int q = 0; q < kSolidFields; ++q) out[c * kSolidFields + q] = float(acc[q]);
+            float* const out = solid_record(cc.cell);
+            for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
         }
     }
 
@@ -960,9 +1006,9 @@ private:
             for (long k = 0; k < static_cast<long>(coupled_.size()); ++k) {
                 const CoupledCell& cc = coupled_[k];
                 if (flags_[cc.cell] & kClosed) continue;
-                const T* mom = moments + k * kMomentFields;
-                const double base[3] = {double(mom[0]), double(mom[1]), double(mom[2])};
-                const double rho = double(mom[3]);
+                const T* mom = moments + record_offset(cc.cell, kMomentFields);
+                const double base[3] = {double(mom[0]), double(mom[kLanes]), double(mom[2 * kLanes])};
+                const double rho = double(mom[3 * kLanes]);
                 const bool general = flags_[cc.cell] & kSlow;  // only they have interior links
                 for (int s = 0; s < cc.count; ++s) {
                     const Share& sh = shares_[cc.first + s];
@@ -1022,7 +1068,6 @@ private:
             F1[k][0] = T(cfg_.body_force[k]);
             for (int l = 0; l < kLanes; ++l) FL[k][l] = F1[k][0];
         }
-        static const T no_wall[3][kLanes] = {};
         long bad = 0;
 #pragma omp parallel reduction(+ : bad)
         {
@@ -1040,10 +1085,12 @@ private:
                     std::uint32_t inner = 0;
                     gather(src, x, y, z, c, srow, f, &inner);
                     if (fl & kCoupled) {
-                        const int sl[1] = {slot_[c]};
+                        const int sl = slot_[c];
                         T dP_wall[3][1];
-                        interior_wall_links(f, inner, coupled_[sl[0]], dP_wall);
-                        bad += collide_coupled<Forced, 1>(f, sl, om_p, om_m, F1, lo, hi, dP_wall);
+                        interior_wall_links(f, inner, coupled_[sl], dP_wall);
+                        bad += collide_coupled<Forced, 1>(f, solid_record(c), moments_.data() + record_offset(c, kMomentFields),
+                                                          0, 1, om_p, om_m, F1, lo, hi);
+                        for (int k = 0; k < 3; ++k) wall_[3 * long(sl) + k] = dP_wall[k][0];
                     } else {
                         bad += collide<T, Forced, 1>(f, om_p, om_m, F1, lo, hi);
                     }
@@ -1090,10 +1137,10 @@ private:
                         }
                     }
                     if (any & kCoupled) {
-                        int sl[kLanes];
-                        for (int l = 0; l < kLanes; ++l)
-                            sl[l] = (l >= l0 && l < l1) ? slot_[row + xb + l] : -1;
-                        bad += collide_coupled<Forced, kLanes>(f, sl, om_p, om_m, FL, lo, hi, no_wall);
+                        const long b = block_slot_[(row + xb) / kLanes];
+                        bad += collide_coupled<Forced, kLanes>(f, solid_.data() + b * kSolidFields * kLanes,
+                                                               moments_.data() + b * kMomentFields * kLanes, l0, l1,
+                                                               om_p, om_m, FL, lo, hi);
                     } else {
                         bad += collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
                     }
@@ -1173,6 +1220,7 @@ private:
     // the spheres' momentum needs of the last sweep (F/2 - j, rho; collide_coupled).
     static constexpr int kSolidFields = 13;
     static constexpr int kMomentFields = 4;
+    std::vector<int> block_slot_;  // per SIMD block of cells: its records' index, -1 if none
     std::vector<float, LineAligned<float>> solid_;
     std::vector<T, LineAligned<T>> moments_;
     std::vector<T> wall_;  // dP_wall of the cells on the general path
