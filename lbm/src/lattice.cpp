@@ -911,7 +911,9 @@ private:
             for (int k = 0; k < 3; ++k) m[k][l] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
             m[3][l] = T(1) + st.drho[l];
         }
-        if (l0 == 0 && l1 == W) {
+        if (W == kLanes && l0 == 0 && l1 == W && stream_moments_) {
+            for (int q = 0; q < kMomentFields; ++q) stream_line(mom + q * kLanes, m[q]);
+        } else if (l0 == 0 && l1 == W) {
             for (int q = 0; q < kMomentFields; ++q)
                 for (int l = 0; l < W; ++l) mom[q * kLanes + l] = m[q][l];
         } else {
@@ -944,6 +946,9 @@ private:
         for (long b = 0; b < nb; ++b)
             for (int l = 0; l < kLanes; ++l) solid_[(b * kSolidFields + 1) * kLanes + l] = 1.0f;
         moments_.assign(static_cast<size_t>(kMomentFields * kLanes * nb), T(0));
+        // Like the populations, moments that do not stay in the caches until the force
+        // reduction reads them are written with streaming stores.
+        stream_moments_ = stream_ && double(moments_.size() * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
         wall_.assign(static_cast<size_t>(3 * nc), T(0));
         const bool spin = cfg_.link_velocity;
 #pragma omp parallel for schedule(static)
@@ -1227,6 +1232,7 @@ private:
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
     bool stream_ = false;   // full blocks are written with streaming stores (large lattices)
+    bool stream_moments_ = false;  // so are full blocks of moments_ (see solid_sums)
     long steps_ = 0;
 };
 
