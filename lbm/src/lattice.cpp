@@ -950,10 +950,35 @@ private:
         // reduction reads them are written with streaming stores.
         stream_moments_ = stream_ && double(moments_.size() * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
         wall_.assign(static_cast<size_t>(3 * nc), T(0));
+        if (moments_.size() > size_t(INT_MAX) || coupled_.size() > size_t(INT_MAX))
+            throw ConfigError("particles: " + std::to_string(nc) + " coupled cells, more than the " +
+                              std::to_string(INT_MAX / (kMomentFields * kLanes)) + " blocks the force reduction can index");
+        force_shares_.resize(shares_.size());
         const bool spin = cfg_.link_velocity;
 #pragma omp parallel for schedule(static)
         for (long c = 0; c < nc; ++c) {
             const CoupledCell& cc = coupled_[c];
+            // the force reduction's entries of this cell's spheres, in the order of shares_
+            const bool updated = (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
+            for (int q = 0; q < cc.count; ++q) {
+                const Share& sh = shares_[cc.first + q];
+                ForceShare& fs = force_shares_[cc.first + q];
+                fs.mom = updated ? int(record_offset(cc.cell, kMomentFields)) : -1;
+                fs.pid = sh.pid;
+                fs.wall = (q == 0 && (flags_[cc.cell] & kSlow)) ? int(c) : -1;
+                fs.Bs = float(sh.Bs);
+                double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
+                if (spin) {
+                    const double* om = &particles_.omega[3 * sh.pid];
+                    const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
+                                         v[0] * om[1] - v[1] * om[0]};
+                    for (int k = 0; k < 3; ++k) v[k] -= 0.5 * a[k];
+                }
+                for (int k = 0; k < 3; ++k) {
+                    fs.v[k] = float(v[k]);
+                    fs.r[k] = sh.r[k];
+                }
+            }
             if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
             double acc[kSolidFields] = {};
             acc[0] = double(cc.B);
@@ -998,47 +1023,38 @@ private:
     //   dP_s = B_s (F/2 - j + rho (u_s - (u_s x omega_s) / 2))   (j = sum c_i f_i, rho u = j + F/2)
     // with the cell's moments before collision (moments_), plus, for the first sphere, the
     // moving-wall momentum of the links from skipped interior cells (interior_wall_links).
+    // The reduction runs over force_shares_ (one entry per sphere of each coupled cell, built
+    // with the solid sums), a flat loop without the per-cell loop over a varying number of
+    // spheres or the lookups of the cell's flags and record.
     void reduce_particle_forces() {
         const long np = particles_.size();
         std::fill(forces_.begin(), forces_.end(), 0.0);
         std::fill(torques_.begin(), torques_.end(), 0.0);
-        const bool spin = cfg_.link_velocity;
         const T* moments = moments_.data();
+        const long ns = static_cast<long>(force_shares_.size());
 #pragma omp parallel
         {
             std::vector<double> F(static_cast<size_t>(3 * np), 0.0), Tq(F.size(), 0.0);
 #pragma omp for schedule(static) nowait
-            for (long k = 0; k < static_cast<long>(coupled_.size()); ++k) {
-                const CoupledCell& cc = coupled_[k];
-                if (flags_[cc.cell] & kClosed) continue;
-                const T* mom = moments + record_offset(cc.cell, kMomentFields);
-                const double base[3] = {double(mom[0]), double(mom[kLanes]), double(mom[2 * kLanes])};
+            for (long k = 0; k < ns; ++k) {
+                const ForceShare& fs = force_shares_[k];
+                if (fs.mom < 0) continue;  // a skipped interior or solid cell
+                const T* mom = moments + fs.mom;
                 const double rho = double(mom[3 * kLanes]);
-                const bool general = flags_[cc.cell] & kSlow;  // only they have interior links
-                for (int s = 0; s < cc.count; ++s) {
-                    const Share& sh = shares_[cc.first + s];
-                    double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
-                    if (spin) {
-                        const double* om = &particles_.omega[3 * sh.pid];
-                        const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
-                                             v[0] * om[1] - v[1] * om[0]};
-                        for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
-                    }
-                    double d[3];
-                    for (int q = 0; q < 3; ++q) {
-                        d[q] = sh.Bs * (base[q] + rho * v[q]);
-                        if (s == 0 && general) d[q] += double(wall_[3 * k + q]);
-                    }
-                    const double r[3] = {sh.r[0], sh.r[1], sh.r[2]};
-                    double* fp = &F[3 * sh.pid];
-                    double* tp = &Tq[3 * sh.pid];
-                    fp[0] -= d[0];
-                    fp[1] -= d[1];
-                    fp[2] -= d[2];
-                    tp[0] -= r[1] * d[2] - r[2] * d[1];
-                    tp[1] -= r[2] * d[0] - r[0] * d[2];
-                    tp[2] -= r[0] * d[1] - r[1] * d[0];
-                }
+                const double Bs = fs.Bs;
+                double d[3];
+                for (int q = 0; q < 3; ++q) d[q] = Bs * (double(mom[q * kLanes]) + rho * double(fs.v[q]));
+                if (fs.wall >= 0)
+                    for (int q = 0; q < 3; ++q) d[q] += double(wall_[3 * long(fs.wall) + q]);
+                const double r[3] = {fs.r[0], fs.r[1], fs.r[2]};
+                double* fp = &F[3 * fs.pid];
+                double* tp = &Tq[3 * fs.pid];
+                fp[0] -= d[0];
+                fp[1] -= d[1];
+                fp[2] -= d[2];
+                tp[0] -= r[1] * d[2] - r[2] * d[1];
+                tp[1] -= r[2] * d[0] - r[0] * d[2];
+                tp[2] -= r[0] * d[1] - r[1] * d[0];
             }
 #pragma omp critical
             for (size_t q = 0; q < F.size(); ++q) {
@@ -1229,6 +1245,16 @@ private:
     std::vector<float, LineAligned<float>> solid_;
     std::vector<T, LineAligned<T>> moments_;
     std::vector<T> wall_;  // dP_wall of the cells on the general path
+    // What the force reduction needs of one sphere of one coupled cell: where the cell's
+    // moments are (-1: the cell is not updated), the sphere, B_s, the cell centre relative to
+    // the sphere r, u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without
+    // link_velocity), and the cell's entry in wall_ for the first sphere of a cell on the
+    // general path (-1 otherwise).
+    struct ForceShare {
+        int mom, pid, wall;
+        float Bs, r[3], v[3];
+    };
+    std::vector<ForceShare> force_shares_;
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
     bool stream_ = false;   // full blocks are written with streaming stores (large lattices)
