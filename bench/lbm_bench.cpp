@@ -9,7 +9,7 @@
 //            ceiling of the update, without memory traffic),
 //   plain-nostream  plain, with normal instead of streaming stores (what streaming buys),
 // in double and float, BGK and TRT (tau = 0.8, body force 1e-6 along x). Each configuration is
-// timed over `steps` steps (cached: as many cell updates), best of 5 repetitions interleaved with
+// timed over `steps` steps (cached: as many cell updates), best of 9 repetitions interleaved with
 // the others. The triad is measured with normal and with streaming stores; the roofline is the
 // faster of the two.
 // Effective bandwidth = bytes per cell update x MLUPS, with the minimum D3Q19 traffic of
@@ -115,13 +115,13 @@ int main(int argc, char** argv) {
     if (max_threads >= 2) thread_counts.push_back(2);
     const double cells = double(N) * N * N;
     const auto pk = yadelbm_bench::make_packing(N);
-    constexpr int kReps = 5;
+    constexpr int kReps = 9;
     // 'cached': plain fluid on 256 x 4 x 4 cells, whose two population arrays (1.2 MB in double)
     // stay in the caches: the update rate without memory traffic, i.e. the compute ceiling.
     const std::array<int, 3> cached_shape = {256, 4, 4};
     const double cached_cells = 256.0 * 4 * 4;
     const int cached_steps = std::max(1, int(steps * cells / cached_cells));
-    std::printf("lbm_bench: %d^3 = %.0f cells, %d steps per repetition, best of 5; packing: %ld coarse + "
+    std::printf("lbm_bench: %d^3 = %.0f cells, %d steps per repetition, best of 9; packing: %ld coarse + "
                 "%ld fine spheres\n",
                 N, cells, steps, pk.n_coarse, pk.n_fine);
     std::vector<double> bw(3, 0.0), bw_plain(3, 0.0), bw_stream(3, 0.0);

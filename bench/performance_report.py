@@ -68,6 +68,10 @@ for col in ("bgk", "trt"):
                  f"float / double = **{f['mlups'] / d['mlups']:.2f}×** (target ≥ 1.6); packing costs "
                  f"**{d['mlups'] / pk['mlups']:.2f}×** the plain rate per cell in double (target ≤ 2)"
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
+L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
+      "still move from run to run on this shared machine: in the runs made while this page was last "
+      "changed, float / double ranged from 1.3× to 1.8× and packing / plain in double from 1.9× to 2.4×. "
+      "Rerun `make bench` for a figure of your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
@@ -99,7 +103,13 @@ L += ["",
       "- streaming stores for full blocks when the arrays exceed the last-level cache: the sweep does not "
       "read the lines it overwrites (38 instead of 57 values of traffic per cell);",
       "- software prefetch of each of the 19 source streams 4 lines ahead;",
-      "- no branch in the density check, which had kept the moments loop scalar in float.",
+      "- no branch in the density check, which had kept the moments loop scalar in float;",
+      "- the size of the last-level cache, which decides when the streaming stores are used, read from "
+      "sysfs (the largest cache of cpu0) rather than from `sysconf(_SC_LEVEL3_CACHE_SIZE)`: on this "
+      "virtualised machine glibc reports the L3 of the whole package there, 320 MiB instead of the "
+      "32 MiB its cores see, so lattices of less than 320 MiB of populations (float up to 2.2 million "
+      "cells, 120³ included) were written without streaming stores. That is what had held float near "
+      "the double rate.",
       "",
       ]
 ns = {(r["precision"], r["collision"]): r for r in lbm if r["case"] == "plain-nostream" and r["threads"] == th}
@@ -107,23 +117,24 @@ if ns:
     gd = get("plain", "double", "trt", th)["mlups"] / ns[("double", "trt")]["mlups"]
     gf = get("plain", "float", "trt", th)["mlups"] / ns[("float", "trt")]["mlups"]
     L += [f"What streaming stores buy ('plain-nostream' against 'plain', TRT, {th} threads): {gd:.2f}× in "
-          f"double, {gf:.2f}× in float. Float gains less than its halved bytes suggest: in the caches it "
-          "runs at twice the double rate, but on the large lattice it uses a smaller fraction of the "
-          "bandwidth than double, and removing the write-allocate reads helps it less; its limit is not the "
-          "bytes but, by all the measurements here, the number of concurrent streams per core (19 read, 19 "
-          "written, one line per stream per block of 16 cells) that the core keeps in flight. Not yet "
-          "tried: blocks of two lines per stream in float, and fewer streams through a different "
-          "population layout.", ""]
+          f"double, {gf:.2f}× in float. Without them every written line is first read (write-allocate), "
+          "57 instead of 38 values of traffic per cell.", ""]
 L += [
 
       "Coupled cells (the packing) go through the same SIMD blocks: one fused collision computes the "
       "fluid and solid terms (paper Eq. 8); the spheres' sums over a cell are closed form on D3Q19 and "
       "precomputed at each geometry update, so the cost per coupled cell does not grow with the number of "
       "spheres sharing it; the momentum each sphere takes (Eq. 11) is closed form from the cell's density "
-      "and momentum and is summed in the force reduction. What remains is memory: a coupled cell also "
-      "reads a 52-byte record of solid sums and writes its moments, and the force reduction reads the "
-      "shares (tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks against the "
-      "per-cell path).", ""]
+      "and momentum and is summed in the force reduction. The records of solid sums and the moments are "
+      "stored per SIMD block (whole vectors, no per-lane gathers), the moments of full blocks with "
+      "streaming stores, and the force reduction is one flat loop over per-sphere entries prepared at the "
+      "geometry update (timed side by side in development runs on this packing, not by the bench: "
+      "7.3–9.0 ms per step instead of 13.6–14.2 ms). What remains is memory: a coupled cell also reads a 52-byte record of solid sums "
+      "and writes its moments (16 B in float, 32 B in double), and the force reduction reads them back "
+      "with a 40-byte entry per sphere; against the 152 B of a float cell update that is relatively twice "
+      "as much as against the 304 B of double, which is why packing costs more in float "
+      "(tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks against the per-cell "
+      "path).", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "
