@@ -22,7 +22,11 @@ SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
 
 
 def yade(args, cwd, timeout=900):
-    r = subprocess.run(["yade", "-j2", "-n", "-x", SCRIPT] + args, cwd=cwd, env=env(),
+    # One thread for YADE and for the lattice: the run is then the same every time. With two,
+    # the summation order of contact and fluid forces varies, the erosion of the tiny sample is
+    # chaotic, and the eroded count ranged from 9 to 47 grains over repeated runs (with as few as
+    # one critical time).
+    r = subprocess.run(["yade", "-j1", "-n", "-x", SCRIPT] + args, cwd=cwd, env=env("1"),
                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
     tail = "\n".join(r.stdout.splitlines()[-15:])
     if r.returncode != 0:
