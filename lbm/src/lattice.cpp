@@ -924,10 +924,10 @@ private:
     }
 
     // The per-cell sums over the covering spheres that the solid term needs (SolidTerm), and
-    // the force scale (1 - eps) / (1 - B), one record per coupled cell. The fluid collision enters with weight (1 - B), so with the
-    // scale the cell's fluid
-    // receives (1 - eps) F whatever the weighting (for NT the factor is
-    // ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2)); 1 for linear weighting).
+    // the force scale (1 - eps) / (1 - B), one record per coupled cell. The fluid collision
+    // enters with weight (1 - B), so with the scale the cell's fluid receives (1 - eps) F
+    // whatever the weighting (for NT the factor is ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2));
+    // 1 for linear weighting). Also the force reduction's entries (force_shares_).
     //
     // Records are kept per SIMD block of the sweep (kLanes cells from a multiple of kLanes) that
     // holds a coupled cell, numbered in cell order (block_slot_): block b's field q for lane l
