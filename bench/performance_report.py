@@ -92,6 +92,17 @@ if "trt" in fl and "trt" in p1:
           f"{int(big[0]['cells'] ** (1 / 3) + 0.5)}³ lattice {p1['trt']['mlups']:.0f} and {q1['trt']['mlups']:.0f} "
           f"MLUPS ({p1['trt']['mlups'] / fl['trt']['mlups']:.2f} and {q1['trt']['mlups'] / ff['trt']['mlups']:.2f} "
           "of the ceiling). So memory, not arithmetic, sets the large-lattice rate."]
+    bw1 = p1["trt"]["bandwidth_gb_per_s"] * 1e3  # MB/s at 1 thread
+    add = {k: 1.0 / (1.0 / c["trt"]["mlups"] + b / bw1) for k, c, b in (("double", fl, 304.0), ("float", ff, 152.0))}
+    L += ["",
+          "If compute and memory traffic did not overlap at all, the rate would be 1 / (1 / ceiling + bytes / "
+          f"bandwidth): {add['double']:.0f} MLUPS in double and {add['float']:.0f} in float at one thread, "
+          f"against {p1['trt']['mlups']:.0f} and {q1['trt']['mlups']:.0f} measured. "
+          + " ".join(f"{k.capitalize()} runs {'above' if m > add[k] else 'below'} that rate"
+                     f"{' (it overlaps the two)' if m > add[k] else ''}."
+                     for k, m in (("double", p1["trt"]["mlups"]), ("float", q1["trt"]["mlups"])))
+          + " Float has twice double's compute per byte of traffic, so the overlap matters more to it: "
+          "this, not its bytes, is what holds it near the 1.6× target rather than at 2×."]
 L += ["",
       "What was done for the plain sweep (each change was compared side by side with the previous "
       "version during development; the bench measures the end state, and 'plain-nostream' isolates the "
