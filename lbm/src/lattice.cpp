@@ -118,8 +118,9 @@ inline void store_lanes(T* p, const T* in, unsigned mask) {
 // lattice's threads actually have). sysconf(_SC_LEVEL3_CACHE_SIZE) is not used first: glibc reports
 // the level-3 cache of the whole package there, ten times too large on a virtualised 2-core slice
 // of a Zen 4 (320 MiB instead of the 32 MiB that its cores see), which left lattices of up to
-// 320 MiB of populations without streaming stores.
-long last_level_cache_bytes() {
+// 320 MiB of populations without streaming stores. Read once (it is asked at every geometry
+// update).
+long read_last_level_cache_bytes() {
     long best_level = 0, best = -1;
     for (int k = 0; k < 8; ++k) {
         const std::string dir = "/sys/devices/system/cpu/cpu0/cache/index" + std::to_string(k) + "/";
@@ -145,6 +146,11 @@ long last_level_cache_bytes() {
     if (best <= 0) best = sysconf(_SC_LEVEL2_CACHE_SIZE);
 #endif
     return best > 0 ? best : 32L << 20;
+}
+
+long last_level_cache_bytes() {
+    static const long bytes = read_last_level_cache_bytes();
+    return bytes;
 }
 
 // Orders this thread's streaming stores before whatever follows (the end of the sweep).
