@@ -191,14 +191,16 @@ inline T cdot(int cx, int cy, int cz, T vx, T vy, T vz) {
 // S = sum B_s 1.5 u_s^2 and R = sum B_s 0.375 omega_s^2: one evaluation per direction whatever
 // the number of spheres. The isotropic mass correction w_i (rho - sum_i f^eq_i(v_s,i)) of
 // per-link velocities is, summed over i, rho |omega_s|^2 / 4 for each sphere: w_i rho Mc with
-// Mc = sum B_s |omega_s|^2 / 4. (The per-sphere momentum, also closed form, is in
-// reduce_particle_forces.)
+// Mc = sum B_s |omega_s|^2 / 4. S and Mc only enter as Mc - S, which is R - tr(T) / 3 (since
+// tr T = 3 S + R and Mc = (2/3) R), so neither is stored: MS = R - tr(T) / 3 is computed from
+// the rounded T and R, and the solid term then conserves mass to round-off. (The per-sphere
+// momentum, also closed form, is in reduce_particle_forces.)
 template <class T, int W>
 struct SolidTerm {
     T B[W];
     T L[3][W];
     T Txx[W], Tyy[W], Tzz[W], Txy[W], Txz[W], Tyz[W];
-    T S[W], R[W], Mc[W];
+    T R[W], MS[W];  // MS = Mc - S
     // Out: the cell's rho - 1 and sum c_i f_i (before collision).
     T drho[W], j[3][W];
 };
@@ -254,13 +256,13 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
     const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
     const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
     // Solid term, per lane: the spheres' sums scaled by rho (the off-diagonal T doubled, as
-    // c.T c counts them twice), and the isotropic part B drho + rho (Mc - S - |c|^2 R) for
+    // c.T c counts them twice), and the isotropic part B drho + rho (MS - |c|^2 R) for
     // |c|^2 = 1 and 2, so that each direction pair only adds up its components.
     T one_b[W], E1[W], E2[W], rL[3][W], rT[6][W];
     if constexpr (Solid) {
         for (int l = 0; l < W; ++l) {
             one_b[l] = T(1) - st->B[l];
-            const T iso = st->B[l] * drho[l] + rho[l] * (st->Mc[l] - st->S[l]);
+            const T iso = st->B[l] * drho[l] + rho[l] * st->MS[l];
             E1[l] = iso - rho[l] * st->R[l];
             E2[l] = iso - T(2) * rho[l] * st->R[l];
             for (int k = 0; k < 3; ++k) rL[k][l] = rho[l] * st->L[k][l];
@@ -280,7 +282,7 @@ inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
             if constexpr (Forced) d0 -= sp * w0 * uF3[l];
             if constexpr (Solid) {
                 const T B = st->B[l];
-                const T s0 = w0 * (B * drho[l] + rho[l] * (st->Mc[l] - st->S[l]));
+                const T s0 = w0 * (B * drho[l] + rho[l] * st->MS[l]);
                 f[0][l] += (T(1) - B) * d0 - B * eq0 + s0;
             } else {
                 f[0][l] += d0;
@@ -674,6 +676,9 @@ private:
     // read and 19 written, the hardware prefetchers alone leave the core waiting on the loads
     // (faster with it in side-by-side runs during development; 2 to 16 lines did about as well).
     static constexpr int kPrefetchLines = 4;
+    // Likewise for the records of solid sums of coupled blocks (sweep): 2 blocks ahead, 1.2-1.3x
+    // the packing rate in float in side-by-side runs during development (1 to 4 did about as well).
+    static constexpr int kRecordPrefetchBlocks = 2;
 
     // Bits a..b-1 set (empty if b <= a).
     static unsigned lane_mask(int a, int b) {
@@ -893,24 +898,19 @@ private:
     int collide_coupled(T (&f)[Q][W], const float* rec, T* mom, int l0, int l1, T om_p, T om_m,
                         const T (&F)[3][W], T lo, T hi) {
         SolidTerm<T, W> st;
-        T scale[W];
-        T* const fields[kSolidFields] = {st.B, scale, st.L[0], st.L[1], st.L[2], st.Txx,
-                                         st.Tyy, st.Tzz, st.Txy, st.Txz, st.Tyz, st.S,
-                                         st.R};
-#pragma GCC unroll 13
-        for (int q = 0; q < kSolidFields; ++q)
-            for (int l = 0; l < W; ++l) fields[q][l] = T(rec[q * kLanes + l]);
-        for (int l = 0; l < W; ++l) {
-            // Mc = sum B_s |omega_s|^2 / 4 = (2/3) R, taken as S + R - tr(T) / 3 (the same in
-            // exact arithmetic) so that the solid term conserves mass to round-off in T with
-            // the sums rounded to float.
-            st.Mc[l] = st.S[l] + st.R[l] - (st.Txx[l] + st.Tyy[l] + st.Tzz[l]) * T(1.0 / 3.0);
-        }
+        T* const fields[kSolidFields - 1] = {st.B, st.L[0], st.L[1], st.L[2], st.Txx, st.Tyy,
+                                             st.Tzz, st.Txy, st.Txz, st.Tyz, st.R};
+        for (int l = 0; l < W; ++l) fields[0][l] = T(rec[l]);
+#pragma GCC unroll 11
+        for (int q = 1; q < kSolidFields - 1; ++q)
+            for (int l = 0; l < W; ++l) fields[q][l] = T(rec[(q + 1) * kLanes + l]);
+        for (int l = 0; l < W; ++l)  // Mc - S, see SolidTerm
+            st.MS[l] = st.R[l] - (st.Txx[l] + st.Tyy[l] + st.Tzz[l]) * T(1.0 / 3.0);
         // The body force acts on the fluid part of the cell only, scaled by (1 - eps) / (1 - B)
-        // (see solid_sums); the solid part's share, V F on the sphere, is the caller's.
+        // (field 1, see solid_sums); the solid part's share, V F on the sphere, is the caller's.
         T Fs[3][W];
         for (int k = 0; k < 3; ++k)
-            for (int l = 0; l < W; ++l) Fs[k][l] = Forced ? F[k][l] * scale[l] : F[k][l];
+            for (int l = 0; l < W; ++l) Fs[k][l] = Forced ? F[k][l] * T(rec[kLanes + l]) : F[k][l];
         const int bad = collide<T, Forced, W, true>(f, om_p, om_m, Fs, lo, hi, &st);
         T m[kMomentFields][W];
         for (int l = 0; l < W; ++l) {
@@ -959,30 +959,48 @@ private:
         if (moments_.size() > size_t(INT_MAX) || coupled_.size() > size_t(INT_MAX))
             throw ConfigError("particles: " + std::to_string(nc) + " coupled cells, more than the " +
                               std::to_string(INT_MAX / (kMomentFields * kLanes)) + " blocks the force reduction can index");
-        force_shares_.resize(shares_.size());
+        // The force reduction's entries: one per sphere of each updated coupled cell (skipped
+        // interior cells and flagged solid cells take no part), in cell order; and one per
+        // cell on the general path whose links from skipped interior cells give its first
+        // sphere a moving-wall momentum (kSlow: such a cell has a closed neighbour).
+        const auto updated = [&](const CoupledCell& cc) {
+            return (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
+        };
+        std::vector<long> entry(static_cast<size_t>(nc) + 1);
+        wall_shares_.clear();
+        long ns = 0;
+        for (long c = 0; c < nc; ++c) {
+            const CoupledCell& cc = coupled_[c];
+            entry[c] = ns;
+            if (!updated(cc) || cc.count == 0) continue;
+            ns += cc.count;
+            if (flags_[cc.cell] & kSlow) {
+                const Share& sh = shares_[cc.first];
+                wall_shares_.push_back({int(c), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}});
+            }
+        }
+        entry[nc] = ns;
+        force_shares_.resize(static_cast<size_t>(ns));
         const bool spin = cfg_.link_velocity;
 #pragma omp parallel for schedule(static)
         for (long c = 0; c < nc; ++c) {
             const CoupledCell& cc = coupled_[c];
-            // the force reduction's entries of this cell's spheres, in the order of shares_
-            const bool updated = (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
-            for (int q = 0; q < cc.count; ++q) {
-                const Share& sh = shares_[cc.first + q];
-                ForceShare& fs = force_shares_[cc.first + q];
-                fs.mom = updated ? int(record_offset(cc.cell, kMomentFields)) : -1;
+            for (long k = entry[c]; k < entry[c + 1]; ++k) {
+                const Share& sh = shares_[cc.first + (k - entry[c])];
+                ForceShare& fs = force_shares_[k];
+                fs.mom = int(record_offset(cc.cell, kMomentFields));
                 fs.pid = sh.pid;
-                fs.wall = (q == 0 && (flags_[cc.cell] & kSlow)) ? int(c) : -1;
                 fs.Bs = float(sh.Bs);
                 double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
                 if (spin) {
                     const double* om = &particles_.omega[3 * sh.pid];
                     const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
                                          v[0] * om[1] - v[1] * om[0]};
-                    for (int k = 0; k < 3; ++k) v[k] -= 0.5 * a[k];
+                    for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
                 }
-                for (int k = 0; k < 3; ++k) {
-                    fs.v[k] = float(v[k]);
-                    fs.r[k] = sh.r[k];
+                for (int q = 0; q < 3; ++q) {
+                    fs.r[q] = sh.r[q];
+                    fs.v[q] = float(v[q]);
                 }
             }
             if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
@@ -1013,8 +1031,7 @@ private:
                 acc[8] += b * (4.5 * ux * uy + 0.375 * wx * wy);
                 acc[9] += b * (4.5 * ux * uz + 0.375 * wx * wz);
                 acc[10] += b * (4.5 * uy * uz + 0.375 * wy * wz);
-                acc[11] += b * 1.5 * (ux * ux + uy * uy + uz * uz);
-                acc[12] += b * 0.375 * (wx * wx + wy * wy + wz * wz);
+                acc[11] += b * 0.375 * (wx * wx + wy * wy + wz * wz);
             }
             float* const out = solid_record(cc.cell);
             for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
@@ -1027,40 +1044,51 @@ private:
     // closed form on D3Q19: sum_i (f_opp - f^eq_opp(rho, u) - f_i) c_i = rho u - 2 j and
     // sum_i f^eq_i(v_s,i) c_i = rho (u_s - (u_s x omega_s) / 2), so
     //   dP_s = B_s (F/2 - j + rho (u_s - (u_s x omega_s) / 2))   (j = sum c_i f_i, rho u = j + F/2)
-    // with the cell's moments before collision (moments_), plus, for the first sphere, the
+    // with the cell's moments before collision (moments_) and u_s = u_p + omega_s x r at the
+    // cell centre (u_s alone without link_velocity), plus, for the first sphere, the
     // moving-wall momentum of the links from skipped interior cells (interior_wall_links).
-    // The reduction runs over force_shares_ (one entry per sphere of each coupled cell, built
-    // with the solid sums), a flat loop without the per-cell loop over a varying number of
-    // spheres or the lookups of the cell's flags and record.
+    // The reduction runs over force_shares_ and wall_shares_ (built with the solid sums): flat
+    // loops without the per-cell loop over a varying number of spheres, the lookups of the
+    // cell's flags and record, or entries for cells that are not updated. (Computing
+    // u_s - (u_s x omega_s) / 2 here from the sphere's velocities instead of storing it made
+    // the reduction slower in side-by-side runs during development: the loads of the spheres'
+    // velocities cost more than the 12 bytes per entry they save.)
     void reduce_particle_forces() {
         const long np = particles_.size();
         std::fill(forces_.begin(), forces_.end(), 0.0);
         std::fill(torques_.begin(), torques_.end(), 0.0);
         const T* moments = moments_.data();
         const long ns = static_cast<long>(force_shares_.size());
+        const long nw = static_cast<long>(wall_shares_.size());
+        const auto add = [](double* fp, double* tp, const double (&r)[3], const double (&d)[3]) {
+            fp[0] -= d[0];
+            fp[1] -= d[1];
+            fp[2] -= d[2];
+            tp[0] -= r[1] * d[2] - r[2] * d[1];
+            tp[1] -= r[2] * d[0] - r[0] * d[2];
+            tp[2] -= r[0] * d[1] - r[1] * d[0];
+        };
 #pragma omp parallel
         {
             std::vector<double> F(static_cast<size_t>(3 * np), 0.0), Tq(F.size(), 0.0);
 #pragma omp for schedule(static) nowait
             for (long k = 0; k < ns; ++k) {
                 const ForceShare& fs = force_shares_[k];
-                if (fs.mom < 0) continue;  // a skipped interior or solid cell
                 const T* mom = moments + fs.mom;
                 const double rho = double(mom[3 * kLanes]);
                 const double Bs = fs.Bs;
+                const double r[3] = {fs.r[0], fs.r[1], fs.r[2]};
                 double d[3];
                 for (int q = 0; q < 3; ++q) d[q] = Bs * (double(mom[q * kLanes]) + rho * double(fs.v[q]));
-                if (fs.wall >= 0)
-                    for (int q = 0; q < 3; ++q) d[q] += double(wall_[3 * long(fs.wall) + q]);
-                const double r[3] = {fs.r[0], fs.r[1], fs.r[2]};
-                double* fp = &F[3 * fs.pid];
-                double* tp = &Tq[3 * fs.pid];
-                fp[0] -= d[0];
-                fp[1] -= d[1];
-                fp[2] -= d[2];
-                tp[0] -= r[1] * d[2] - r[2] * d[1];
-                tp[1] -= r[2] * d[0] - r[0] * d[2];
-                tp[2] -= r[0] * d[1] - r[1] * d[0];
+                add(&F[3 * fs.pid], &Tq[3 * fs.pid], r, d);
+            }
+#pragma omp for schedule(static) nowait
+            for (long k = 0; k < nw; ++k) {
+                const WallShare& ws = wall_shares_[k];
+                const double r[3] = {ws.r[0], ws.r[1], ws.r[2]};
+                double d[3];
+                for (int q = 0; q < 3; ++q) d[q] = double(wall_[3 * long(ws.slot) + q]);
+                add(&F[3 * ws.pid], &Tq[3 * ws.pid], r, d);
             }
 #pragma omp critical
             for (size_t q = 0; q < F.size(); ++q) {
@@ -1165,6 +1193,16 @@ private:
                     }
                     if (any & kCoupled) {
                         const long b = block_slot_[(row + xb) / kLanes];
+                        // The records of the coupled blocks a thread meets come one after the
+                        // other in memory; the hardware prefetchers, busy with the 38 population
+                        // streams, do not fetch them in time, so ask for the record
+                        // kRecordPrefetchBlocks coupled blocks ahead, all its lines.
+                        const long ahead = (b + kRecordPrefetchBlocks) * kSolidFields * kLanes;
+                        if (ahead < long(solid_.size())) {
+                            const float* pr = solid_.data() + ahead;
+#pragma GCC unroll 12
+                            for (int q = 0; q < kSolidFields; ++q) __builtin_prefetch(pr + q * kLanes, 0, 0);
+                        }
                         bad += collide_coupled<Forced, kLanes>(f, solid_.data() + b * kSolidFields * kLanes,
                                                                moments_.data() + b * kMomentFields * kLanes, l0, l1,
                                                                om_p, om_m, FL, lo, hi);
@@ -1243,24 +1281,28 @@ private:
     std::vector<long> interior_;   // skipped cells inside spheres
     std::vector<double> forces_, torques_;
     // One record per coupled cell (index = slot), in cell order like the sweep: the solid sums
-    // (B, force scale, L, T, S, R in float, as the shares' velocities are; solid_sums) and what
+    // (B, force scale, L, T, R in float, as the shares' velocities are; solid_sums) and what
     // the spheres' momentum needs of the last sweep (F/2 - j, rho; collide_coupled).
-    static constexpr int kSolidFields = 13;
+    static constexpr int kSolidFields = 12;
     static constexpr int kMomentFields = 4;
     std::vector<int> block_slot_;  // per SIMD block of cells: its records' index, -1 if none
     std::vector<float, LineAligned<float>> solid_;
     std::vector<T, LineAligned<T>> moments_;
     std::vector<T> wall_;  // dP_wall of the cells on the general path
-    // What the force reduction needs of one sphere of one coupled cell: where the cell's
-    // moments are (-1: the cell is not updated), the sphere, B_s, the cell centre relative to
-    // the sphere r, u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without
-    // link_velocity), and the cell's entry in wall_ for the first sphere of a cell on the
-    // general path (-1 otherwise).
+    // What the force reduction needs of one sphere of one updated coupled cell: where the
+    // cell's moments are, the sphere, B_s, the cell centre relative to the sphere r and
+    // u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without link_velocity); and of the
+    // first sphere of a cell on the general path: the cell's entry in wall_, the sphere and r.
     struct ForceShare {
-        int mom, pid, wall;
+        int mom, pid;
         float Bs, r[3], v[3];
     };
+    struct WallShare {
+        int slot, pid;
+        float r[3];
+    };
     std::vector<ForceShare> force_shares_;
+    std::vector<WallShare> wall_shares_;
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
     bool stream_ = false;   // full blocks are written with streaming stores (large lattices)
