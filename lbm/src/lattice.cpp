@@ -99,6 +99,27 @@ inline void load_lanes(T* out, const T* p, unsigned mask) {
     for (int l = 0; l < W; ++l) out[l] = (mask >> l) & 1u ? p[l] : T(0);
 #endif
 }
+// Lanes with bit l of m1 set from p1, of m2 from p2 and of m3 from p3 (disjoint masks), the
+// others zero: a block of cells that spans the end of one row and the start of the next.
+template <class T>
+inline void load_lanes3(T* out, const T* p1, unsigned m1, const T* p2, unsigned m2, const T* p3,
+                        unsigned m3) {
+#if defined(__AVX512F__)
+    if constexpr (sizeof(T) == 8) {
+        __m512d v = _mm512_maskz_loadu_pd(__mmask8(m1), p1);
+        v = _mm512_mask_loadu_pd(v, __mmask8(m2), p2);
+        _mm512_storeu_pd(reinterpret_cast<double*>(out), _mm512_mask_loadu_pd(v, __mmask8(m3), p3));
+    } else {
+        __m512 v = _mm512_maskz_loadu_ps(__mmask16(m1), p1);
+        v = _mm512_mask_loadu_ps(v, __mmask16(m2), p2);
+        _mm512_storeu_ps(reinterpret_cast<float*>(out), _mm512_mask_loadu_ps(v, __mmask16(m3), p3));
+    }
+#else
+    constexpr int W = 64 / int(sizeof(T));
+    for (int l = 0; l < W; ++l)
+        out[l] = (m1 >> l) & 1u ? p1[l] : ((m2 >> l) & 1u ? p2[l] : ((m3 >> l) & 1u ? p3[l] : T(0)));
+#endif
+}
 template <class T>
 inline void store_lanes(T* p, const T* in, unsigned mask) {
 #if defined(__AVX512F__)
@@ -680,6 +701,19 @@ private:
     // the packing rate in float in side-by-side runs during development (1 to 4 did about as well).
     static constexpr int kRecordPrefetchBlocks = 2;
 
+    // The flags of the kLanes cells from c0 (a multiple of kLanes), or-ed.
+    inline std::uint8_t any_flag(long c0) const {
+        std::uint8_t any = 0;
+        for (int l = 0; l < kLanes; ++l) any |= flags_[c0 + l];
+        return any;
+    }
+    // Whether the block of cells from c0, which spans the end of a row and the start of the
+    // next, is swept as one SIMD block (sweep): its rows are at least a block long, so that it
+    // holds two rows only, and none of its cells needs the per-cell link rules.
+    inline bool junction_block(long c0) const {
+        return nx_ >= kLanes && !(any_flag(c0) & ~(kWrapX | kCoupled));
+    }
+
     // Bits a..b-1 set (empty if b <= a).
     static unsigned lane_mask(int a, int b) {
         return b <= a ? 0u : (((1u << (b - a)) - 1u) << a);
@@ -1158,10 +1192,21 @@ private:
                 // cell (faces, solids and their neighbours) is updated on its own. Lanes outside
                 // the row hold the rest state (f~ = 0, always a valid density), have no sphere
                 // and are not stored.
+                // Rows follow each other in memory, so the last block of a row and the first
+                // of the next are one block of the arrays: when all its cells can take the SIMD
+                // collision (junction_block), the row's last block takes both rows' lanes,
+                // whole (one collision instead of two half-empty ones, and streaming stores),
+                // and the next row starts after it.
                 const std::uint8_t* frow = flags_.data() + row;
                 const int head = int((kLanes - row % kLanes) % kLanes);
-                for (int xb = head > 0 ? head - kLanes : 0; xb < nx_; xb += kLanes) {
-                    const int l0 = std::max(0, -xb), l1 = std::min(kLanes, nx_ - xb);
+                const long rix = y + long(ny_) * z;  // row index
+                const bool skip_head = head > 0 && rix > 0 && junction_block(row - (kLanes - head));
+                const bool join_tail = (row + nx_) % kLanes != 0 && rix + 1 < long(ny_) * nz_ &&
+                                       junction_block(row + nx_ - (row + nx_) % kLanes);
+                for (int xb = head > 0 ? (skip_head ? head : head - kLanes) : 0; xb < nx_; xb += kLanes) {
+                    const bool junction = join_tail && xb + kLanes > nx_;
+                    const int l0 = junction ? 0 : std::max(0, -xb);
+                    const int l1 = junction ? kLanes : std::min(kLanes, nx_ - xb);
                     const bool full = l0 == 0 && l1 == kLanes;
                     std::uint8_t any = 0;
                     for (int l = l0; l < l1; ++l) any |= frow[xb + l];
@@ -1170,7 +1215,32 @@ private:
                         continue;
                     }
                     T f[Q][kLanes];
-                    if (full && !(any & kWrapX)) {
+                    if (junction) {
+                        // lanes [0, k) are x = xb.. of this row, lanes [k, kLanes) x = 0.. of the
+                        // next; a link wraps around periodic x at x = nx - 1 (c_x < 0) and at
+                        // x = 0 of the next row (c_x > 0), reading the other end of its row
+                        const int k = nx_ - xb;
+                        long snext[Q];
+                        row_sources(y + 1 < ny_ ? y + 1 : 0, y + 1 < ny_ ? z : z + 1, snext);
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i) {
+                            const int cx = L::c[i][0];
+                            const T* pa = src + srow[i] + xb;
+                            const T* pb = src + snext[i] - k;
+                            unsigned ma = lane_mask(0, k), mb = lane_mask(k, kLanes), mw = 0;
+                            const T* pw = pa;
+                            if (cx < 0) {
+                                ma &= ~(1u << (k - 1));
+                                mw = 1u << (k - 1);
+                                pw = pa - nx_;
+                            } else if (cx > 0) {
+                                mb &= ~(1u << k);
+                                mw = 1u << k;
+                                pw = pb + nx_;
+                            }
+                            load_lanes3(f[i], pa, ma, pb, mb, pw, mw);
+                        }
+                    } else if (full && !(any & kWrapX)) {
 #pragma GCC unroll 19
                         for (int i = 0; i < Q; ++i) {
                             const T* sp = src + srow[i] + xb;
