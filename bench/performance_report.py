@@ -69,9 +69,10 @@ for col in ("bgk", "trt"):
                  f"**{d['mlups'] / pk['mlups']:.2f}×** the plain rate per cell in double (target ≤ 2)"
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
-      "still move from run to run on this shared machine: in the runs made while this page was last "
-      "changed, float / double ranged from 1.3× to 1.8× and packing / plain in double from 1.9× to 2.4×. "
-      "Rerun `make bench` for a figure of your own."]
+      "still move from run to run on this shared machine: in the runs of the present code made while this "
+      "page was last changed (this bench and side-by-side development runs at 2 threads, TRT), float / "
+      "double ranged from 1.85× to 2.16×, packing / plain from 1.66× to 1.79× in double and from 2.08× to "
+      "2.30× in float. Rerun `make bench` for a figure of your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
@@ -101,8 +102,8 @@ if "trt" in fl and "trt" in p1:
           + " ".join(f"{k.capitalize()} runs {'above' if m > add[k] else 'below'} that rate"
                      f"{' (it overlaps the two)' if m > add[k] else ''}."
                      for k, m in (("double", p1["trt"]["mlups"]), ("float", q1["trt"]["mlups"])))
-          + " Float has twice double's compute per byte of traffic, so the overlap matters more to it: "
-          "this, not its bytes, is what holds it near the 1.6× target rather than at 2×."]
+          + " Float has twice double's compute per byte of traffic, so the overlap matters more to it "
+          f"(float / double at one thread: {q1['trt']['mlups'] / p1['trt']['mlups']:.2f}×)."]
 L += ["",
       "What was done for the plain sweep (each change was compared side by side with the previous "
       "version during development; the bench measures the end state, and 'plain-nostream' isolates the "
@@ -114,6 +115,13 @@ L += ["",
       "- streaming stores for full blocks when the arrays exceed the last-level cache: the sweep does not "
       "read the lines it overwrites (38 instead of 57 values of traffic per cell);",
       "- software prefetch of each of the 19 source streams 4 lines ahead;",
+      "- the block of cells that spans the end of one row and the start of the next (rows follow each other "
+      "in memory) swept as one SIMD block with the lanes of both rows: three masked loads per direction "
+      "(this row, the next one, and the lane whose link wraps around periodic x), then streaming stores. "
+      "Before, it was two half-empty blocks written with masked stores, which cannot stream: with "
+      "120-cell rows, 2 of the 8 blocks of every row in float (2 of 16 in double). This is what lifted "
+      "float / double from about 1.6× to about 1.9× (development runs side by side on 120³, 2 threads, "
+      "TRT: plain float 213–228 MLUPS against 172–179 before, double unchanged);",
       "- no branch in the density check, which had kept the moments loop scalar in float;",
       "- the size of the last-level cache, which decides when the streaming stores are used, read from "
       "sysfs (the largest cache of cpu0) rather than from `sysconf(_SC_LEVEL3_CACHE_SIZE)`: on this "
@@ -136,16 +144,24 @@ L += [
       "fluid and solid terms (paper Eq. 8); the spheres' sums over a cell are closed form on D3Q19 and "
       "precomputed at each geometry update, so the cost per coupled cell does not grow with the number of "
       "spheres sharing it; the momentum each sphere takes (Eq. 11) is closed form from the cell's density "
-      "and momentum and is summed in the force reduction. The records of solid sums and the moments are "
-      "stored per SIMD block (whole vectors, no per-lane gathers), the moments of full blocks with "
-      "streaming stores, and the force reduction is one flat loop over per-sphere entries prepared at the "
-      "geometry update (timed side by side in development runs on this packing, not by the bench: "
-      "7.3–9.0 ms per step instead of 13.6–14.2 ms). What remains is memory: a coupled cell also reads a 52-byte record of solid sums "
-      "and writes its moments (16 B in float, 32 B in double), and the force reduction reads them back "
-      "with a 40-byte entry per sphere; against the 152 B of a float cell update that is relatively twice "
-      "as much as against the 304 B of double, which is why packing costs more in float "
-      "(tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks against the per-cell "
-      "path).", ""]
+      "and momentum and is summed in the force reduction. The records of solid sums (12 floats per cell: "
+      "B, the force scale, L, T and R; S is not stored, as it enters only as Mc − S = R − tr T / 3) and "
+      "the moments are stored per SIMD block (whole vectors, no per-lane gathers), the moments of full "
+      "blocks with streaming stores. The sweep prefetches the records 2 coupled blocks ahead: the hardware "
+      "prefetchers, busy with the 38 population streams, left the collision waiting on them (in a profile, "
+      "about 30% of the packing sweep's time sat on the loads of the records; side by side in "
+      "development runs at 2 threads, packing in float went from 61–75 to 73–90 MLUPS). The force "
+      "reduction is one flat loop over 36-byte per-sphere entries prepared at the geometry update, for "
+      "updated cells only. What remains: a coupled cell also reads its 48-byte record and writes its "
+      "moments (16 B in float, 32 B in double), and the force reduction reads them back with an entry per "
+      "sphere; against the 152 B of a float cell update that is relatively twice as much as against the "
+      "304 B of double, which is why packing costs more in float. The reduction is about a quarter of the "
+      "packing step in float, and half of it is the scatter of each entry's force and torque into its "
+      "sphere's sums (development timing at 1 thread: 7.6–10 ms per step, 5.0–5.4 ms with the scatter "
+      "replaced by one running sum). Computing u_s from the sphere's velocities instead of storing it, "
+      "keeping runs of one sphere in registers, interleaved copies of the sums and prefetching them were "
+      "tried and did not help (tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks "
+      "against the per-cell path).", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "
