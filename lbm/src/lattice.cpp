@@ -35,6 +35,7 @@ constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a p
 constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
 constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
 constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from it bounce back
+constexpr std::uint8_t kFace = 32;  // with kSlow: a link crosses a wall or pressure face
 
 // Allocator of 64-byte aligned storage (one cache line, one AVX-512 vector), so that the
 // population arrays can be written with aligned streaming stores.
@@ -765,18 +766,20 @@ private:
         const std::array<int, 3> n{nx_, ny_, nz_};
         const int x = int(c % nx_), y = int((c / nx_) % ny_), z = int(c / (long(nx_) * ny_));
         flags_[c] &= std::uint8_t(kSolid | kCoupled | kInterior);
-        bool slow = cfg_.general_links_only, wrapx = false;
-        for (int i = 1; i < Q && !slow; ++i) {
+        bool face = cfg_.general_links_only, closed = false, wrapx = false;
+        for (int i = 1; i < Q && !face; ++i) {
             std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
             for (int k = 0; k < 3; ++k) {
                 if (s[k] >= 0 && s[k] < n[k]) continue;
-                if (cfg_.boundary[k] != Boundary::Periodic) slow = true;
+                if (cfg_.boundary[k] != Boundary::Periodic) face = true;
                 if (k == 0) wrapx = true;
                 s[k] = (s[k] + n[k]) % n[k];
             }
-            if (!slow && (flags_[idx(s[0], s[1], s[2])] & kClosed)) slow = true;
+            if (!face && (flags_[idx(s[0], s[1], s[2])] & kClosed)) closed = true;
         }
-        if (slow)
+        if (face)
+            flags_[c] |= kSlow | kFace;
+        else if (closed)
             flags_[c] |= kSlow;
         else if (wrapx)
             flags_[c] |= kWrapX;
@@ -814,6 +817,24 @@ private:
 #pragma GCC unroll 19
             for (int i = 0; i < Q; ++i)
                 f[i] = src[srow[i] + L::c[i][0] + (x - L::c[i][0] + nx_) % nx_];
+            return;
+        }
+        if (!(flags_[c] & kFace)) {  // closed upstream cells only (the axes are periodic here)
+            f[0] = src[c];
+#pragma GCC unroll 18
+            for (int i = 1; i < Q; ++i) {
+                const int cx = L::c[i][0];
+                int xs = x - cx;
+                xs = xs < 0 ? xs + nx_ : (xs >= nx_ ? xs - nx_ : xs);
+                const long si = srow[i] + cx + xs;  // at(i, upstream cell)
+                const std::uint8_t fs = flags_[si - i * stride_];
+                if (!(fs & kClosed)) {
+                    f[i] = src[si];
+                    continue;
+                }
+                if (interior_links && (fs & kInterior)) *interior_links |= 1u << i;
+                f[i] = src[at(L::opp(i), c)];  // half-way bounce-back
+            }
             return;
         }
         f[0] = src[c];
@@ -1211,6 +1232,11 @@ private:
                     std::uint8_t any = 0;
                     for (int l = l0; l < l1; ++l) any |= frow[xb + l];
                     if (any & ~(kWrapX | kCoupled)) {
+                        // the source lines ahead are asked for here too, so that the blocks
+                        // after cells on the per-cell path do not wait on them
+#pragma GCC unroll 19
+                        for (int i = 0; i < Q; ++i)
+                            __builtin_prefetch(src + srow[i] + xb + kPrefetchLines * kLanes, 0, 0);
                         for (int l = l0; l < l1; ++l) update(xb + l);
                         continue;
                     }
