@@ -53,6 +53,9 @@ bench: build
 	$(BUILD)/bench/lbm_bench
 	$(PY) bench/speed_vs_error.py $(BUILD) $(BENCH_QUICK)
 	PYTHONPATH=$(BUILD)/python yade -j2 -n -x bench/coupled_step.py 4 5
+	{ printf '%s\n%s\n\n```\n' 'Produced by: `make bench` (`OMP_NUM_THREADS=2 ./build/bench/psc_bench`: N = 120, 15 steps; also writes out/bench/psc.json).' \
+	  'Shared 2-core machine: only the ratios within one run are meaningful.'; \
+	  OMP_NUM_THREADS=2 $(BUILD)/bench/psc_bench; echo '```'; } > doc/psc_cost.md
 	$(PY) bench/performance_report.py doc/performance.md
 
 # The C++ tests under AddressSanitizer and UndefinedBehaviorSanitizer, in their own build folder.

@@ -23,6 +23,7 @@ def load(p):
 lbm = load("out/bench/lbm.json")
 sve = load("out/bench/speed_vs_error.json")
 cs = load("out/bench/coupled_step.json")
+psc = load("out/bench/psc.json")
 quick = load("out/suffusion/case1_quick/summary.json")
 if lbm is None:
     sys.exit("performance_report: out/bench/lbm.json is missing; run build/bench/lbm_bench first")
@@ -70,9 +71,10 @@ for col in ("bgk", "trt"):
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
       "still move from run to run on this shared machine: in the runs of the present code made while this "
-      "page was last changed (this bench and side-by-side development runs at 2 threads, TRT), float / "
-      "double ranged from 1.85× to 2.16×, packing / plain from 1.66× to 1.79× in double and from 2.08× to "
-      "2.30× in float. Rerun `make bench` for a figure of your own."]
+      "page was last changed (three `make bench` runs and side-by-side development runs at 2 threads), "
+      "float / double ranged from 1.83× to 2.16×, packing / plain from 1.66× to 2.27× in double and from "
+      "1.93× to 2.45× in float (the triad itself from 47 to 61 GB/s). Rerun `make bench` for a figure of "
+      "your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
@@ -162,6 +164,24 @@ L += [
       "keeping runs of one sphere in registers, interleaved copies of the sums and prefetching them were "
       "tried and did not help (tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks "
       "against the per-cell path).", ""]
+if psc:
+    L += [f"**Skipping interior cells** (`skip_interior_cells`: on by default in the lattice API, off in the "
+          f"YADE engine, whose packings are the dense ones; `build/bench/psc_bench`, the same packing in "
+          f"double, TRT, {psc['threads']} threads, full table in doc/psc_cost.md): the packed "
+          f"step runs at {psc['packed_mlups_skip']:.1f} MLUPS with the {100 * psc['interior_fraction']:.0f}% "
+          f"interior cells skipped and {psc['packed_mlups_noskip']:.1f} MLUPS with every cell updated, against "
+          f"{psc['plain_mlups']:.1f} for plain fluid: skipping is "
+          + (f"{psc['packed_mlups_noskip'] / psc['packed_mlups_skip']:.1f}× slower" if psc['skip_speedup'] < 1
+             else f"{1 / psc['skip_speedup']:.1f}× faster")
+          + " here. The cells next to a skipped cell bounce their links back from it, a rule that only "
+          "the per-cell path applies, and the blocks that hold them leave the SIMD sweep; in this packing "
+          "they are the shells around the 54 coarse spheres' interiors. (The per-cell path was made "
+          "cheaper for them: one flag test per link with the periodic row offsets, and the source lines "
+          "prefetched on that path too; side by side in development runs of psc_bench, a packed step with "
+          "skipping went from 5.4–5.8 to 3.9–4.3 plain steps' worth.) Taking these links into the SIMD "
+          "blocks, with the sphere's velocity for the moving-wall term, is the next thing to do; until "
+          "then, updating every cell (the engine's default) is also the faster setting for dense "
+          "packings, at the price of a record and moments per interior cell.", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "
