@@ -30,7 +30,7 @@ using L = D3Q19;
 constexpr int Q = L::Q;
 
 constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
-constexpr std::uint8_t kSlow = 2;   // cell needs the general link rules (face or solid nearby)
+constexpr std::uint8_t kSlow = 2;   // cell needs per-cell link rules: a face (kFace) or a closed upstream cell
 constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a periodic x axis
 constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
 constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
@@ -813,13 +813,9 @@ private:
             for (int i = 0; i < Q; ++i) f[i] = src[srow[i] + x];
             return;
         }
-        if (!(flags_[c] & kSlow)) {  // periodic x: the upstream x wraps around
-#pragma GCC unroll 19
-            for (int i = 0; i < Q; ++i)
-                f[i] = src[srow[i] + L::c[i][0] + (x - L::c[i][0] + nx_) % nx_];
-            return;
-        }
-        if (!(flags_[c] & kFace)) {  // closed upstream cells only (the axes are periodic here)
+        if (!(flags_[c] & kFace)) {
+            // periodic axes only: the upstream x wraps around (kWrapX) and/or the upstream cell
+            // is closed (kSlow without kFace)
             f[0] = src[c];
 #pragma GCC unroll 18
             for (int i = 1; i < Q; ++i) {
