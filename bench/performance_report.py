@@ -163,7 +163,16 @@ L += [
       "replaced by one running sum). Computing u_s from the sphere's velocities instead of storing it, "
       "keeping runs of one sphere in registers, interleaved copies of the sums and prefetching them were "
       "tried and did not help (tests/test_psc.cpp `SimdBlocksMatchGeneralPath` checks the SIMD blocks "
-      "against the per-cell path).", ""]
+      "against the per-cell path). Nor did these, each timed against the current code in one process, "
+      "the two lattices stepped in turn (development runs, 120³, 2 threads, float packing at 100–114 MLUPS "
+      "for the current code): the first sphere of each cell stored per SIMD block with the block's lanes "
+      "summed per sphere at once (the same speed); the same summed inside the sweep, per block or per row "
+      "(84–96 MLUPS: the sweep, the faster part, then waits on the exchange); the entries kept, summed "
+      "inside the sweep for each batch of 32 rows from a moments buffer that stays in the caches (96–111 "
+      "MLUPS, though it takes the moments' stream to memory and back away); r and u_s recomputed from the "
+      "cell index and the sphere instead of stored (96–99); and runs of cells of one row covered by one "
+      "sphere, summed in closed form along the run (75–89: the runs average 4.7 cells, and their varying "
+      "lengths cost branches the flat loop does not have).", ""]
 if psc:
     L += [f"**Skipping interior cells** (`skip_interior_cells`: on by default in the lattice API, off in the "
           f"YADE engine, whose packings are the dense ones; `build/bench/psc_bench`, the same packing in "
@@ -182,6 +191,18 @@ if psc:
           "blocks, with the sphere's velocity for the moving-wall term, is the next thing to do; until "
           "then, updating every cell (the engine's default) is also the faster setting for dense "
           "packings, at the price of a record and moments per interior cell.", ""]
+    L += [f"**Geometry update** (`set_particles` after moves of under 0.1 cell, the skip lattice of "
+          f"psc_bench): {psc['geometry_update_s']:.3f} s, {psc['geometry_update_per_step_fraction']:.1f} "
+          f"packed steps' worth, of which {psc['geometry_table_build_s']:.3f} s is the coupled-cell table "
+          "(build_coupled_cells). Its passes over the cells run in parallel: each thread lists the cells "
+          "its spheres cover by range of cells, and the counting, the per-cell records and the filling of "
+          "the shares take one range per thread (they were serial, about 30 ms of a 60–80 ms update of "
+          "the no-skip packing); a sphere's rows are cut to the cells its nearest points can reach; the "
+          "records, force entries and wall entries are made per block in parallel, without the serial "
+          "zero fill of the records, moments and wall momenta. Side by side in one process (development "
+          "runs, no-skip packing, 2 threads), the update took 0.77–0.78 of its previous time; in the "
+          "paper-scale coupled step (bench/coupled_step.py, three runs each, in turn) the geometry went "
+          "from 0.30–0.34 to 0.22–0.27 s per lattice step. It is still the largest part of that step.", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "

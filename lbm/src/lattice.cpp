@@ -2,6 +2,7 @@
 #include "lbm/lattice.hpp"
 
 #include <algorithm>
+#include <iterator>
 #include <chrono>
 #include <climits>
 #include <cmath>
@@ -607,35 +608,47 @@ public:
             }
         if (cfg_.skip_interior_cells) {
             const std::array<int, 3> n{nx_, ny_, nz_};
-            for (const auto& cc : coupled_) {
-                if (cc.eps < 1.0 || (flags_[cc.cell] & kSolid)) continue;
-                bool skippable = true;
-                for (int q = 0; q < cc.count; ++q) skippable = skippable && keeps_interior[shares_[cc.first + q].pid];
-                if (!skippable) continue;
-                const long c = cc.cell;
-                const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
-                bool inner = true;
-                for (int i = 1; i < Q && inner; ++i) {
-                    int q[3];
-                    for (int k = 0; k < 3; ++k) {
-                        q[k] = pos[k] + L::c[i][k];
-                        if (q[k] < 0 || q[k] >= n[k]) {
-                            if (cfg_.boundary[k] != Boundary::Periodic) inner = false;
-                            q[k] = (q[k] + n[k]) % n[k];
+            // per thread, in cell order: the threads' parts follow each other (static schedule)
+            std::vector<std::vector<long>> found(static_cast<size_t>(omp_get_max_threads()));
+            const long nc = static_cast<long>(coupled_.size());
+#pragma omp parallel
+            {
+                std::vector<long>& mine = found[static_cast<size_t>(omp_get_thread_num())];
+#pragma omp for schedule(static)
+                for (long s = 0; s < nc; ++s) {
+                    const CoupledCell& cc = coupled_[s];
+                    if (cc.eps < 1.0 || (flags_[cc.cell] & kSolid)) continue;
+                    bool skippable = true;
+                    for (int q = 0; q < cc.count; ++q) skippable = skippable && keeps_interior[shares_[cc.first + q].pid];
+                    if (!skippable) continue;
+                    const long c = cc.cell;
+                    const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
+                    bool inner = true;
+                    for (int i = 1; i < Q && inner; ++i) {
+                        int q[3];
+                        for (int k = 0; k < 3; ++k) {
+                            q[k] = pos[k] + L::c[i][k];
+                            if (q[k] < 0 || q[k] >= n[k]) {
+                                if (cfg_.boundary[k] != Boundary::Periodic) inner = false;
+                                q[k] = (q[k] + n[k]) % n[k];
+                            }
                         }
+                        if (!inner) break;
+                        const int sl = slot_[idx(q[0], q[1], q[2])];
+                        inner = sl >= 0 && coupled_[sl].eps >= 1.0;
                     }
-                    if (!inner) break;
-                    const int sl = slot_[idx(q[0], q[1], q[2])];
-                    inner = sl >= 0 && coupled_[sl].eps >= 1.0;
-                }
-                if (inner) interior_.push_back(c);
+                    if (inner) mine.push_back(c);
             }
-            std::sort(interior_.begin(), interior_.end());
+            }
+            for (const auto& v : found) interior_.insert(interior_.end(), v.begin(), v.end());
+            if (!std::is_sorted(interior_.begin(), interior_.end())) std::sort(interior_.begin(), interior_.end());
             for (long c : interior_) flags_[c] |= kInterior;
         }
         // A cell that stops being an interior cell restarts from equilibrium at its stored
         // density and the solid velocity (or rest, if no sphere covers it any more).
-        for (long c : was_interior) {
+#pragma omp parallel for schedule(static)
+        for (long w = 0; w < static_cast<long>(was_interior.size()); ++w) {
+            const long c = was_interior[w];
             if (flags_[c] & kInterior) continue;
             double m[4];
             stored_moments(c, m);
@@ -646,11 +659,15 @@ public:
         }
         // Only a cell whose interior status changed, and its neighbours, can change their link
         // rules (kSlow depends on closed neighbours only).
+        // (Both lists are sorted.) Where that is many cells, all cells are classified again,
+        // in parallel.
         std::vector<long> changed;
-        for (long c : was_interior)
-            if (!(flags_[c] & kInterior)) changed.push_back(c);
-        for (long c : interior_)
-            if (!std::binary_search(was_interior.begin(), was_interior.end(), c)) changed.push_back(c);
+        std::set_symmetric_difference(was_interior.begin(), was_interior.end(), interior_.begin(),
+                                      interior_.end(), std::back_inserter(changed));
+        if (long(changed.size()) * (Q + 1) > n_ / 4) {
+            changed.clear();
+            classify();
+        }
         for (long c : changed) {
             classify_cell(c);
             const int pos[3] = {int(c % nx_), int((c / nx_) % ny_), int(c / (long(nx_) * ny_))};
@@ -993,99 +1010,140 @@ private:
     // without spheres hold B = 0 and force scale 1 (the plain fluid collision).
     void solid_sums() {
         const long nc = static_cast<long>(coupled_.size());
+        if (coupled_.size() > size_t(INT_MAX))
+            throw ConfigError("particles: " + std::to_string(nc) + " coupled cells, more than the " +
+                              std::to_string(INT_MAX) + " the force reduction can index");
+        // The blocks holding a coupled cell, numbered in cell order, and the coupled cells of
+        // each (cc_first[b] .. cc_first[b + 1] of coupled_, which is in cell order; flagged solid
+        // cells in that range take no part).
         block_slot_.assign(static_cast<size_t>((n_ + kLanes - 1) / kLanes), -1);
-        for (const auto& cc : coupled_)
-            if (flags_[cc.cell] & kCoupled) block_slot_[cc.cell / kLanes] = 0;
+        std::vector<long> cc_first;
         long nb = 0;
-        for (auto& b : block_slot_)
-            if (b == 0) b = int(nb++);
-        solid_.assign(static_cast<size_t>(kSolidFields * kLanes * nb), 0.0f);
-        for (long b = 0; b < nb; ++b)
-            for (int l = 0; l < kLanes; ++l) solid_[(b * kSolidFields + 1) * kLanes + l] = 1.0f;
-        moments_.assign(static_cast<size_t>(kMomentFields * kLanes * nb), T(0));
+        for (long c = 0, k_at = -1, c_at = 0; c < nc; ++c) {
+            const long k = coupled_[c].cell / kLanes;
+            if (k != k_at) {
+                k_at = k;
+                c_at = c;
+            }
+            if ((flags_[coupled_[c].cell] & kCoupled) && block_slot_[k] < 0) {
+                block_slot_[k] = int(nb++);
+                cc_first.push_back(c_at);
+            }
+        }
+        cc_first.push_back(nc);
+        if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
+            throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
+                              std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
+        // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
+        // The moments and wall_ are written by the sweep before they are read: they only grow.
+        solid_.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
+        const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
+        if (moments_.size() < n_mom) moments_.resize(n_mom);
         // Like the populations, moments that do not stay in the caches until the force
         // reduction reads them are written with streaming stores.
-        stream_moments_ = stream_ && double(moments_.size() * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
-        wall_.assign(static_cast<size_t>(3 * nc), T(0));
-        if (moments_.size() > size_t(INT_MAX) || coupled_.size() > size_t(INT_MAX))
-            throw ConfigError("particles: " + std::to_string(nc) + " coupled cells, more than the " +
-                              std::to_string(INT_MAX / (kMomentFields * kLanes)) + " blocks the force reduction can index");
+        stream_moments_ = stream_ && double(n_mom * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
+        if (wall_.size() < size_t(3 * nc)) wall_.resize(static_cast<size_t>(3 * nc));
         // The force reduction's entries: one per sphere of each updated coupled cell (skipped
         // interior cells and flagged solid cells take no part), in cell order; and one per
         // cell on the general path whose links from skipped interior cells give its first
-        // sphere a moving-wall momentum (kSlow: such a cell has a closed neighbour).
+        // sphere a moving-wall momentum (kSlow: such a cell has a closed neighbour). Counted
+        // per block, then placed.
         const auto updated = [&](const CoupledCell& cc) {
             return (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
         };
-        std::vector<long> entry(static_cast<size_t>(nc) + 1);
-        wall_shares_.clear();
-        long ns = 0;
-        for (long c = 0; c < nc; ++c) {
-            const CoupledCell& cc = coupled_[c];
-            entry[c] = ns;
-            if (!updated(cc) || cc.count == 0) continue;
-            ns += cc.count;
-            if (flags_[cc.cell] & kSlow) {
-                const Share& sh = shares_[cc.first];
-                wall_shares_.push_back({int(c), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}});
+        std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
+#pragma omp parallel for schedule(static)
+        for (long b = 0; b < nb; ++b)
+            for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
+                const CoupledCell& cc = coupled_[c];
+                if (!updated(cc) || cc.count == 0) continue;
+                n_share[b + 1] += cc.count;
+                n_wall[b + 1] += (flags_[cc.cell] & kSlow) != 0;
+            }
+        for (long b = 0; b < nb; ++b) {
+            n_share[b + 1] += n_share[b];
+            n_wall[b + 1] += n_wall[b];
+        }
+        force_shares_.resize(static_cast<size_t>(n_share[nb]));
+        wall_shares_.resize(static_cast<size_t>(n_wall[nb]));
+        const bool spin = cfg_.link_velocity;
+#pragma omp parallel
+        {
+#pragma omp for schedule(static) nowait
+        for (long b = 0; b < nb; ++b) {
+            // the block's records are made here, then written out whole (with streaming stores
+            // on large lattices: the old records need not be read first)
+            alignas(64) float rec[kSolidFields * kLanes];
+            std::fill(rec, rec + kSolidFields * kLanes, 0.0f);
+            std::fill(rec + kLanes, rec + 2 * kLanes, 1.0f);
+            long ks = n_share[b], kw = n_wall[b];
+            for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
+                const CoupledCell& cc = coupled_[c];
+                if (updated(cc) && cc.count > 0) {
+                    if (flags_[cc.cell] & kSlow) {
+                        const Share& sh = shares_[cc.first];
+                        wall_shares_[kw++] = {int(c), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
+                    }
+                    for (int e = 0; e < cc.count; ++e) {
+                        const Share& sh = shares_[cc.first + e];
+                        ForceShare& fs = force_shares_[ks++];
+                        fs.mom = int(record_offset(cc.cell, kMomentFields));
+                        fs.pid = sh.pid;
+                        fs.Bs = float(sh.Bs);
+                        double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
+                        if (spin) {
+                            const double* om = &particles_.omega[3 * sh.pid];
+                            const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
+                                                 v[0] * om[1] - v[1] * om[0]};
+                            for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
+                        }
+                        for (int q = 0; q < 3; ++q) {
+                            fs.r[q] = sh.r[q];
+                            fs.v[q] = float(v[q]);
+                        }
+                    }
+                }
+                if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
+                double acc[kSolidFields] = {};
+                acc[0] = double(cc.B);
+                const double one_b = 1.0 - double(cc.B);
+                acc[1] = one_b > 1e-12 ? (1.0 - double(cc.eps)) / one_b : 0.0;
+                for (int q = 0; q < cc.count; ++q) {
+                    const Share& sh = shares_[cc.first + q];
+                    const double bs = sh.Bs;
+                    const double ux = sh.us[0], uy = sh.us[1], uz = sh.us[2];
+                    double ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
+                    if (spin) {
+                        const double* om = &particles_.omega[3 * sh.pid];
+                        wx = om[0];
+                        wy = om[1];
+                        wz = om[2];
+                        ax = uy * wz - uz * wy;  // u_s x omega_s
+                        ay = uz * wx - ux * wz;
+                        az = ux * wy - uy * wx;
+                    }
+                    acc[2] += bs * (3.0 * ux - 1.5 * ax);
+                    acc[3] += bs * (3.0 * uy - 1.5 * ay);
+                    acc[4] += bs * (3.0 * uz - 1.5 * az);
+                    acc[5] += bs * (4.5 * ux * ux + 0.375 * wx * wx);
+                    acc[6] += bs * (4.5 * uy * uy + 0.375 * wy * wy);
+                    acc[7] += bs * (4.5 * uz * uz + 0.375 * wz * wz);
+                    acc[8] += bs * (4.5 * ux * uy + 0.375 * wx * wy);
+                    acc[9] += bs * (4.5 * ux * uz + 0.375 * wx * wz);
+                    acc[10] += bs * (4.5 * uy * uz + 0.375 * wy * wz);
+                    acc[11] += bs * 0.375 * (wx * wx + wy * wy + wz * wz);
+                }
+                float* const out = rec + cc.cell % kLanes;
+                for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
+            }
+            float* const dst = solid_.data() + b * kSolidFields * kLanes;
+            if (stream_) {
+                for (int q = 0; q < kSolidFields * kLanes; q += 16) stream_line(dst + q, rec + q);
+            } else {
+                std::copy(rec, rec + kSolidFields * kLanes, dst);
             }
         }
-        entry[nc] = ns;
-        force_shares_.resize(static_cast<size_t>(ns));
-        const bool spin = cfg_.link_velocity;
-#pragma omp parallel for schedule(static)
-        for (long c = 0; c < nc; ++c) {
-            const CoupledCell& cc = coupled_[c];
-            for (long k = entry[c]; k < entry[c + 1]; ++k) {
-                const Share& sh = shares_[cc.first + (k - entry[c])];
-                ForceShare& fs = force_shares_[k];
-                fs.mom = int(record_offset(cc.cell, kMomentFields));
-                fs.pid = sh.pid;
-                fs.Bs = float(sh.Bs);
-                double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
-                if (spin) {
-                    const double* om = &particles_.omega[3 * sh.pid];
-                    const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
-                                         v[0] * om[1] - v[1] * om[0]};
-                    for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
-                }
-                for (int q = 0; q < 3; ++q) {
-                    fs.r[q] = sh.r[q];
-                    fs.v[q] = float(v[q]);
-                }
-            }
-            if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
-            double acc[kSolidFields] = {};
-            acc[0] = double(cc.B);
-            const double one_b = 1.0 - double(cc.B);
-            acc[1] = one_b > 1e-12 ? (1.0 - double(cc.eps)) / one_b : 0.0;
-            for (int q = 0; q < cc.count; ++q) {
-                const Share& sh = shares_[cc.first + q];
-                const double b = sh.Bs;
-                const double ux = sh.us[0], uy = sh.us[1], uz = sh.us[2];
-                double ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
-                if (spin) {
-                    const double* om = &particles_.omega[3 * sh.pid];
-                    wx = om[0];
-                    wy = om[1];
-                    wz = om[2];
-                    ax = uy * wz - uz * wy;  // u_s x omega_s
-                    ay = uz * wx - ux * wz;
-                    az = ux * wy - uy * wx;
-                }
-                acc[2] += b * (3.0 * ux - 1.5 * ax);
-                acc[3] += b * (3.0 * uy - 1.5 * ay);
-                acc[4] += b * (3.0 * uz - 1.5 * az);
-                acc[5] += b * (4.5 * ux * ux + 0.375 * wx * wx);
-                acc[6] += b * (4.5 * uy * uy + 0.375 * wy * wy);
-                acc[7] += b * (4.5 * uz * uz + 0.375 * wz * wz);
-                acc[8] += b * (4.5 * ux * uy + 0.375 * wx * wy);
-                acc[9] += b * (4.5 * ux * uz + 0.375 * wx * wz);
-                acc[10] += b * (4.5 * uy * uz + 0.375 * wy * wz);
-                acc[11] += b * 0.375 * (wx * wx + wy * wy + wz * wz);
-            }
-            float* const out = solid_record(cc.cell);
-            for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
+        fence_streams();
         }
     }
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <string>
 
@@ -100,18 +101,24 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
 #else
     const int nthreads = 1;
 #endif
-    auto& local = work.local;
-    local.resize(static_cast<size_t>(nthreads));
+    // Each thread lists the cells its spheres cover, by range of cells: range u is cells
+    // [range_lo(u), range_lo(u + 1)), and passes 1-3 below take one range per thread (the
+    // ranges hold disjoint cells, so no two threads touch one cell's records).
+    const long ncells = nx * ny * nz;
+    const int nr = nthreads;
+    const auto range_lo = [&](long u) { return (ncells * u + nr - 1) / nr; };
+    auto& local = work.local;  // local[t * nr + u]: thread t's entries in range u
+    local.resize(static_cast<size_t>(nthreads) * static_cast<size_t>(nr));
     for (auto& v : local) v.clear();
-    std::vector<double> small_scale(static_cast<size_t>(np), 1.0);
 
 #pragma omp parallel
     {
 #ifdef _OPENMP
-        auto& out = local[static_cast<size_t>(omp_get_thread_num())];
+        std::vector<Entry>* const out = &local[static_cast<size_t>(omp_get_thread_num()) * static_cast<size_t>(nr)];
 #else
-        auto& out = local[0];
+        std::vector<Entry>* const out = &local[0];
 #endif
+        std::vector<size_t> first(static_cast<size_t>(nr));
 #pragma omp for schedule(dynamic, 64)
         for (long p = 0; p < np; ++p) {
             const double R = particles.radius[p];
@@ -121,11 +128,21 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 lo[k] = static_cast<long>(std::floor(xp[k] - R - 1.0));
                 hi[k] = static_cast<long>(std::ceil(xp[k] + R + 1.0));
             }
-            const size_t first = out.size();
+            for (int u = 0; u < nr; ++u) first[u] = out[u].size();
             double sum = 0.0;
             for (long k = lo[2]; k < hi[2]; ++k)
-                for (long j = lo[1]; j < hi[1]; ++j)
-                    for (long i = lo[0]; i < hi[0]; ++i) {
+                for (long j = lo[1]; j < hi[1]; ++j) {
+                    // The row's cells whose nearest point can lie inside the sphere: none where
+                    // the row's (y, z) distance alone reaches R, else |x - x_p| < 1/2 + the
+                    // sphere's half chord at that distance (the exact test follows per cell).
+                    double near_yz = 0.0;
+                    for (const double d : {std::abs(double(j) + 0.5 - xp[1]), std::abs(double(k) + 0.5 - xp[2])})
+                        near_yz += d > 0.5 ? (d - 0.5) * (d - 0.5) : 0.0;
+                    if (near_yz >= R * R) continue;
+                    const double half = 0.5 + std::sqrt(R * R - near_yz);
+                    const long i0 = std::max(lo[0], static_cast<long>(std::floor(xp[0] - 0.5 - half)));
+                    const long i1 = std::min(hi[0], static_cast<long>(std::ceil(xp[0] - 0.5 + half)) + 1);
+                    for (long i = i0; i < i1; ++i) {
                         const double r[3] = {double(i) + 0.5 - xp[0], double(j) + 0.5 - xp[1],
                                              double(k) + 0.5 - xp[2]};
                         const double dist = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
@@ -157,64 +174,92 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                                 inside = false;
                         }
                         if (!inside) continue;
-                        out.push_back({idx[0] + nx * (idx[1] + ny * idx[2]), int(p), float(e),
-                                       {float(r[0]), float(r[1]), float(r[2])}});
+                        const long c = idx[0] + nx * (idx[1] + ny * idx[2]);
+                        out[c * nr / ncells].push_back({c, int(p), float(e), {float(r[0]), float(r[1]), float(r[2])}});
                     }
+                }
             // Spheres under one cell in radius: the plane formula is not meant for them, so
             // their fractions are scaled to the exact sphere volume.
             if (R < 1.0 && sum > 0.0) {
                 const double s = (4.0 / 3.0) * M_PI * R * R * R / sum;
-                for (size_t q = first; q < out.size(); ++q) out[q].eps = float(out[q].eps * s);
+                for (int u = 0; u < nr; ++u)
+                    for (size_t q = first[u]; q < out[u].size(); ++q) out[u][q].eps = float(out[u][q].eps * s);
             }
         }
     }
 
-    cells.clear();
-    shares.clear();
     stats = CouplingStats{};
     stats.particles = np;
     constexpr int K = CoupledCell::kMaxShare;
-    auto& seen = work.seen;
-    seen.clear();
-    // Pass 1: count the spheres that cover each cell, in the lattice-sized slot map itself
-    // (-1 = none, -1 - m = m spheres so far).
-    for (const auto& v : local)
-        for (const Entry& en : v) --slot[en.cell];
-    // Pass 2: one record per covered cell, in cell order (the collision sweep visits the cells
-    // in that order, so its reads of the table are sequential), with room for at most K shares.
-    const long ncells = static_cast<long>(shape[0]) * shape[1] * shape[2];
-    int total = 0;
-    for (long c = 0; c < ncells; ++c) {
-        if (slot[c] >= -1) continue;
-        const int m = -1 - slot[c];
-        slot[c] = int(cells.size());
-        cells.emplace_back();
-        cells.back().cell = c;
-        cells.back().first = total;
-        seen.push_back(m);
-        total += std::min(m, K);
-        stats.max_share = std::max(stats.max_share, m);
-        if (m > K) ++stats.overflow_cells;
-    }
-    shares.resize(static_cast<size_t>(total));
-    // Pass 3: fill; a cell with more than K spheres keeps the K largest fractions.
-    for (const auto& v : local)
-        for (const Entry& en : v) {
-            CoupledCell& c = cells[slot[en.cell]];
-            int at = c.count;
-            if (c.count == K) {
-                at = 0;
-                for (int q = 1; q < K; ++q)
-                    if (shares[c.first + q].eps < shares[c.first + at].eps) at = q;
-                if (shares[c.first + at].eps >= en.eps) continue;
-            } else {
-                ++c.count;
-            }
-            Share& sh = shares[c.first + at];
-            sh.pid = en.pid;
-            sh.eps = en.eps;
-            for (int k = 0; k < 3; ++k) sh.r[k] = en.r[k];
+    // Per range: pass 1 counts the spheres that cover each cell, in the lattice-sized slot map
+    // itself (-1 = none, -1 - m = m spheres so far), then the range's covered cells and shares
+    // are counted; pass 2 makes one record per covered cell, in cell order (the collision
+    // sweep visits the cells in that order, so its reads of the table are sequential), with
+    // room for at most K shares; pass 3 fills them, a cell with more than K spheres keeping
+    // the K largest fractions. Within a range the entries go in thread order, as one thread
+    // would take them.
+    std::vector<long> n_cells(static_cast<size_t>(nr) + 1, 0), n_shares(n_cells.size(), 0);
+    int max_share = 0;
+    long overflow = 0;
+#pragma omp parallel for schedule(static, 1) reduction(max : max_share) reduction(+ : overflow)
+    for (int u = 0; u < nr; ++u) {
+        for (int t = 0; t < nthreads; ++t)
+            for (const Entry& en : local[static_cast<size_t>(t) * nr + u]) --slot[en.cell];
+        for (long c = range_lo(u); c < range_lo(u + 1); ++c) {
+            if (slot[c] >= -1) continue;
+            const int m = -1 - slot[c];
+            ++n_cells[u + 1];
+            n_shares[u + 1] += std::min(m, K);
+            max_share = std::max(max_share, m);
+            if (m > K) ++overflow;
         }
+    }
+    stats.max_share = max_share;
+    stats.overflow_cells = overflow;
+    for (int u = 0; u < nr; ++u) {
+        n_cells[u + 1] += n_cells[u];
+        n_shares[u + 1] += n_shares[u];
+    }
+    if (n_shares[nr] > long(INT_MAX)) {
+        for (const auto& v : local)
+            for (const Entry& en : v) slot[en.cell] = -1;
+        throw ConfigError("particles: " + std::to_string(n_shares[nr]) + " sphere shares of cells, more than the " +
+                          std::to_string(INT_MAX) + " the coupling can index");
+    }
+    // every field is set below (here and in pass 4): no serial fill of the new sizes
+    cells.resize(static_cast<size_t>(n_cells[nr]));
+    shares.resize(static_cast<size_t>(n_shares[nr]));
+#pragma omp parallel for schedule(static, 1)
+    for (int u = 0; u < nr; ++u) {
+        long k = n_cells[u], total = n_shares[u];
+        for (long c = range_lo(u); c < range_lo(u + 1); ++c) {
+            if (slot[c] >= -1) continue;
+            const int m = -1 - slot[c];
+            slot[c] = int(k);
+            cells[k].cell = c;
+            cells[k].first = int(total);
+            cells[k].count = 0;
+            ++k;
+            total += std::min(m, K);
+        }
+        for (int t = 0; t < nthreads; ++t)
+            for (const Entry& en : local[static_cast<size_t>(t) * nr + u]) {
+                CoupledCell& c = cells[slot[en.cell]];
+                int at = c.count;
+                if (c.count == K) {
+                    at = 0;
+                    for (int q = 1; q < K; ++q)
+                        if (shares[c.first + q].eps < shares[c.first + at].eps) at = q;
+                    if (shares[c.first + at].eps >= en.eps) continue;
+                } else {
+                    ++c.count;
+                }
+                Share& sh = shares[c.first + at];
+                sh.pid = en.pid;
+                sh.eps = en.eps;
+                for (int q = 0; q < 3; ++q) sh.r[q] = en.r[q];
+            }
+    }
     // Pass 4: weights and solid velocities.
     long covered = 0;
     double volume = 0.0;

@@ -61,8 +61,7 @@ struct CouplingWorkspace {
         float eps;
         float r[3];
     };
-    std::vector<std::vector<Entry>> local;  // per thread
-    std::vector<int> seen;                  // spheres per cell, dropped ones included
+    std::vector<std::vector<Entry>> local;  // per thread and range of cells
 };
 
 struct CouplingStats {
