@@ -202,7 +202,13 @@ if psc:
           "zero fill of the records, moments and wall momenta. Side by side in one process (development "
           "runs, no-skip packing, 2 threads), the update took 0.77–0.78 of its previous time; in the "
           "paper-scale coupled step (bench/coupled_step.py, three runs each, in turn) the geometry went "
-          "from 0.30–0.34 to 0.22–0.27 s per lattice step. It is still the largest part of that step.", ""]
+          "from 0.30–0.34 to 0.22–0.27 s per lattice step. It is still the largest part of that step. "
+          "With interior cells skipped, they are now found in parallel, the cells whose status changed "
+          "are found by merging the sorted lists, and when those are many all cells are classified again "
+          "in parallel instead of one by one with their neighbours: moves of a few thousandths of a cell "
+          "per coordinate change 25 000 of the 625 000 fully covered cells of this packing, and with "
+          "them the status of about 340 000 cells; such an update went from 0.58 to 0.14–0.16 s (side by "
+          "side, development runs).", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "
