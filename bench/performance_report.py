@@ -167,7 +167,7 @@ L += [
       "the two lattices stepped in turn (development runs, 120³, 2 threads, float packing at 100–114 MLUPS "
       "for the current code): the first sphere of each cell stored per SIMD block with the block's lanes "
       "summed per sphere at once (the same speed); the same summed inside the sweep, per block or per row "
-      "(84–96 MLUPS: the sweep, the faster part, then waits on the exchange); the entries kept, summed "
+      "(84–91 MLUPS: the sweep, the faster part, then waits on the exchange); the entries kept, summed "
       "inside the sweep for each batch of 32 rows from a moments buffer that stays in the caches (96–111 "
       "MLUPS, though it takes the moments' stream to memory and back away); r and u_s recomputed from the "
       "cell index and the sphere instead of stored (96–99); and runs of cells of one row covered by one "
