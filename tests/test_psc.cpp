@@ -303,8 +303,12 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
                     dF = std::max({dF, std::abs(Fa[k] - Fb[k]), std::abs(Ta[k] - Tb[k])});
                     Fmax = std::max(Fmax, std::abs(Fa[k]));
                 }
-                for (size_t q = 0; q < 5; ++q)  // the spheres move: the table is rebuilt
-                    for (int k = 0; k < 3; ++k) p.pos[3 * q + k] += 20 * p.vel[3 * q + k];
+                // The spheres move: the table is rebuilt. The second move, of up to 3 cells, turns
+                // most of the interior over, so the lattice classifies all cells again instead of
+                // the changed ones and their neighbours.
+                const double jump = round == 1 ? 300.0 : 20.0;
+                for (size_t q = 0; q < 5; ++q)
+                    for (int k = 0; k < 3; ++k) p.pos[3 * q + k] += jump * p.vel[3 * q + k];
                 a->set_particles(p);
                 b->set_particles(p);
             }
