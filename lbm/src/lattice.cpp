@@ -638,7 +638,7 @@ public:
                         inner = sl >= 0 && coupled_[sl].eps >= 1.0;
                     }
                     if (inner) mine.push_back(c);
-            }
+                }
             }
             for (const auto& v : found) interior_.insert(interior_.end(), v.begin(), v.end());
             if (!std::is_sorted(interior_.begin(), interior_.end())) std::sort(interior_.begin(), interior_.end());
