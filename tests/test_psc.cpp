@@ -264,11 +264,15 @@ TEST(SolidCollision, ConservesMassWithSpinningSpheres) {
 // path give the same flow and the same forces and torques: moving, spinning spheres, some
 // overlapping (cells shared by two spheres), with a body force, in both precisions and with
 // both collisions, rows of 29 cells (partial blocks) and a skipped interior.
-TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
+// The SIMD blocks of the sweep against the per-cell path (general_links_only) on the same
+// spheres: densities, velocities, forces and torques after 3 x 10 steps, the spheres moved
+// between the rounds (the table rebuilt; the second move, of up to 3 cells, turns most of the
+// interior over).
+void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleSet p, const char* what) {
     for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float})
         for (lbm::Collision col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
             lbm::LatticeConfig c;
-            c.shape = {29, 20, 18};
+            c.shape = shape;
             c.tau = 0.7;
             c.collision = col;
             c.body_force = {2e-5, 0, 1e-5};
@@ -276,15 +280,7 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
             lbm::LatticeConfig cg = c;
             cg.general_links_only = true;
             auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(cg, prec);
-            auto p = spheres({{8.3, 9.7, 9.1, 5.2},   // with a skipped interior
-                              {15.0, 9.9, 8.6, 2.6},  // overlaps the first
-                              {24.6, 4.2, 15.3, 3.1}, // wraps around x, y and z
-                              {3.4, 16.2, 3.3, 1.2},
-                              {20.2, 14.8, 6.1, 0.7}});
-            p.vel = {0.01, -0.004, 0.002, -0.006, 0.0, 0.003, 0.0, 0.005, -0.002,
-                     0.004, 0.004, 0.0, -0.003, 0.0, 0.001};
-            p.omega = {0.002, 0.0, -0.001, 0.0, 0.004, 0.0, 0.003, -0.002, 0.001,
-                       0.0, 0.0, 0.006, 0.005, 0.002, 0.0};
+            const lbm::ParticleSet p0 = p;
             a->set_particles(p);
             b->set_particles(p);
             EXPECT_GT(a->coupling_stats().interior_cells, 0);
@@ -307,14 +303,14 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
                 // most of the interior over, so the lattice classifies all cells again instead of
                 // the changed ones and their neighbours.
                 const double jump = round == 1 ? 300.0 : 20.0;
-                for (size_t q = 0; q < 5; ++q)
-                    for (int k = 0; k < 3; ++k) p.pos[3 * q + k] += jump * p.vel[3 * q + k];
+                for (size_t q = 0; q < p.pos.size(); ++q) p.pos[q] += jump * p.vel[q];
                 a->set_particles(p);
                 b->set_particles(p);
             }
+            p = p0;
             const bool dbl = prec == lbm::Precision::Double;
             const double tol_u = dbl ? 1e-14 : 2e-6, tol_F = (dbl ? 1e-11 : 1e-4) * Fmax;
-            report((std::string("SIMD vs per-cell PSC, ") + (dbl ? "double " : "float ") +
+            report((std::string("SIMD vs per-cell PSC, ") + what + ", " + (dbl ? "double " : "float ") +
                     (col == lbm::Collision::BGK ? "BGK" : "TRT") + ": max |d rho|, |du|").c_str(),
                    du, tol_u);
             report("  and max |dF|, |dT| (tolerance relative to max |F|)", dF, tol_F);
@@ -322,6 +318,26 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
             EXPECT_LE(dF, tol_F);
             EXPECT_GT(Fmax, 0.0);
         }
+}
+
+TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
+    auto p = spheres({{8.3, 9.7, 9.1, 5.2},   // with a skipped interior
+                      {15.0, 9.9, 8.6, 2.6},  // overlaps the first
+                      {24.6, 4.2, 15.3, 3.1}, // wraps around x, y and z
+                      {3.4, 16.2, 3.3, 1.2},
+                      {20.2, 14.8, 6.1, 0.7}});
+    p.vel = {0.01, -0.004, 0.002, -0.006, 0.0, 0.003, 0.0, 0.005, -0.002,
+             0.004, 0.004, 0.0, -0.003, 0.0, 0.001};
+    p.omega = {0.002, 0.0, -0.001, 0.0, 0.004, 0.0, 0.003, -0.002, 0.001,
+               0.0, 0.0, 0.006, 0.005, 0.002, 0.0};
+    expect_simd_matches_general({29, 20, 18}, p, "29 x 20 x 18");
+    // Rows of 20 cells: SIMD blocks of float lattices span two rows, both next to the interior
+    // of the sphere (the two rows' parts of one block are updated apart and must not overwrite
+    // each other's moments or wall momenta).
+    auto q = spheres({{10.0, 10.2, 9.8, 5.0}});
+    q.vel = {0.003, -0.002, 0.001};
+    q.omega = {0.001, 0.002, -0.003};
+    expect_simd_matches_general({20, 20, 20}, q, "20^3");
 }
 
 }  // namespace

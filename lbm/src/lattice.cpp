@@ -101,6 +101,43 @@ inline void load_lanes(T* out, const T* p, unsigned mask) {
     for (int l = 0; l < W; ++l) out[l] = (mask >> l) & 1u ? p[l] : T(0);
 #endif
 }
+// Lanes l with bit l of mask set are loaded from p (masked lanes are not read), the others of
+// out are kept.
+template <class T>
+inline void blend_lanes(T* out, const T* p, unsigned mask) {
+#if defined(__AVX512F__)
+    if constexpr (sizeof(T) == 8) {
+        double* o = reinterpret_cast<double*>(out);
+        _mm512_storeu_pd(o, _mm512_mask_loadu_pd(_mm512_loadu_pd(o), __mmask8(mask), p));
+    } else {
+        float* o = reinterpret_cast<float*>(out);
+        _mm512_storeu_ps(o, _mm512_mask_loadu_ps(_mm512_loadu_ps(o), __mmask16(mask), p));
+    }
+#else
+    constexpr int W = 64 / int(sizeof(T));
+    for (int l = 0; l < W; ++l)
+        if ((mask >> l) & 1u) out[l] = p[l];
+#endif
+}
+// The lanes l (of the W = 64 / sizeof(T) from bits) whose bits[l] has bit i set, for each i.
+template <class T>
+inline void lanes_by_bit(const std::uint32_t* bits, unsigned (&out)[19]) {
+    constexpr int W = 64 / int(sizeof(T));
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+    if constexpr (W == 16) {
+        const __m512i v = _mm512_loadu_si512(bits);
+        for (int i = 0; i < 19; ++i) out[i] = _mm512_test_epi32_mask(v, _mm512_set1_epi32(int(1u << i)));
+    } else {
+        const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(bits));
+        for (int i = 0; i < 19; ++i) out[i] = _mm256_test_epi32_mask(v, _mm256_set1_epi32(int(1u << i)));
+    }
+#else
+    for (int i = 0; i < 19; ++i) {
+        out[i] = 0;
+        for (int l = 0; l < W; ++l) out[i] |= ((bits[l] >> i) & 1u) << l;
+    }
+#endif
+}
 // Lanes with bit l of m1 set from p1, of m2 from p2 and of m3 from p3 (disjoint masks), the
 // others zero: a block of cells that spans the end of one row and the start of the next.
 template <class T>
@@ -375,6 +412,9 @@ public:
             a_.assign(static_cast<size_t>(Q) * stride_, T(0));
             b_.assign(static_cast<size_t>(Q) * stride_, T(0));
             flags_.assign(static_cast<size_t>(n_), 0);
+            // one SIMD block further, so that a block's lanes can be read whole
+            bounce_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
+            interior_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
             // Streaming stores only pay when the arrays do not stay in the caches between
             // sweeps; a small lattice keeps its populations cached and is written normally.
             stream_ = cfg_.streaming_stores == 1 ||
@@ -405,6 +445,7 @@ public:
                               "(call set_particles with no particles first)");
         for (long c = 0; c < n_; ++c) flags_[c] = mask[c] ? kSolid : 0;
         classify();
+        sync_closed();
     }
     std::vector<std::uint8_t> solid() const override {
         std::vector<std::uint8_t> m(static_cast<size_t>(n_));
@@ -457,7 +498,25 @@ public:
                     L::w[i] * ((r - 1.0) + r * (3.0 * cu + 4.5 * cu * cu - 1.5 * usq)));
             }
         }
+        sync_closed();
         steps_ = 0;
+    }
+
+    // A closed cell is not updated; all it keeps is its density, for when it opens again (see
+    // set_particles), as the state f~_0 = rho - 1, f~_i = 0 for i > 0, in both population
+    // arrays: the sweep can then write a SIMD block with closed lanes whole (keep_closed)
+    // or leave the cell alone. These put a closed cell's state in that form (its density
+    // unchanged; a second call changes nothing): all closed cells, after the state is set,
+    // and the cells that have just closed.
+    void sync_closed() {
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < n_; ++c)
+            if (flags_[c] & kClosed) sync_cell(c);
+    }
+    void sync_cell(long c) {
+        double drho = 0.0;
+        for (int i = 0; i < Q; ++i) drho += double(a_[at(i, c)]);
+        for (int i = 0; i < Q; ++i) a_[at(i, c)] = b_[at(i, c)] = i == 0 ? T(drho) : T(0);
     }
 
     void step(int n) override {
@@ -532,6 +591,7 @@ public:
                                   std::to_string(k));
         for (int i = 0; i < Q; ++i)
             for (long c = 0; c < n_; ++c) a_[at(i, c)] = static_cast<T>(f[i * n_ + c] - L::w[i]);
+        sync_closed();
     }
 
     std::vector<double> state() const override {
@@ -550,6 +610,7 @@ public:
                                   " is not finite or not representable in the lattice's precision");
         for (int i = 0; i < Q; ++i)
             for (long c = 0; c < n_; ++c) a_[at(i, c)] = static_cast<T>(s[i * n_ + c]);
+        sync_closed();
     }
 
     double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
@@ -664,6 +725,9 @@ public:
         std::vector<long> changed;
         std::set_symmetric_difference(was_interior.begin(), was_interior.end(), interior_.begin(),
                                       interior_.end(), std::back_inserter(changed));
+#pragma omp parallel for schedule(static)
+        for (long w = 0; w < static_cast<long>(changed.size()); ++w)
+            if (flags_[changed[w]] & kInterior) sync_cell(changed[w]);  // it has just closed
         if (long(changed.size()) * (Q + 1) > n_ / 4) {
             changed.clear();
             classify();
@@ -718,6 +782,7 @@ private:
     // Likewise for the records of solid sums of coupled blocks (sweep): 2 blocks ahead, 1.2-1.3x
     // the packing rate in float in side-by-side runs during development (1 to 4 did about as well).
     static constexpr int kRecordPrefetchBlocks = 2;
+    static constexpr int kClosedPrefetchBlocks = 2;  // see the sweep
 
     // The flags of the kLanes cells from c0 (a multiple of kLanes), or-ed.
     inline std::uint8_t any_flag(long c0) const {
@@ -747,6 +812,9 @@ private:
         return (long(block_slot_[c / kLanes]) * fields) * kLanes + c % kLanes;
     }
     inline float* solid_record(long c) { return solid_.data() + record_offset(c, kSolidFields); }
+    // Offset of cell c's first field in wall_ and wall_us_ (3 fields, kLanes apart), for a
+    // coupled cell with a closed neighbour (kSlow); see solid_sums.
+    inline long wall_offset(long c) const { return (long(wall_slot_[c / kLanes]) * 3) * kLanes + c % kLanes; }
 
     // The one place that knows the memory layout: structure of arrays, direction-major.
     inline long at(int i, long c) const { return i * stride_ + c; }
@@ -784,6 +852,7 @@ private:
         const int x = int(c % nx_), y = int((c / nx_) % ny_), z = int(c / (long(nx_) * ny_));
         flags_[c] &= std::uint8_t(kSolid | kCoupled | kInterior);
         bool face = cfg_.general_links_only, closed = false, wrapx = false;
+        std::uint32_t bounce = 0, inner = 0;
         for (int i = 1; i < Q && !face; ++i) {
             std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
             for (int k = 0; k < 3; ++k) {
@@ -792,8 +861,16 @@ private:
                 if (k == 0) wrapx = true;
                 s[k] = (s[k] + n[k]) % n[k];
             }
-            if (!face && (flags_[idx(s[0], s[1], s[2])] & kClosed)) closed = true;
+            const std::uint8_t fs = face ? 0 : flags_[idx(s[0], s[1], s[2])];
+            if (fs & kClosed) {
+                closed = true;
+                bounce |= 1u << i;
+                if (fs & kInterior) inner |= 1u << i;
+            }
         }
+        // the links of a SIMD block's cell with closed neighbours (see closed_links)
+        bounce_links_[c] = face ? 0u : bounce;
+        interior_links_[c] = face ? 0u : inner;
         if (face)
             flags_[c] |= kSlow | kFace;
         else if (closed)
@@ -925,21 +1002,19 @@ private:
     // Links bounced back from skipped interior cells (bit i of `inner`) get the moving-wall
     // term of the sphere's velocity at the half-way point, f_i += 2 w_i rho0 (c_i . u_w) / cs^2;
     // the momentum the fluid takes from that wall, (f_i + f*_opp(i)) c_i, is returned in dP so
-    // that it is booked on the sphere and momentum is conserved.
-    void interior_wall_links(T (&f)[Q][1], std::uint32_t inner, const CoupledCell& cc,
+    // that it is booked on the sphere and momentum is conserved. At the half-way point
+    // x - c_i / 2, u_w = u_s - omega x c_i / 2 with u_s at the cell centre, and c_i . (omega x c_i)
+    // = 0, so c_i . u_w = c_i . u_s: only the first sphere's u_s enters, field q at us[q kLanes]
+    // (wall_us_, see solid_sums).
+    void interior_wall_links(T (&f)[Q][1], std::uint32_t inner, const float* us,
                              T (&dP)[3][1]) const {
         for (int k = 0; k < 3; ++k) dP[k][0] = T(0);
         if (!inner) return;
-        const Share& s0 = shares_[cc.first];
-        const double* w = &particles_.omega[3 * s0.pid];
+        const double u[3] = {us[0], us[kLanes], us[2 * kLanes]};
         for (int i = 1; i < Q; ++i) {
             if (!(inner & (1u << i))) continue;
-            const double hc[3] = {0.5 * L::c[i][0], 0.5 * L::c[i][1], 0.5 * L::c[i][2]};
-            const double uw[3] = {s0.us[0] - (w[1] * hc[2] - w[2] * hc[1]),
-                                  s0.us[1] - (w[2] * hc[0] - w[0] * hc[2]),
-                                  s0.us[2] - (w[0] * hc[1] - w[1] * hc[0])};
             const T f_bb = f[i][0];
-            const double cu = L::c[i][0] * uw[0] + L::c[i][1] * uw[1] + L::c[i][2] * uw[2];
+            const double cu = L::c[i][0] * u[0] + L::c[i][1] * u[1] + L::c[i][2] * u[2];
             f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
             const T sum = f[i][0] + f_bb + T(2.0 * L::w[i]);  // unshifted f_i + f*_opp
             for (int k = 0; k < 3; ++k) dP[k][0] += sum * T(L::c[i][k]);
@@ -1017,7 +1092,7 @@ private:
         // each (cc_first[b] .. cc_first[b + 1] of coupled_, which is in cell order; flagged solid
         // cells in that range take no part).
         block_slot_.assign(static_cast<size_t>((n_ + kLanes - 1) / kLanes), -1);
-        std::vector<long> cc_first;
+        std::vector<long> cc_first, block_id;
         long nb = 0;
         for (long c = 0, k_at = -1, c_at = 0; c < nc; ++c) {
             const long k = coupled_[c].cell / kLanes;
@@ -1028,6 +1103,7 @@ private:
             if ((flags_[coupled_[c].cell] & kCoupled) && block_slot_[k] < 0) {
                 block_slot_[k] = int(nb++);
                 cc_first.push_back(c_at);
+                block_id.push_back(k);
             }
         }
         cc_first.push_back(nc);
@@ -1042,7 +1118,6 @@ private:
         // Like the populations, moments that do not stay in the caches until the force
         // reduction reads them are written with streaming stores.
         stream_moments_ = stream_ && double(n_mom * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
-        if (wall_.size() < size_t(3 * nc)) wall_.resize(static_cast<size_t>(3 * nc));
         // The force reduction's entries: one per sphere of each updated coupled cell (skipped
         // interior cells and flagged solid cells take no part), in cell order; and one per
         // cell on the general path whose links from skipped interior cells give its first
@@ -1060,10 +1135,18 @@ private:
                 n_share[b + 1] += cc.count;
                 n_wall[b + 1] += (flags_[cc.cell] & kSlow) != 0;
             }
+        // The blocks holding a cell on the general path get a wall record (wall_slot_, in
+        // block order): its first sphere's u_s (wall_us_) and its moving-wall momentum (wall_,
+        // written by the sweep before it is read: it only grows).
+        wall_slot_.assign(block_slot_.size(), -1);
+        long nwb = 0;
         for (long b = 0; b < nb; ++b) {
+            if (n_wall[b + 1] > 0) wall_slot_[block_id[b]] = int(nwb++);
             n_share[b + 1] += n_share[b];
             n_wall[b + 1] += n_wall[b];
         }
+        wall_us_.resize(static_cast<size_t>(3 * kLanes * nwb));
+        if (wall_.size() < wall_us_.size()) wall_.resize(wall_us_.size());
         force_shares_.resize(static_cast<size_t>(n_share[nb]));
         wall_shares_.resize(static_cast<size_t>(n_wall[nb]));
         const bool spin = cfg_.link_velocity;
@@ -1082,7 +1165,9 @@ private:
                 if (updated(cc) && cc.count > 0) {
                     if (flags_[cc.cell] & kSlow) {
                         const Share& sh = shares_[cc.first];
-                        wall_shares_[kw++] = {int(c), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
+                        const long wo = wall_offset(cc.cell);
+                        wall_shares_[kw++] = {int(wo), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
+                        for (int q = 0; q < 3; ++q) wall_us_[size_t(wo + q * kLanes)] = sh.us[q];
                     }
                     for (int e = 0; e < cc.count; ++e) {
                         const Share& sh = shares_[cc.first + e];
@@ -1196,7 +1281,7 @@ private:
                 const WallShare& ws = wall_shares_[k];
                 const double r[3] = {ws.r[0], ws.r[1], ws.r[2]};
                 double d[3];
-                for (int q = 0; q < 3; ++q) d[q] = double(wall_[3 * long(ws.slot) + q]);
+                for (int q = 0; q < 3; ++q) d[q] = double(wall_[long(ws.wall) + q * kLanes]);
                 add(&F[3 * ws.pid], &Tq[3 * ws.pid], r, d);
             }
 #pragma omp critical
@@ -1217,6 +1302,68 @@ private:
         }
         m[0] = drho;
         for (int k = 0; k < 3; ++k) m[1 + k] = (j[k] - 0.5 * cfg_.body_force[k]) / (1.0 + drho);
+    }
+
+    // The links from closed cells in a SIMD block of the sweep (cells c0.., not a junction
+    // block, no face links), after the plain gather: a lane whose upstream cell in direction i
+    // is closed (bit i of bounce_links_) takes the half-way bounce-back f*_opp(i) of its own
+    // cell, and if that cell is a skipped interior one (bit i of interior_links_) also the
+    // moving-wall term of its first sphere, whose momentum goes to wall_; as on the general
+    // path (gather, interior_wall_links), lane by lane in vector form. Closed lanes are set to
+    // the rest state, so that the block's collision stays finite and counts no bad density
+    // there (keep_closed puts their state back before the block is stored).
+    void closed_links(const T* src, long c0, T (&f)[Q][kLanes], unsigned closed, unsigned open,
+                      std::uint8_t any) {
+        if (closed) {
+            const T zero[kLanes] = {};
+            for (int i = 0; i < Q; ++i) blend_lanes(f[i], zero, closed);
+        }
+        if (!(any & kSlow)) return;
+        unsigned bounce[Q], inner[Q];
+        lanes_by_bit<T>(bounce_links_.data() + c0, bounce);
+        lanes_by_bit<T>(interior_links_.data() + c0, inner);
+        unsigned any_inner = 0;
+#pragma GCC unroll 18
+        for (int i = 1; i < Q; ++i) {
+            const unsigned m = bounce[i] & open;
+            if (m) blend_lanes(f[i], src + at(L::opp(i), c0), m);  // half-way bounce-back
+            inner[i] &= open;
+            any_inner |= inner[i];
+        }
+        if (!any_inner) return;
+        // Cells with interior links are coupled, and their block has a wall record.
+        const long wo = wall_offset(c0);
+        const float* us = wall_us_.data() + wo;
+        T dP[3][kLanes] = {};
+        for (int i = 1; i < Q; ++i) {
+            if (!inner[i]) continue;
+            const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+            const T w6 = T(6.0 * L::w[i]), w2 = T(2.0 * L::w[i]);
+            for (int l = 0; l < kLanes; ++l) {
+                const T cu = cdot(cx, cy, cz, T(us[l]), T(us[kLanes + l]), T(us[2 * kLanes + l]));
+                const T f_bb = f[i][l];
+                const T fw = f_bb + w6 * cu;
+                const bool on = (inner[i] >> l) & 1u;
+                f[i][l] = on ? fw : f_bb;
+                const T add = on ? fw + f_bb + w2 : T(0);  // unshifted f_i + f*_opp
+                if (cx) dP[0][l] += cx > 0 ? add : -add;
+                if (cy) dP[1][l] += cy > 0 ? add : -add;
+                if (cz) dP[2][l] += cz > 0 ? add : -add;
+            }
+        }
+        // only the block's lanes in this row: the others may be another row's (lanes without a
+        // wall entry are written too; they are not read)
+        T* wdst = wall_.data() + wo;
+        for (int k = 0; k < 3; ++k) store_lanes(wdst + k * kLanes, dP[k], open);
+    }
+
+    // The closed lanes of a SIMD block get their state back (rho - 1 in f~_0 from the source
+    // array, 0 for the others, see sync_closed), so that the block is stored whole.
+    static void keep_closed(const T* src, long c0, T (&f)[Q][kLanes], unsigned closed) {
+        blend_lanes(f[0], src + c0, closed);
+        const T zero[kLanes] = {};
+#pragma GCC unroll 18
+        for (int i = 1; i < Q; ++i) blend_lanes(f[i], zero, closed);
     }
 
     // One pull-stream-collide sweep from a_ into b_. Returns the number of cells whose density
@@ -1249,12 +1396,14 @@ private:
                     std::uint32_t inner = 0;
                     gather(src, x, y, z, c, srow, f, &inner);
                     if (fl & kCoupled) {
-                        const int sl = slot_[c];
-                        T dP_wall[3][1];
-                        interior_wall_links(f, inner, coupled_[sl], dP_wall);
+                        // a cell without a closed neighbour (kSlow) has no interior links
+                        const long wo = (fl & kSlow) ? wall_offset(c) : -1;
+                        T dP_wall[3][1] = {{T(0)}, {T(0)}, {T(0)}};
+                        if (wo >= 0) interior_wall_links(f, inner, wall_us_.data() + wo, dP_wall);
                         bad += collide_coupled<Forced, 1>(f, solid_record(c), moments_.data() + record_offset(c, kMomentFields),
                                                           0, 1, om_p, om_m, F1, lo, hi);
-                        for (int k = 0; k < 3; ++k) wall_[3 * long(sl) + k] = dP_wall[k][0];
+                        if (wo >= 0)
+                            for (int k = 0; k < 3; ++k) wall_[wo + k * kLanes] = dP_wall[k][0];
                     } else {
                         bad += collide<T, Forced, 1>(f, om_p, om_m, F1, lo, hi);
                     }
@@ -1262,11 +1411,13 @@ private:
                 };
                 // The row is swept in blocks of kLanes cells aligned to cache lines of the arrays
                 // (cell index a multiple of kLanes), the first and last blocks partial. A block
-                // whose cells carry no flag other than kWrapX and kCoupled goes through the SIMD
-                // collision (with the solid term if any of its cells is coupled); any other
-                // cell (faces, solids and their neighbours) is updated on its own. Lanes outside
-                // the row hold the rest state (f~ = 0, always a valid density), have no sphere
-                // and are not stored.
+                // without face links goes through the SIMD collision (with the solid term if any
+                // of its cells is coupled): the links from closed cells (skipped interior cells,
+                // flagged solids) are set per lane after the gather (closed_links), and closed
+                // lanes are not stored; a block of closed cells only is skipped. The cells of a
+                // block with a face link (walls, pressure faces) are updated on their own.
+                // Lanes outside the row hold the rest state (f~ = 0, always a valid density),
+                // have no sphere and are not stored.
                 // Rows follow each other in memory, so the last block of a row and the first
                 // of the next are one block of the arrays: when all its cells can take the SIMD
                 // collision (junction_block), the row's last block takes both rows' lanes,
@@ -1284,8 +1435,28 @@ private:
                     const int l1 = junction ? kLanes : std::min(kLanes, nx_ - xb);
                     const bool full = l0 == 0 && l1 == kLanes;
                     std::uint8_t any = 0;
-                    for (int l = l0; l < l1; ++l) any |= frow[xb + l];
-                    if (any & ~(kWrapX | kCoupled)) {
+                    unsigned closed = 0;  // lanes of closed cells: not updated
+                    for (int l = l0; l < l1; ++l) {
+                        any |= frow[xb + l];
+                        closed |= (frow[xb + l] & kClosed) ? 1u << l : 0u;
+                    }
+                    const unsigned open = lane_mask(l0, l1) & ~closed;
+                    {
+                        // The bounce-back from closed cells (closed_links) reads the block's own
+                        // lines, which the gathers have not brought in where the upstream rows lie
+                        // ahead: they are asked for kClosedPrefetchBlocks blocks ahead.
+                        const int xp = xb + kClosedPrefetchBlocks * kLanes;
+                        if (xp >= 0 && xp + kLanes <= nx_) {
+                            std::uint8_t ahead = 0;
+                            for (int l = 0; l < kLanes; ++l) ahead |= frow[xp + l];
+                            if ((ahead & (kSlow | kClosed)) && !(ahead & kFace)) {
+#pragma GCC unroll 19
+                                for (int i = 0; i < Q; ++i) __builtin_prefetch(src + at(i, row + xp), 0, 0);
+                            }
+                        }
+                    }
+                    if (!open) continue;  // all closed (the inside of a sphere, a solid)
+                    if (any & kFace) {
                         // the source lines ahead are asked for here too, so that the blocks
                         // after cells on the per-cell path do not wait on them
 #pragma GCC unroll 19
@@ -1341,6 +1512,7 @@ private:
                             }
                         }
                     }
+                    if (any & (kSlow | kClosed)) closed_links(src, row + xb, f, closed, open, any);
                     if (any & kCoupled) {
                         const long b = block_slot_[(row + xb) / kLanes];
                         // The records of the coupled blocks a thread meets come one after the
@@ -1359,6 +1531,7 @@ private:
                     } else {
                         bad += collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
                     }
+                    if (closed) keep_closed(src, row + xb, f, closed);
                     if (full && stream_) {
 #pragma GCC unroll 19
                         for (int i = 0; i < Q; ++i) stream_line(dst + at(i, row + xb), f[i]);
@@ -1422,6 +1595,9 @@ private:
     long stride_ = 1;       // distance between two directions' arrays, see padded_stride
     std::vector<T, LineAligned<T>> a_, b_;  // post-collision populations (shifted), at(i, cell)
     std::vector<std::uint8_t> flags_;
+    // Per cell with closed neighbours: bit i set if the upstream cell of direction i is closed
+    // (bounce_links_) or a skipped interior cell (interior_links_); see classify_cell.
+    std::vector<std::uint32_t> bounce_links_, interior_links_;
     // Partially saturated cells.
     ParticleSet particles_;
     std::vector<CoupledCell> coupled_;
@@ -1438,7 +1614,12 @@ private:
     std::vector<int> block_slot_;  // per SIMD block of cells: its records' index, -1 if none
     std::vector<float, LineAligned<float>> solid_;
     std::vector<T, LineAligned<T>> moments_;
-    std::vector<T> wall_;  // dP_wall of the cells on the general path
+    // Per block holding a coupled cell with a closed neighbour (kSlow): its wall record's index
+    // (-1 if none); per such cell, in block layout like solid_: the first sphere's u_s and the
+    // moving-wall momentum dP_wall of its links from skipped interior cells.
+    std::vector<int> wall_slot_;
+    std::vector<float, LineAligned<float>> wall_us_;
+    std::vector<T> wall_;
     // What the force reduction needs of one sphere of one updated coupled cell: where the
     // cell's moments are, the sphere, B_s, the cell centre relative to the sphere r and
     // u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without link_velocity); and of the
@@ -1448,7 +1629,7 @@ private:
         float Bs, r[3], v[3];
     };
     struct WallShare {
-        int slot, pid;
+        int wall, pid;
         float r[3];
     };
     std::vector<ForceShare> force_shares_;
