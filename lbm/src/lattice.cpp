@@ -1335,6 +1335,7 @@ private:
         const long wo = wall_offset(c0);
         const float* us = wall_us_.data() + wo;
         T dP[3][kLanes] = {};
+#pragma GCC unroll 18
         for (int i = 1; i < Q; ++i) {
             if (!inner[i]) continue;
             const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
@@ -1452,6 +1453,14 @@ private:
                             if ((ahead & (kSlow | kClosed)) && !(ahead & kFace)) {
 #pragma GCC unroll 19
                                 for (int i = 0; i < Q; ++i) __builtin_prefetch(src + at(i, row + xp), 0, 0);
+                                const int ws = (ahead & kSlow) ? wall_slot_[(row + xp) / kLanes] : -1;
+                                if (ws >= 0) {  // and the wall record's u_s and momenta
+                                    const long wo = long(ws) * 3 * kLanes;
+                                    for (int k = 0; k < 3; ++k) {
+                                        __builtin_prefetch(wall_us_.data() + wo + k * kLanes, 0, 0);
+                                        __builtin_prefetch(wall_.data() + wo + k * kLanes, 1, 0);
+                                    }
+                                }
                             }
                         }
                     }
