@@ -1120,9 +1120,8 @@ private:
         stream_moments_ = stream_ && double(n_mom * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
         // The force reduction's entries: one per sphere of each updated coupled cell (skipped
         // interior cells and flagged solid cells take no part), in cell order; and one per
-        // cell on the general path whose links from skipped interior cells give its first
-        // sphere a moving-wall momentum (kSlow: such a cell has a closed neighbour). Counted
-        // per block, then placed.
+        // cell with a closed neighbour (kSlow), whose links from skipped interior cells give
+        // its first sphere a moving-wall momentum. Counted per block, then placed.
         const auto updated = [&](const CoupledCell& cc) {
             return (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
         };
@@ -1135,8 +1134,8 @@ private:
                 n_share[b + 1] += cc.count;
                 n_wall[b + 1] += (flags_[cc.cell] & kSlow) != 0;
             }
-        // The blocks holding a cell on the general path get a wall record (wall_slot_, in
-        // block order): its first sphere's u_s (wall_us_) and its moving-wall momentum (wall_,
+        // The blocks holding such a cell get a wall record (wall_slot_, in block order): per
+        // such cell, its first sphere's u_s (wall_us_) and its moving-wall momentum (wall_,
         // written by the sweep before it is read: it only grows).
         wall_slot_.assign(block_slot_.size(), -1);
         long nwb = 0;
@@ -1162,33 +1161,17 @@ private:
             long ks = n_share[b], kw = n_wall[b];
             for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
                 const CoupledCell& cc = coupled_[c];
-                if (updated(cc) && cc.count > 0) {
-                    if (flags_[cc.cell] & kSlow) {
-                        const Share& sh = shares_[cc.first];
-                        const long wo = wall_offset(cc.cell);
-                        wall_shares_[kw++] = {int(wo), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
-                        for (int q = 0; q < 3; ++q) wall_us_[size_t(wo + q * kLanes)] = sh.us[q];
-                    }
-                    for (int e = 0; e < cc.count; ++e) {
-                        const Share& sh = shares_[cc.first + e];
-                        ForceShare& fs = force_shares_[ks++];
-                        fs.mom = int(record_offset(cc.cell, kMomentFields));
-                        fs.pid = sh.pid;
-                        fs.Bs = float(sh.Bs);
-                        double v[3] = {sh.us[0], sh.us[1], sh.us[2]};
-                        if (spin) {
-                            const double* om = &particles_.omega[3 * sh.pid];
-                            const double a[3] = {v[1] * om[2] - v[2] * om[1], v[2] * om[0] - v[0] * om[2],
-                                                 v[0] * om[1] - v[1] * om[0]};
-                            for (int q = 0; q < 3; ++q) v[q] -= 0.5 * a[q];
-                        }
-                        for (int q = 0; q < 3; ++q) {
-                            fs.r[q] = sh.r[q];
-                            fs.v[q] = float(v[q]);
-                        }
-                    }
+                const std::uint8_t fl = flags_[cc.cell];
+                if (!(fl & kCoupled)) continue;  // a flagged solid cell
+                // entries for the force reduction: updated cells only (not skipped interior ones)
+                const bool entries = !(fl & kClosed) && cc.count > 0;
+                if (entries && (fl & kSlow)) {
+                    const Share& sh = shares_[cc.first];
+                    const long wo = wall_offset(cc.cell);
+                    wall_shares_[kw++] = {int(wo), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
+                    for (int q = 0; q < 3; ++q) wall_us_[size_t(wo + q * kLanes)] = sh.us[q];
                 }
-                if (!(flags_[cc.cell] & kCoupled)) continue;  // a flagged solid cell
+                const int mom = entries ? int(record_offset(cc.cell, kMomentFields)) : 0;
                 double acc[kSolidFields] = {};
                 acc[0] = double(cc.B);
                 const double one_b = 1.0 - double(cc.B);
@@ -1217,6 +1200,17 @@ private:
                     acc[9] += bs * (4.5 * ux * uz + 0.375 * wx * wz);
                     acc[10] += bs * (4.5 * uy * uz + 0.375 * wy * wz);
                     acc[11] += bs * 0.375 * (wx * wx + wy * wy + wz * wz);
+                    if (entries) {
+                        ForceShare& fs = force_shares_[ks++];
+                        fs.mom = mom;
+                        fs.pid = sh.pid;
+                        fs.Bs = float(sh.Bs);
+                        const double v[3] = {ux - 0.5 * ax, uy - 0.5 * ay, uz - 0.5 * az};
+                        for (int k = 0; k < 3; ++k) {
+                            fs.r[k] = sh.r[k];
+                            fs.v[k] = float(v[k]);
+                        }
+                    }
                 }
                 float* const out = rec + cc.cell % kLanes;
                 for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
@@ -1632,7 +1626,7 @@ private:
     // What the force reduction needs of one sphere of one updated coupled cell: where the
     // cell's moments are, the sphere, B_s, the cell centre relative to the sphere r and
     // u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without link_velocity); and of the
-    // first sphere of a cell on the general path: the cell's entry in wall_, the sphere and r.
+    // first sphere of a cell with a closed neighbour: its entry in wall_, the sphere and r.
     struct ForceShare {
         int mom, pid;
         float Bs, r[3], v[3];
