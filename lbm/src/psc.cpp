@@ -102,10 +102,14 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     const int nthreads = 1;
 #endif
     // Each thread lists the cells its spheres cover, by range of cells: range u is cells
-    // [range_lo(u), range_lo(u + 1)), and passes 1-3 below take one range per thread (the
+    // [range_lo(u), range_lo(u + 1)), and passes 1-3 below take the ranges in parallel (the
     // ranges hold disjoint cells, so no two threads touch one cell's records).
     const long ncells = nx * ny * nz;
-    const int nr = nthreads;
+    // Ranges of up to kRangeCells cells (at least one per thread): a range's slots, records
+    // and shares stay in the caches while passes 1-3 visit its entries, which come in the
+    // order of the spheres, not of the cells.
+    constexpr long kRangeCells = 8192;
+    const int nr = int(std::max<long>(nthreads, (ncells + kRangeCells - 1) / kRangeCells));
     const auto range_lo = [&](long u) { return (ncells * u + nr - 1) / nr; };
     auto& local = work.local;  // local[t * nr + u]: thread t's entries in range u
     local.resize(static_cast<size_t>(nthreads) * static_cast<size_t>(nr));
@@ -128,7 +132,8 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 lo[k] = static_cast<long>(std::floor(xp[k] - R - 1.0));
                 hi[k] = static_cast<long>(std::ceil(xp[k] + R + 1.0));
             }
-            for (int u = 0; u < nr; ++u) first[u] = out[u].size();
+            if (R < 1.0)  // for the scaling below
+                for (int u = 0; u < nr; ++u) first[u] = out[u].size();
             double sum = 0.0;
             for (long k = lo[2]; k < hi[2]; ++k)
                 for (long j = lo[1]; j < hi[1]; ++j) {
