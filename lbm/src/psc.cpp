@@ -105,12 +105,13 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     // [range_lo(u), range_lo(u + 1)), and passes 1-3 below take the ranges in parallel (the
     // ranges hold disjoint cells, so no two threads touch one cell's records).
     const long ncells = nx * ny * nz;
-    // Ranges of up to kRangeCells cells (at least one per thread): a range's slots, records
-    // and shares stay in the caches while passes 1-3 visit its entries, which come in the
-    // order of the spheres, not of the cells.
-    constexpr long kRangeCells = 8192;
-    const int nr = int(std::max<long>(nthreads, (ncells + kRangeCells - 1) / kRangeCells));
-    const auto range_lo = [&](long u) { return (ncells * u + nr - 1) / nr; };
+    // Ranges of 2^shift <= 8192 cells, at least one per thread where the lattice allows: a
+    // range's slots, records and shares stay in the caches while passes 1-3 visit its
+    // entries, which come in the order of the spheres, not of the cells.
+    int shift = 13;
+    while (shift > 0 && ((ncells - 1) >> shift) + 1 < nthreads) --shift;
+    const int nr = int(((ncells - 1) >> shift) + 1);
+    const auto range_lo = [&](long u) { return std::min(ncells, u << shift); };
     auto& local = work.local;  // local[t * nr + u]: thread t's entries in range u
     local.resize(static_cast<size_t>(nthreads) * static_cast<size_t>(nr));
     for (auto& v : local) v.clear();
@@ -180,7 +181,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                         }
                         if (!inside) continue;
                         const long c = idx[0] + nx * (idx[1] + ny * idx[2]);
-                        out[c * nr / ncells].push_back({c, int(p), float(e), {float(r[0]), float(r[1]), float(r[2])}});
+                        out[c >> shift].push_back({c, int(p), float(e), {float(r[0]), float(r[1]), float(r[2])}});
                     }
                 }
             // Spheres under one cell in radius: the plane formula is not meant for them, so
