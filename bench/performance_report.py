@@ -172,7 +172,17 @@ L += [
       "MLUPS, though it takes the moments' stream to memory and back away); r and u_s recomputed from the "
       "cell index and the sphere instead of stored (96–99); and runs of cells of one row covered by one "
       "sphere, summed in closed form along the run (75–89: the runs average 4.7 cells, and their varying "
-      "lengths cost branches the flat loop does not have).", ""]
+      "lengths cost branches the flat loop does not have). Later, timed the same way with the "
+      "reduction alone clocked (float packing, 2 threads, current code 5.2–5.8 ms per step): the "
+      "thread's entries taken as 2 or 4 interleaved streams, so that consecutive updates of one "
+      "sphere's sums do not wait on each other (the same); each sphere's force and torque in one "
+      "cache line (the same); the entries of one sphere in one group of 8 lanes of a block merged "
+      "into a run (505 000 runs for 1.73 million entries, 28–52 bytes each with a 4-byte B_s per "
+      "entry), summed in vector form with r and u_s linear along the run: 4.4–5.0 ms, the fastest, but "
+      "building the runs made the geometry update 7 ms slower, more than it saves in a coupled run, "
+      "where the geometry is updated every lattice step. Timing parts of the current loop away shows "
+      "no single limit: without the moments' loads it is 17% faster, without the scatter 20%, and "
+      "reading the entries alone takes 42% of its time.", ""]
 if psc:
     L += [f"**Skipping interior cells** (`skip_interior_cells`: on by default in the lattice API, off in the "
           f"YADE engine, whose packings are the dense ones; `build/bench/psc_bench`, the same packing in "
@@ -193,8 +203,8 @@ if psc:
           "lanes is written whole with streaming stores, its closed lanes unchanged. The block's own lines "
           "that the bounce-back reads and its wall record are asked for two blocks ahead. Before, these "
           "cells left the SIMD sweep and were updated one by one: side by side in one process "
-          "(development runs, this packing, 2 threads), the skip step went from 2.4 to 1.5–1.6 no-skip "
-          "steps in double and from 4.2 to 1.3–1.5 in float. Skipping still does not pay here: most "
+          "(development runs, this packing, 2 threads, against commit f85eb62), the skip step went from "
+          "72 to 46 ms in double (2.5 to 1.5 no-skip steps) and from 74 to 29 ms in float (4.5 to 1.6). Skipping still does not pay here: most "
           "skipped cells share a SIMD block (8 or 16 cells) with updated ones, whose gathers read their "
           "lines anyway, so little memory traffic is saved, while the shells around the interiors add the "
           "bounce-back. Updating every cell (the engine's default) stays the faster setting for dense "
@@ -217,7 +227,13 @@ if psc:
           "in parallel instead of one by one with their neighbours: moves of a few thousandths of a cell "
           "per coordinate change 25 000 of the 625 000 fully covered cells of this packing, and with "
           "them the status of about 340 000 cells; such an update went from 0.58 to 0.14–0.16 s (side by "
-          "side, development runs).", ""]
+          "side, development runs). Since then, the record sums and the force entries come from one loop "
+          "over each cell's shares (the spin cross product once per share), and passes 1–3 of the table "
+          "take ranges of 2^13 = 8192 cells instead of one range per thread, so that a range's slots, "
+          "records and shares stay in the caches while its entries arrive in the order of the spheres: "
+          "side by side in one process against commit f85eb62 (development runs, no-skip packing, the "
+          "same spheres set again, 2 threads), the update went from 94–105 to 66–70 ms in float and from "
+          "135–138 to 70–75 ms in double.", ""]
 if sve:
     L += ["## Speed against error", "",
           f"{sve['case']}: wall time to steady state and error of the drag K against Sangani–Acrivos, for "

@@ -266,6 +266,55 @@ TEST(Boundary, SolidCellsMatchWallFaces) {
     EXPECT_GT(umax, 0.0);
 }
 
+// A solid cell keeps only its density (rho - 1 in f~_0, whatever state was set), in both
+// population arrays, through steps on the per-cell path and in the SIMD blocks (a solid slab
+// that fills whole blocks and part of others); a cell that stops being solid restarts from
+// rest equilibrium at that density.
+TEST(Boundary, SolidCellsKeepTheirDensity) {
+    for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float}) {
+        LatticeConfig c;
+        c.shape = {40, 6, 5};
+        c.tau = 0.8;
+        auto lat = lbm::make_lattice(c, prec);
+        std::vector<double> rho(static_cast<size_t>(lat->cells()), 1.0), u(3 * rho.size(), 0.0);
+        for (size_t k = 0; k < rho.size(); ++k) {
+            rho[k] = 1.0 + 0.001 * double(k % 7);
+            u[3 * k] = 0.002 * double(k % 5);
+        }
+        lat->initialize(rho, u);
+        std::vector<std::uint8_t> mask(rho.size(), 0);
+        for (int z = 0; z < 5; ++z)
+            for (int y = 0; y < 6; ++y)
+                for (int x = 3; x < 37; ++x) mask[lat->index(x, y, z)] = (y == 2 || y == 3) ? 1 : 0;
+        lat->set_solid(mask);
+        lat->step(7);  // an odd count: the arrays' roles are swapped
+        const auto f = lat->populations();
+        const long n = lat->cells();
+        double err_f = 0.0;
+        for (long cell = 0; cell < n; ++cell) {
+            if (!mask[cell]) continue;
+            err_f = std::max(err_f, std::abs(f[cell] - (lbm::D3Q19::w[0] + rho[cell] - 1.0)));
+            for (int i = 1; i < 19; ++i) err_f = std::max(err_f, std::abs(f[i * n + cell] - lbm::D3Q19::w[i]));
+        }
+        lat->set_solid(std::vector<std::uint8_t>(rho.size(), 0));
+        std::vector<double> r, v;
+        lat->macroscopic(r, v);
+        double err_r = 0.0, vmax = 0.0;
+        for (long cell = 0; cell < n; ++cell) {
+            if (!mask[cell]) continue;
+            err_r = std::max(err_r, std::abs(r[cell] - rho[cell]));
+            for (int k = 0; k < 3; ++k) vmax = std::max(vmax, std::abs(v[3 * cell + k]));
+        }
+        const double tol = prec == lbm::Precision::Double ? 1e-15 : 1e-6;
+        report("solid cells: max |f - (w + (rho - 1) in f_0)| after 7 steps", err_f, tol);
+        report("  and once fluid again: max |rho - rho_0|", err_r, tol);
+        report("  and max |u|", vmax, tol);
+        EXPECT_LE(err_f, tol);
+        EXPECT_LE(err_r, tol);
+        EXPECT_LE(vmax, tol);
+    }
+}
+
 TEST(Instability, StopsWithStepAndCell) {
     LatticeConfig cfg;
     cfg.shape = {16, 16, 1};

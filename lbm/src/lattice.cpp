@@ -443,9 +443,19 @@ public:
         if (!coupled_.empty() || !interior_.empty())
             throw ConfigError("set_solid: the solid mask must be set before particles are added "
                               "(call set_particles with no particles first)");
-        for (long c = 0; c < n_; ++c) flags_[c] = mask[c] ? kSolid : 0;
+        std::vector<long> opened;  // solid cells that become fluid
+        for (long c = 0; c < n_; ++c) {
+            if ((flags_[c] & kSolid) && !mask[c]) opened.push_back(c);
+            flags_[c] = mask[c] ? kSolid : 0;
+        }
         classify();
         sync_closed();
+        for (long c : opened) {
+            double m[4];
+            stored_moments(c, m);
+            const double u[3] = {0.0, 0.0, 0.0};
+            set_equilibrium(c, 1.0 + m[0], u);
+        }
     }
     std::vector<std::uint8_t> solid() const override {
         std::vector<std::uint8_t> m(static_cast<size_t>(n_));
@@ -1447,7 +1457,8 @@ private:
                             if ((ahead & (kSlow | kClosed)) && !(ahead & kFace)) {
 #pragma GCC unroll 19
                                 for (int i = 0; i < Q; ++i) __builtin_prefetch(src + at(i, row + xp), 0, 0);
-                                const int ws = (ahead & kSlow) ? wall_slot_[(row + xp) / kLanes] : -1;
+                                // (wall records exist only where coupled cells have closed neighbours)
+                                const int ws = (ahead & kSlow) && (ahead & kCoupled) ? wall_slot_[(row + xp) / kLanes] : -1;
                                 if (ws >= 0) {  // and the wall record's u_s and momenta
                                     const long wo = long(ws) * 3 * kLanes;
                                     for (int k = 0; k < 3; ++k) {

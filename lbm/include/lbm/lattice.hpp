@@ -88,7 +88,10 @@ public:
     long cells() const;
     long index(int x, int y, int z) const;
 
-    // Solid mask: one byte per cell (non-zero = solid), x fastest. Solid cells are not updated.
+    // Solid mask: one byte per cell (non-zero = solid), x fastest. Solid cells are not updated;
+    // like the skipped cells inside spheres, they keep only their density (f_0 - w_0 = rho - 1,
+    // f_i = w_i for i > 0, whatever state is set), and a cell that stops being solid restarts
+    // from rest equilibrium at that density.
     virtual void set_solid(const std::vector<std::uint8_t>& mask) = 0;
     virtual std::vector<std::uint8_t> solid() const = 0;
     virtual void set_body_force(const std::array<double, 3>& force) = 0;
