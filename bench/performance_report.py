@@ -70,11 +70,13 @@ for col in ("bgk", "trt"):
                  f"**{d['mlups'] / pk['mlups']:.2f}×** the plain rate per cell in double (target ≤ 2)"
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
-      "still move from run to run on this shared machine: in the runs of the present code made while this "
-      "page was last changed (three `make bench` runs and side-by-side development runs at 2 threads), "
-      "float / double ranged from 1.83× to 2.16×, packing / plain from 1.66× to 2.27× in double and from "
-      "1.93× to 2.45× in float (the triad itself from 47 to 61 GB/s). Rerun `make bench` for a figure of "
-      "your own."]
+      "still move from run to run on this shared machine. Packing / plain in float, the ratio nearest its "
+      "target, read 2.20× / 2.04× (BGK / TRT) in the `make bench` run before the last changes to the "
+      "geometry and the skipped cells (commit f706586; those changes leave the packing step above as it "
+      "was) and 1.81× / 1.89× in the run on this page, with plain float slower in the latter; in "
+      "side-by-side development runs at 2 threads it went from 1.9× to 2.6× (earlier runs: float / "
+      "double 1.83× to 2.16×, packing / plain 1.66× to 2.27× in double; the triad from 47 to 67 GB/s). "
+      "Rerun `make bench` for a figure of your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}

@@ -412,9 +412,6 @@ public:
             a_.assign(static_cast<size_t>(Q) * stride_, T(0));
             b_.assign(static_cast<size_t>(Q) * stride_, T(0));
             flags_.assign(static_cast<size_t>(n_), 0);
-            // one SIMD block further, so that a block's lanes can be read whole
-            bounce_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
-            interior_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
             // Streaming stores only pay when the arrays do not stay in the caches between
             // sweeps; a small lattice keeps its populations cached and is written normally.
             stream_ = cfg_.streaming_stores == 1 ||
@@ -448,6 +445,7 @@ public:
             if ((flags_[c] & kSolid) && !mask[c]) opened.push_back(c);
             flags_[c] = mask[c] ? kSolid : 0;
         }
+        if (std::any_of(mask.begin(), mask.end(), [](std::uint8_t m) { return m != 0; })) link_masks();
         classify();
         sync_closed();
         for (long c : opened) {
@@ -738,6 +736,7 @@ public:
 #pragma omp parallel for schedule(static)
         for (long w = 0; w < static_cast<long>(changed.size()); ++w)
             if (flags_[changed[w]] & kInterior) sync_cell(changed[w]);  // it has just closed
+        if (!interior_.empty()) link_masks();
         if (long(changed.size()) * (Q + 1) > n_ / 4) {
             changed.clear();
             classify();
@@ -879,14 +878,25 @@ private:
             }
         }
         // the links of a SIMD block's cell with closed neighbours (see closed_links)
-        bounce_links_[c] = face ? 0u : bounce;
-        interior_links_[c] = face ? 0u : inner;
+        if (!bounce_links_.empty()) {
+            bounce_links_[c] = face ? 0u : bounce;
+            interior_links_[c] = face ? 0u : inner;
+        }
         if (face)
             flags_[c] |= kSlow | kFace;
         else if (closed)
             flags_[c] |= kSlow;
         else if (wrapx)
             flags_[c] |= kWrapX;
+    }
+
+    // The link masks are made once a lattice has closed cells (all cells' masks are zero
+    // then, and the cells next to closed ones are classified next), one SIMD block longer
+    // than the lattice so that a block's lanes can be read whole.
+    void link_masks() {
+        if (!bounce_links_.empty()) return;
+        bounce_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
+        interior_links_.assign(static_cast<size_t>(n_ + kLanes), 0u);
     }
 
     void classify() {
@@ -1610,7 +1620,8 @@ private:
     std::vector<T, LineAligned<T>> a_, b_;  // post-collision populations (shifted), at(i, cell)
     std::vector<std::uint8_t> flags_;
     // Per cell with closed neighbours: bit i set if the upstream cell of direction i is closed
-    // (bounce_links_) or a skipped interior cell (interior_links_); see classify_cell.
+    // (bounce_links_) or a skipped interior cell (interior_links_); see classify_cell. Empty
+    // while the lattice has no closed cell (link_masks).
     std::vector<std::uint32_t> bounce_links_, interior_links_;
     // Partially saturated cells.
     ParticleSet particles_;
