@@ -276,7 +276,7 @@ struct SolidTerm {
 // (W = 1 is the scalar collision of the general path). F is the force per volume of each lane.
 // Returns the number of lanes whose density is outside (lo, hi) or not finite.
 template <class T, bool Forced, int W, bool Solid = false>
-inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
+__attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
                    SolidTerm<T, W>* st = nullptr) {
     T drho[W], rho[W], ux[W], uy[W], uz[W], usq15[W], uF3[W];
     for (int l = 0; l < W; ++l) drho[l] = f[0][l];
@@ -1058,7 +1058,7 @@ private:
     // is a block, whose fields are then whole vectors; W = 1 is the per-cell collision of the
     // general path (rec and mom pointing at its lane), with the same arithmetic.
     template <bool Forced, int W>
-    int collide_coupled(T (&f)[Q][W], const float* rec, T* mom, int l0, int l1, T om_p, T om_m,
+    __attribute__((always_inline)) inline int collide_coupled(T (&f)[Q][W], const float* rec, T* mom, int l0, int l1, T om_p, T om_m,
                         const T (&F)[3][W], T lo, T hi) {
         SolidTerm<T, W> st;
         T* const fields[kSolidFields - 1] = {st.B, st.L[0], st.L[1], st.L[2], st.Txx, st.Tyy,
@@ -1381,6 +1381,112 @@ private:
         for (int i = 1; i < Q; ++i) blend_lanes(f[i], zero, closed);
     }
 
+    // The plain gather of a SIMD block that is not a junction block (see the sweep): a full
+    // block of one row, or a block at a row end, where periodic x wraps the upstream x of the
+    // links with c_x != 0.
+    __attribute__((always_inline)) inline void gather_block(const T* src, const long (&srow)[Q], int xb, int l0, int l1, std::uint8_t any,
+                             T (&f)[Q][kLanes]) const {
+        if (l0 == 0 && l1 == kLanes && !(any & kWrapX)) {
+#pragma GCC unroll 19
+            for (int i = 0; i < Q; ++i) {
+                const T* sp = src + srow[i] + xb;
+                __builtin_prefetch(sp + kPrefetchLines * kLanes, 0, 0);
+                for (int l = 0; l < kLanes; ++l) f[i][l] = sp[l];
+            }
+            return;
+        }
+#pragma GCC unroll 19
+        for (int i = 0; i < Q; ++i) {
+            const int cx = L::c[i][0];
+            const T* sp = src + srow[i] + xb;
+            // lanes whose upstream x lies in the row: [l0 + (cx > 0), l1 - (cx < 0))
+            const int a = std::max(l0, cx - xb), b = std::min(l1, nx_ + cx - xb);
+            load_lanes(f[i], sp, lane_mask(a, b));
+            if (cx != 0) {  // the one cell whose upstream wraps around
+                const int l = (cx > 0 ? 0 : nx_ - 1) - xb;
+                if (l >= l0 && l < l1) f[i][l] = src[srow[i] + cx + (cx > 0 ? nx_ - 1 : 0)];
+            }
+        }
+    }
+
+    // The collision of a SIMD block of cells c0.. (lanes l0..l1 of the row), with the solid
+    // term if any of its cells is coupled.
+    template <bool Forced>
+    __attribute__((always_inline)) inline long collide_block(T (&f)[Q][kLanes], long c0, std::uint8_t any, int l0, int l1, T om_p, T om_m,
+                              const T (&FL)[3][kLanes], T lo, T hi) {
+        if (!(any & kCoupled)) return collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
+        const long b = block_slot_[c0 / kLanes];
+        // The records of the coupled blocks a thread meets come one after the other in memory;
+        // the hardware prefetchers, busy with the 38 population streams, do not fetch them in
+        // time, so ask for the record kRecordPrefetchBlocks coupled blocks ahead, all its lines.
+        const long ahead = (b + kRecordPrefetchBlocks) * kSolidFields * kLanes;
+        if (ahead < long(solid_.size())) {
+            const float* pr = solid_.data() + ahead;
+#pragma GCC unroll 12
+            for (int q = 0; q < kSolidFields; ++q) __builtin_prefetch(pr + q * kLanes, 0, 0);
+        }
+        return collide_coupled<Forced, kLanes>(f, solid_.data() + b * kSolidFields * kLanes,
+                                               moments_.data() + b * kMomentFields * kLanes, l0, l1, om_p, om_m,
+                                               FL, lo, hi);
+    }
+
+    // Stores a SIMD block: whole lines with streaming stores where the block is full and the
+    // arrays are large, the lanes l0..l1 otherwise.
+    __attribute__((always_inline)) inline void store_block(T* dst, long c0, const T (&f)[Q][kLanes], int l0, int l1) const {
+        if (l0 == 0 && l1 == kLanes && stream_) {
+#pragma GCC unroll 19
+            for (int i = 0; i < Q; ++i) stream_line(dst + at(i, c0), f[i]);
+        } else {
+#pragma GCC unroll 19
+            for (int i = 0; i < Q; ++i) store_lanes(dst + at(i, c0), f[i], lane_mask(l0, l1));
+        }
+    }
+
+    // A SIMD block (not a junction block, no face links) with closed cells in it or upstream:
+    // gathered, given the links from closed cells (closed_links), collided, its closed lanes
+    // given their state back (keep_closed) and stored whole. A block of closed cells only is
+    // left as it is. Kept apart from the sweep's main path, whose blocks have no such cells.
+    template <bool Forced>
+    __attribute__((noinline)) long closed_block(const T* src, T* dst, long row, int xb, int l0, int l1,
+                                                const long (&srow)[Q], std::uint8_t any, T om_p, T om_m,
+                                                const T (&FL)[3][kLanes], T lo, T hi) {
+        const std::uint8_t* frow = flags_.data() + row;
+        unsigned closed = 0;  // lanes of closed cells: not updated
+        for (int l = l0; l < l1; ++l) closed |= (frow[xb + l] & kClosed) ? 1u << l : 0u;
+        const unsigned open = lane_mask(l0, l1) & ~closed;
+        if (!open) return 0;
+        T f[Q][kLanes];
+        gather_block(src, srow, xb, l0, l1, any, f);
+        closed_links(src, row + xb, f, closed, open, any);
+        const long bad = collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+        if (closed) keep_closed(src, row + xb, f, closed);
+        store_block(dst, row + xb, f, l0, l1);
+        return bad;
+    }
+
+    // In a row with closed cells, the lines that closed_block reads beyond the plain gather (the
+    // block's own lines, for the bounce-back, and its wall record) are asked for
+    // kClosedPrefetchBlocks blocks ahead: the gathers have not brought the own lines in where
+    // the upstream rows lie ahead of the sweep.
+    void closed_prefetch(const T* src, long row, int xb) const {
+        const int xp = xb + kClosedPrefetchBlocks * kLanes;
+        if (xp < 0 || xp + kLanes > nx_) return;
+        const std::uint8_t* frow = flags_.data() + row;
+        std::uint8_t ahead = 0;
+        for (int l = 0; l < kLanes; ++l) ahead |= frow[xp + l];
+        if (!(ahead & (kSlow | kClosed)) || (ahead & kFace)) return;
+#pragma GCC unroll 19
+        for (int i = 0; i < Q; ++i) __builtin_prefetch(src + at(i, row + xp), 0, 0);
+        // (wall records exist only where coupled cells have closed neighbours)
+        const int ws = (ahead & kSlow) && (ahead & kCoupled) ? wall_slot_[(row + xp) / kLanes] : -1;
+        if (ws < 0) return;
+        const long wo = long(ws) * 3 * kLanes;
+        for (int k = 0; k < 3; ++k) {
+            __builtin_prefetch(wall_us_.data() + wo + k * kLanes, 0, 0);
+            __builtin_prefetch(wall_.data() + wo + k * kLanes, 1, 0);
+        }
+    }
+
     // One pull-stream-collide sweep from a_ into b_. Returns the number of cells whose density
     // left the allowed range or became non-finite (the comparison is false for NaN).
     template <bool Forced>
@@ -1403,6 +1509,14 @@ private:
                 const long row = idx(0, y, z);
                 long srow[Q];
                 row_sources(y, z, srow);
+                // rows with closed cells or their neighbours (only lattices with closed cells
+                // have link masks): their blocks ask for what closed_block reads ahead
+                bool row_closed = false;
+                if (!bounce_links_.empty()) {
+                    std::uint8_t a = 0;
+                    for (int x = 0; x < nx_; ++x) a |= flags_[row + x];
+                    row_closed = (a & (kSlow | kClosed)) != 0;
+                }
                 auto update = [&](int x) {
                     const long c = row + x;
                     const std::uint8_t fl = flags_[c];
@@ -1448,38 +1562,9 @@ private:
                     const bool junction = join_tail && xb + kLanes > nx_;
                     const int l0 = junction ? 0 : std::max(0, -xb);
                     const int l1 = junction ? kLanes : std::min(kLanes, nx_ - xb);
-                    const bool full = l0 == 0 && l1 == kLanes;
                     std::uint8_t any = 0;
-                    unsigned closed = 0;  // lanes of closed cells: not updated
-                    for (int l = l0; l < l1; ++l) {
-                        any |= frow[xb + l];
-                        closed |= (frow[xb + l] & kClosed) ? 1u << l : 0u;
-                    }
-                    const unsigned open = lane_mask(l0, l1) & ~closed;
-                    {
-                        // The bounce-back from closed cells (closed_links) reads the block's own
-                        // lines, which the gathers have not brought in where the upstream rows lie
-                        // ahead: they are asked for kClosedPrefetchBlocks blocks ahead.
-                        const int xp = xb + kClosedPrefetchBlocks * kLanes;
-                        if (xp >= 0 && xp + kLanes <= nx_) {
-                            std::uint8_t ahead = 0;
-                            for (int l = 0; l < kLanes; ++l) ahead |= frow[xp + l];
-                            if ((ahead & (kSlow | kClosed)) && !(ahead & kFace)) {
-#pragma GCC unroll 19
-                                for (int i = 0; i < Q; ++i) __builtin_prefetch(src + at(i, row + xp), 0, 0);
-                                // (wall records exist only where coupled cells have closed neighbours)
-                                const int ws = (ahead & kSlow) && (ahead & kCoupled) ? wall_slot_[(row + xp) / kLanes] : -1;
-                                if (ws >= 0) {  // and the wall record's u_s and momenta
-                                    const long wo = long(ws) * 3 * kLanes;
-                                    for (int k = 0; k < 3; ++k) {
-                                        __builtin_prefetch(wall_us_.data() + wo + k * kLanes, 0, 0);
-                                        __builtin_prefetch(wall_.data() + wo + k * kLanes, 1, 0);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                    if (!open) continue;  // all closed (the inside of a sphere, a solid)
+                    for (int l = l0; l < l1; ++l) any |= frow[xb + l];
+                    if (row_closed) closed_prefetch(src, row, xb);
                     if (any & kFace) {
                         // the source lines ahead are asked for here too, so that the blocks
                         // after cells on the per-cell path do not wait on them
@@ -1487,6 +1572,10 @@ private:
                         for (int i = 0; i < Q; ++i)
                             __builtin_prefetch(src + srow[i] + xb + kPrefetchLines * kLanes, 0, 0);
                         for (int l = l0; l < l1; ++l) update(xb + l);
+                        continue;
+                    }
+                    if (any & (kSlow | kClosed)) {  // closed cells in the block or upstream
+                        bad += closed_block<Forced>(src, dst, row, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
                     T f[Q][kLanes];
@@ -1515,54 +1604,11 @@ private:
                             }
                             load_lanes3(f[i], pa, ma, pb, mb, pw, mw);
                         }
-                    } else if (full && !(any & kWrapX)) {
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) {
-                            const T* sp = src + srow[i] + xb;
-                            __builtin_prefetch(sp + kPrefetchLines * kLanes, 0, 0);
-                            for (int l = 0; l < kLanes; ++l) f[i][l] = sp[l];
-                        }
-                    } else {  // row ends: periodic x wraps the upstream x of links with c_x != 0
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) {
-                            const int cx = L::c[i][0];
-                            const T* sp = src + srow[i] + xb;
-                            // lanes whose upstream x lies in the row: [l0 + (cx > 0), l1 - (cx < 0))
-                            const int a = std::max(l0, cx - xb), b = std::min(l1, nx_ + cx - xb);
-                            load_lanes(f[i], sp, lane_mask(a, b));
-                            if (cx != 0) {  // the one cell whose upstream wraps around
-                                const int l = (cx > 0 ? 0 : nx_ - 1) - xb;
-                                if (l >= l0 && l < l1) f[i][l] = src[srow[i] + cx + (cx > 0 ? nx_ - 1 : 0)];
-                            }
-                        }
-                    }
-                    if (any & (kSlow | kClosed)) closed_links(src, row + xb, f, closed, open, any);
-                    if (any & kCoupled) {
-                        const long b = block_slot_[(row + xb) / kLanes];
-                        // The records of the coupled blocks a thread meets come one after the
-                        // other in memory; the hardware prefetchers, busy with the 38 population
-                        // streams, do not fetch them in time, so ask for the record
-                        // kRecordPrefetchBlocks coupled blocks ahead, all its lines.
-                        const long ahead = (b + kRecordPrefetchBlocks) * kSolidFields * kLanes;
-                        if (ahead < long(solid_.size())) {
-                            const float* pr = solid_.data() + ahead;
-#pragma GCC unroll 12
-                            for (int q = 0; q < kSolidFields; ++q) __builtin_prefetch(pr + q * kLanes, 0, 0);
-                        }
-                        bad += collide_coupled<Forced, kLanes>(f, solid_.data() + b * kSolidFields * kLanes,
-                                                               moments_.data() + b * kMomentFields * kLanes, l0, l1,
-                                                               om_p, om_m, FL, lo, hi);
                     } else {
-                        bad += collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
+                        gather_block(src, srow, xb, l0, l1, any, f);
                     }
-                    if (closed) keep_closed(src, row + xb, f, closed);
-                    if (full && stream_) {
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) stream_line(dst + at(i, row + xb), f[i]);
-                    } else {
-#pragma GCC unroll 19
-                        for (int i = 0; i < Q; ++i) store_lanes(dst + at(i, row + xb), f[i], lane_mask(l0, l1));
-                    }
+                    bad += collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+                    store_block(dst, row + xb, f, l0, l1);
                 }
             }
         fence_streams();
