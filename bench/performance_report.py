@@ -71,12 +71,11 @@ for col in ("bgk", "trt"):
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
       "still move from run to run on this shared machine. Packing / plain in float, the ratio nearest its "
-      "target, read 2.20× / 2.04× (BGK / TRT) in the `make bench` run before the last changes to the "
-      "geometry and the skipped cells (commit f706586; those changes leave the packing step above as it "
-      "was) and 1.81× / 1.89× in the run on this page, with plain float slower in the latter; in "
-      "side-by-side development runs at 2 threads it went from 1.9× to 2.6× (earlier runs: float / "
-      "double 1.83× to 2.16×, packing / plain 1.66× to 2.27× in double; the triad from 47 to 67 GB/s). "
-      "Rerun `make bench` for a figure of your own."]
+      "target, read 2.20× / 2.04× (BGK / TRT) in the `make bench` run of commit f706586 and 1.81× / "
+      "1.89× in that of commit 74e178e, whose plain sweep had been slowed when the compiler stopped "
+      "inlining the collisions (fixed since; see below); in side-by-side development runs at 2 threads "
+      "it went from 1.9× to 2.6× (earlier runs: float / double 1.83× to 2.16×, packing / plain 1.66× "
+      "to 2.27× in double; the triad from 47 to 75 GB/s). Rerun `make bench` for a figure of your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
