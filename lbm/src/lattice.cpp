@@ -1028,16 +1028,32 @@ private:
     // (wall_us_, see solid_sums).
     void interior_wall_links(T (&f)[Q][1], std::uint32_t inner, const float* us,
                              T (&dP)[3][1]) const {
-        for (int k = 0; k < 3; ++k) dP[k][0] = T(0);
-        if (!inner) return;
-        const double u[3] = {us[0], us[kLanes], us[2 * kLanes]};
+        unsigned lanes[Q];
+        for (int i = 0; i < Q; ++i) lanes[i] = (inner >> i) & 1u;
+        moving_wall<1>(f, lanes, us, dP);
+    }
+    // The same for W lanes (the SIMD blocks' closed_links): lane l of direction i takes the
+    // term where bit l of lanes[i] is set; us[q kLanes + l] is lane l's u_s.
+    template <int W>
+    static void moving_wall(T (&f)[Q][W], const unsigned (&lanes)[Q], const float* us, T (&dP)[3][W]) {
+        for (int k = 0; k < 3; ++k)
+            for (int l = 0; l < W; ++l) dP[k][l] = T(0);
+#pragma GCC unroll 18
         for (int i = 1; i < Q; ++i) {
-            if (!(inner & (1u << i))) continue;
-            const T f_bb = f[i][0];
-            const double cu = L::c[i][0] * u[0] + L::c[i][1] * u[1] + L::c[i][2] * u[2];
-            f[i][0] = f_bb + T(6.0 * L::w[i] * cu);
-            const T sum = f[i][0] + f_bb + T(2.0 * L::w[i]);  // unshifted f_i + f*_opp
-            for (int k = 0; k < 3; ++k) dP[k][0] += sum * T(L::c[i][k]);
+            if (!lanes[i]) continue;
+            const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+            const T w6 = T(6.0 * L::w[i]), w2 = T(2.0 * L::w[i]);
+            for (int l = 0; l < W; ++l) {
+                const T cu = cdot(cx, cy, cz, T(us[l]), T(us[kLanes + l]), T(us[2 * kLanes + l]));
+                const T f_bb = f[i][l];
+                const T fw = f_bb + w6 * cu;
+                const bool on = (lanes[i] >> l) & 1u;
+                f[i][l] = on ? fw : f_bb;
+                const T add = on ? fw + f_bb + w2 : T(0);  // unshifted f_i + f*_opp
+                if (cx) dP[0][l] += cx > 0 ? add : -add;
+                if (cy) dP[1][l] += cy > 0 ? add : -add;
+                if (cz) dP[2][l] += cz > 0 ? add : -add;
+            }
         }
     }
 
@@ -1347,25 +1363,8 @@ private:
         if (!any_inner) return;
         // Cells with interior links are coupled, and their block has a wall record.
         const long wo = wall_offset(c0);
-        const float* us = wall_us_.data() + wo;
-        T dP[3][kLanes] = {};
-#pragma GCC unroll 18
-        for (int i = 1; i < Q; ++i) {
-            if (!inner[i]) continue;
-            const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
-            const T w6 = T(6.0 * L::w[i]), w2 = T(2.0 * L::w[i]);
-            for (int l = 0; l < kLanes; ++l) {
-                const T cu = cdot(cx, cy, cz, T(us[l]), T(us[kLanes + l]), T(us[2 * kLanes + l]));
-                const T f_bb = f[i][l];
-                const T fw = f_bb + w6 * cu;
-                const bool on = (inner[i] >> l) & 1u;
-                f[i][l] = on ? fw : f_bb;
-                const T add = on ? fw + f_bb + w2 : T(0);  // unshifted f_i + f*_opp
-                if (cx) dP[0][l] += cx > 0 ? add : -add;
-                if (cy) dP[1][l] += cy > 0 ? add : -add;
-                if (cz) dP[2][l] += cz > 0 ? add : -add;
-            }
-        }
+        T dP[3][kLanes];
+        moving_wall<kLanes>(f, inner, wall_us_.data() + wo, dP);
         // only the block's lanes in this row: the others may be another row's (lanes without a
         // wall entry are written too; they are not read)
         T* wdst = wall_.data() + wo;
