@@ -278,7 +278,13 @@ if cs:
     L += ["", f"Memory: {cs['bytes_per_cell_populations']} B per cell for the two population arrays (float), "
           f"peak {cs['peak_memory_mb']:.0f} MB for the whole run "
           f"({cs['peak_memory_mb'] * 1e6 / cells:.0f} B per cell including YADE and the coupling tables).",
-          "The DEM share is a lower bound: the bench inserts a loose cloud (few contacts)."]
+          "The DEM share is a lower bound: the bench inserts a loose cloud (few contacts).",
+          "The exchange is YADE's Python API in bulk (one state read for all spheres, one pass over the bodies for "
+          "their ids and radii, the force and torque setters), about 100 000 small Python objects per lattice step. "
+          "Python's garbage collector is paused while the engine exchanges and put back as it was: with it on, "
+          "those objects set off collections of the whole interpreter, 10 to 60 ms each time. Side by side "
+          "(development runs of bench/coupled_step.py, two of each in turn), the exchange went from 84–107 to "
+          "56–65 ms per lattice step, 18–19% to 13% of the step."]
     if rec_share is not None:
         L.append(f"Analyzers: measured in the quick suffusion case (`make demo`), the detachment recorder takes "
                  f"{100 * rec_share:.1f}% of the run; it was not run at the paper scale.")

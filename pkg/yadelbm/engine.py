@@ -17,6 +17,7 @@ torque of the last lattice step are held on the bodies in between as YADE perman
 current one.
 """
 import atexit
+import gc
 import itertools
 import math
 import sys
@@ -282,30 +283,51 @@ def make_engine_class():
 
         # ------------------------------------------------------------------ exchange
         def _coupled_bodies(self):
+            """Ids and radii of the coupled spheres, in one pass over the bodies (each Python
+            access to a body or its shape costs; see ARCHITECTURE.md)."""
             Sphere = sys.modules["yade"].Sphere
+            ids, radii = [], []
             if self.ids is not None:
-                out = []
-                for i in self.ids:
-                    b = O.bodies[i] if i < len(O.bodies) else None
-                    if b is not None and isinstance(b.shape, Sphere):
-                        out.append(b)
-                return out
-            if self.mask is not None:
-                return [b for b in O.bodies if b is not None and isinstance(b.shape, Sphere) and (b.mask & self.mask)]
-            return [b for b in O.bodies if b is not None and isinstance(b.shape, Sphere)]
+                nb = len(O.bodies)
+                candidates = (O.bodies[i] if i < nb else None for i in self.ids)
+            else:
+                candidates = O.bodies
+            mask = self.mask
+            for b in candidates:
+                if b is None:
+                    continue
+                sh = b.shape
+                if isinstance(sh, Sphere) and (mask is None or (b.mask & mask)):
+                    ids.append(b.id)
+                    radii.append(sh.radius)
+            return ids, radii
 
         def _run(self):
             if self.lattice is None:
                 self._setup()
+            # The exchange makes some 100 000 small Python objects per lattice step (lists of
+            # ids, forces and torques) and no reference cycles; with the collector on, they
+            # set off collections of every object of the interpreter, 10 to 60 ms each time in
+            # a paper-scale run. It is paused for the exchange and put back as it was.
+            collecting = gc.isenabled()
+            gc.disable()
+            try:
+                self._exchange_and_step()
+            finally:
+                if collecting:
+                    gc.enable()
+
+        def _exchange_and_step(self):
             t0 = time.perf_counter()
-            bodies = self._coupled_bodies()
-            n = len(bodies)
-            ids_list = [b.id for b in bodies]
+            ids_list, radii = self._coupled_bodies()
+            n = len(ids_list)
             ids = np.array(ids_list, dtype=np.int64)
-            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body.
-            state = np.array(self._subdomain.getStateValuesFromIds(ids_list), dtype=float).reshape(n, 13)
+            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body
+            # (np.fromiter reads the list about twice as fast as np.array).
+            flat = self._subdomain.getStateValuesFromIds(ids_list)
+            state = np.fromiter(flat, dtype=float, count=13 * n).reshape(n, 13)
             pos, vel, angvel = state[:, 0:3], state[:, 3:6], state[:, 6:9]
-            radius = np.fromiter((b.shape.radius for b in bodies), dtype=float, count=n)
+            radius = np.array(radii, dtype=float)
             # Only spheres whose centre lies in the fluid box take part.
             rel = (pos - self.origin) / self.dx
             inside = np.all((rel >= 0) & (rel < np.asarray(self.shape)), axis=1) if n else np.zeros(0, bool)

@@ -2,6 +2,7 @@
 and bad input. Run headless: yade -n -x tests/yade/test_engine.py  (exit code 0 when all pass).
 Each check prints its measured value next to its tolerance.
 """
+import gc
 import math
 import sys
 import traceback
@@ -92,6 +93,18 @@ def erase_mid_run():
     print(f"  erase: fluid force z on the remaining spheres {fz} (drag and buoyancy up)")
     if not all(f > 0 for f in fz):
         failures.append("erase: remaining spheres lost their fluid force")
+    # The engine pauses Python's garbage collector for its exchange only: the state it found
+    # is the state it leaves, on or off.
+    states = []
+    for on in (True, False):
+        (gc.enable if on else gc.disable)()
+        O.run(2 * lbm.substeps, True)
+        states.append(gc.isenabled())
+    gc.enable()
+    ok = states == [True, False]
+    print(f"  garbage collector on / off before lattice steps: {states} after  {'PASS' if ok else 'FAIL'}")
+    if not ok:
+        failures.append("engine changed the garbage collector's state")
 
 
 def spinning_sphere():
