@@ -1279,8 +1279,8 @@ private:
     // velocities cost more than the 12 bytes per entry they save.)
     void reduce_particle_forces() {
         const long np = particles_.size();
-        std::fill(forces_.begin(), forces_.end(), 0.0);
-        std::fill(torques_.begin(), torques_.end(), 0.0);
+        if (thread_sums_.size() < size_t(omp_get_max_threads()))
+            thread_sums_.resize(static_cast<size_t>(omp_get_max_threads()));
         const T* moments = moments_.data();
         const long ns = static_cast<long>(force_shares_.size());
         const long nw = static_cast<long>(wall_shares_.size());
@@ -1294,7 +1294,12 @@ private:
         };
 #pragma omp parallel
         {
-            std::vector<double> F(static_cast<size_t>(3 * np), 0.0), Tq(F.size(), 0.0);
+            // each thread's sums (forces, then torques) are kept from one reduction to the
+            // next, zero between them: no allocation, page faults or fill per step
+            std::vector<double>& sums = thread_sums_[size_t(omp_get_thread_num())];
+            if (sums.size() != size_t(6 * np)) sums.assign(static_cast<size_t>(6 * np), 0.0);
+            double* const F = sums.data();
+            double* const Tq = F + 3 * np;
 #pragma omp for schedule(static) nowait
             for (long k = 0; k < ns; ++k) {
                 const ForceShare& fs = force_shares_[k];
@@ -1314,10 +1319,22 @@ private:
                 for (int q = 0; q < 3; ++q) d[q] = double(wall_[long(ws.wall) + q * kLanes]);
                 add(&F[3 * ws.pid], &Tq[3 * ws.pid], r, d);
             }
-#pragma omp critical
-            for (size_t q = 0; q < F.size(); ++q) {
-                forces_[q] += F[q];
-                torques_[q] += Tq[q];
+            // the threads' sums combined in parallel, each component in thread order, and
+            // set back to zero
+#pragma omp barrier
+            const int team = omp_get_num_threads();
+#pragma omp for schedule(static)
+            for (long q = 0; q < 3 * np; ++q) {
+                double f = 0.0, t = 0.0;
+                for (int u = 0; u < team; ++u) {
+                    double* const a = thread_sums_[size_t(u)].data();
+                    f += a[q];
+                    t += a[3 * np + q];
+                    a[q] = 0.0;
+                    a[3 * np + q] = 0.0;
+                }
+                forces_[q] = f;
+                torques_[q] = t;
             }
         }
     }
@@ -1676,6 +1693,7 @@ private:
     std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
     std::vector<long> interior_;   // skipped cells inside spheres
     std::vector<double> forces_, torques_;
+    std::vector<std::vector<double>> thread_sums_;  // per thread, see reduce_particle_forces
     // One record per coupled cell (index = slot), in cell order like the sweep: the solid sums
     // (B, force scale, L, T, R in float, as the shares' velocities are; solid_sums) and what
     // the spheres' momentum needs of the last sweep (F/2 - j, rho; collide_coupled).
