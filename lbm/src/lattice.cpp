@@ -1161,6 +1161,10 @@ private:
         const auto updated = [&](const CoupledCell& cc) {
             return (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
         };
+        // Only links from skipped interior cells carry a moving wall: without such cells (interior
+        // cells updated, the engine's default), the cells next to walls or flagged solids need
+        // no wall entries.
+        wall_links_ = !interior_.empty();
         std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
 #pragma omp parallel for schedule(static)
         for (long b = 0; b < nb; ++b)
@@ -1168,7 +1172,7 @@ private:
                 const CoupledCell& cc = coupled_[c];
                 if (!updated(cc) || cc.count == 0) continue;
                 n_share[b + 1] += cc.count;
-                n_wall[b + 1] += (flags_[cc.cell] & kSlow) != 0;
+                n_wall[b + 1] += wall_links_ && (flags_[cc.cell] & kSlow);
             }
         // The blocks holding such a cell get a wall record (wall_slot_, in block order): per
         // such cell, its first sphere's u_s (wall_us_) and its moving-wall momentum (wall_,
@@ -1201,7 +1205,7 @@ private:
                 if (!(fl & kCoupled)) continue;  // a flagged solid cell
                 // entries for the force reduction: updated cells only (not skipped interior ones)
                 const bool entries = !(fl & kClosed) && cc.count > 0;
-                if (entries && (fl & kSlow)) {
+                if (entries && wall_links_ && (fl & kSlow)) {
                     const Share& sh = shares_[cc.first];
                     const long wo = wall_offset(cc.cell);
                     wall_shares_[kw++] = {int(wo), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
@@ -1542,7 +1546,7 @@ private:
                     gather(src, x, y, z, c, srow, f, &inner);
                     if (fl & kCoupled) {
                         // a cell without a closed neighbour (kSlow) has no interior links
-                        const long wo = (fl & kSlow) ? wall_offset(c) : -1;
+                        const long wo = wall_links_ && (fl & kSlow) ? wall_offset(c) : -1;
                         T dP_wall[3][1] = {{T(0)}, {T(0)}, {T(0)}};
                         if (wo >= 0) interior_wall_links(f, inner, wall_us_.data() + wo, dP_wall);
                         bad += collide_coupled<Forced, 1>(f, solid_record(c), moments_.data() + record_offset(c, kMomentFields),
@@ -1692,6 +1696,7 @@ private:
     CouplingWorkspace work_;
     std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
     std::vector<long> interior_;   // skipped cells inside spheres
+    bool wall_links_ = false;       // interior_ is not empty: kSlow coupled cells get wall records
     std::vector<double> forces_, torques_;
     std::vector<std::vector<double>> thread_sums_;  // per thread, see reduce_particle_forces
     // One record per coupled cell (index = slot), in cell order like the sweep: the solid sums
