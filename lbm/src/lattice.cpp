@@ -802,8 +802,9 @@ private:
     // Whether the block of cells from c0, which spans the end of a row and the start of the
     // next, is swept as one SIMD block (sweep): its rows are at least a block long, so that it
     // holds two rows only, and none of its cells needs the per-cell link rules.
-    inline bool junction_block(long c0) const {
-        return nx_ >= kLanes && !(any_flag(c0) & ~(kWrapX | kCoupled));
+    inline bool junction_block(long c0) const { return junction_flags(any_flag(c0)); }
+    inline bool junction_flags(std::uint8_t any) const {
+        return nx_ >= kLanes && !(any & ~(kWrapX | kCoupled));
     }
 
     // Bits a..b-1 set (empty if b <= a).
@@ -1576,14 +1577,16 @@ private:
                 const int head = int((kLanes - row % kLanes) % kLanes);
                 const long rix = y + long(ny_) * z;  // row index
                 const bool skip_head = head > 0 && rix > 0 && junction_block(row - (kLanes - head));
-                const bool join_tail = (row + nx_) % kLanes != 0 && rix + 1 < long(ny_) * nz_ &&
-                                       junction_block(row + nx_ - (row + nx_) % kLanes);
+                const bool tail_split = (row + nx_) % kLanes != 0 && rix + 1 < long(ny_) * nz_;
+                const std::uint8_t tail_any = tail_split ? any_flag(row + nx_ - (row + nx_) % kLanes) : 0;
+                const bool join_tail = tail_split && junction_flags(tail_any);
                 for (int xb = head > 0 ? (skip_head ? head : head - kLanes) : 0; xb < nx_; xb += kLanes) {
                     const bool junction = join_tail && xb + kLanes > nx_;
                     const int l0 = junction ? 0 : std::max(0, -xb);
                     const int l1 = junction ? kLanes : std::min(kLanes, nx_ - xb);
-                    std::uint8_t any = 0;
-                    for (int l = l0; l < l1; ++l) any |= frow[xb + l];
+                    std::uint8_t any = junction ? tail_any : 0;  // (the junction's flags are known)
+                    if (!junction)
+                        for (int l = l0; l < l1; ++l) any |= frow[xb + l];
                     if (row_closed) closed_prefetch(src, row, xb);
                     if (any & kFace) {
                         // the source lines ahead are asked for here too, so that the blocks
