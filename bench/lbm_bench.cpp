@@ -41,6 +41,30 @@ double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// One pass of a = b + 3 c over n elements (a multiple of 8), a 64-byte aligned and written with
+// streaming stores, in the widest SIMD vectors of the build (plain stores without AVX).
+void streaming_triad(double* a, const double* b, const double* c, long n) {
+#if defined(__AVX512F__)
+    constexpr int W = 8;
+    const auto lanes = [](double* p, const double* x, const double* y) {
+        _mm512_stream_pd(p, _mm512_add_pd(_mm512_loadu_pd(x), _mm512_mul_pd(_mm512_set1_pd(3.0), _mm512_loadu_pd(y))));
+    };
+#elif defined(__AVX__)
+    constexpr int W = 4;
+    const auto lanes = [](double* p, const double* x, const double* y) {
+        _mm256_stream_pd(p, _mm256_add_pd(_mm256_loadu_pd(x), _mm256_mul_pd(_mm256_set1_pd(3.0), _mm256_loadu_pd(y))));
+    };
+#else
+    constexpr int W = 1;
+    const auto lanes = [](double* p, const double* x, const double* y) { *p = *x + 3.0 * *y; };
+#endif
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; i += W) lanes(a + i, b + i, c + i);
+#if defined(__AVX__)
+    _mm_sfence();
+#endif
+}
+
 // Triad a = b + s c over arrays much larger than the caches (3 x 256 MiB), 3 x 8 B per element,
 // best of 5; with `streaming`, a is written with streaming stores (no write-allocate read of a),
 // as STREAM is usually built and as the lattice sweep writes its large arrays.
@@ -52,26 +76,9 @@ double triad_gb_per_s(bool streaming) {
     double best = 0;
     for (int rep = 0; rep < 5; ++rep) {
         const double t0 = now();
-#if defined(__AVX512F__)
         if (streaming) {
-#pragma omp parallel for schedule(static)
-            for (long i = 0; i < long(n); i += 8)
-                _mm512_stream_pd(pa + i, _mm512_add_pd(_mm512_loadu_pd(&b[size_t(i)]),
-                                                       _mm512_mul_pd(_mm512_set1_pd(3.0),
-                                                                     _mm512_loadu_pd(&c[size_t(i)]))));
-            _mm_sfence();
-        } else
-#elif defined(__AVX__)
-        if (streaming) {
-#pragma omp parallel for schedule(static)
-            for (long i = 0; i < long(n); i += 4)
-                _mm256_stream_pd(pa + i, _mm256_add_pd(_mm256_loadu_pd(&b[size_t(i)]),
-                                                       _mm256_mul_pd(_mm256_set1_pd(3.0),
-                                                                     _mm256_loadu_pd(&c[size_t(i)]))));
-            _mm_sfence();
-        } else
-#endif
-        {
+            streaming_triad(pa, b.data(), c.data(), long(n));
+        } else {
 #pragma omp parallel for schedule(static)
             for (long i = 0; i < long(n); ++i) pa[i] = b[size_t(i)] + 3.0 * c[size_t(i)];
         }
