@@ -4,6 +4,7 @@ directly on the same interactions, and CR, Delta and CN match too. Bad recorder 
 Run headless: yade -n -x tests/yade/test_detachment.py (exit code 0 when all pass).
 """
 import math
+import os
 import sys
 
 import numpy as np
@@ -12,6 +13,9 @@ from yade import (O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aab
                   Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, FrictMat)
 import yadelbm
 from yadelbm import _analysis
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_checks, next to this script
+from yade_checks import run_all  # noqa: E402
 
 failures = []
 
@@ -160,16 +164,4 @@ def bad_input():
             print(f"  bad input: PASS: {e}")
 
 
-for test in (p_against_eq16, bad_input):
-    print(test.__name__ + ":", flush=True)
-    try:
-        test()
-    except Exception as e:  # a crash is a failure, reported with its traceback
-        import traceback
-        traceback.print_exc()
-        failures.append(f"{test.__name__}: {e}")
-if failures:
-    print("FAILED:", ", ".join(failures))
-    sys.exit(1)
-print("all detachment checks passed")
-sys.exit(0)
+run_all((p_against_eq16, bad_input), failures, "detachment checks")

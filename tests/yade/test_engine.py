@@ -4,13 +4,16 @@ Each check prints its measured value next to its tolerance.
 """
 import gc
 import math
+import os
 import sys
-import traceback
 
 import numpy as np
 from yade import O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, NewtonIntegrator
 from yade import FrictMat
 import yadelbm
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_checks, next to this script
+from yade_checks import run_all  # noqa: E402
 
 failures = []
 
@@ -204,13 +207,5 @@ def fixed_bed_body_force():
     fixed_bed("body_force", 0.6, tol=1e-3)
 
 
-for test in (bad_input, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere):
-    print(f"{test.__name__}:", flush=True)
-    try:
-        test()
-    except Exception:
-        traceback.print_exc()
-        failures.append(test.__name__)
-
-print("FAILED: " + ", ".join(failures) if failures else "all engine checks passed")
-sys.exit(1 if failures else 0)
+run_all((bad_input, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere),
+        failures, "engine checks")

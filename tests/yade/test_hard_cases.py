@@ -3,13 +3,16 @@ or stops with a clear error before anything wrong is written. Run headless:
 yade -n -x tests/yade/test_hard_cases.py (exit code 0 when all pass).
 """
 import math
+import os
 import sys
-import traceback
 import warnings
 
 import numpy as np
 from yade import O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, NewtonIntegrator, FrictMat
 import yadelbm
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_checks, next to this script
+from yade_checks import run_all  # noqa: E402
 
 failures = []
 
@@ -210,15 +213,6 @@ def paper_geometry_gradient_one():
        f"shape {lbm.shape}, tau - 1/2 = {lbm.conv.tau - 0.5:.1e}, {lbm.lattice_steps} steps, max Mach {d['max_mach']:.2e}")
 
 
-for test in (paper_geometry_gradient_one, no_bodies, tiny_and_shared, fast_particle_refused, fast_particle_clamped, crossing_faces,
-             lambda: paper_tau("bgk"), lambda: paper_tau("trt"), high_mach, all_eroded):
-    try:
-        test()
-    except Exception as e:
-        traceback.print_exc()
-        failures.append(f"{getattr(test, '__name__', 'case')}: {e}")
-if failures:
-    print("FAILED:", ", ".join(failures))
-    sys.exit(1)
-print("all hard cases passed")
-sys.exit(0)
+run_all((paper_geometry_gradient_one, no_bodies, tiny_and_shared, fast_particle_refused, fast_particle_clamped,
+         crossing_faces, lambda: paper_tau("bgk"), lambda: paper_tau("trt"), high_mach, all_eroded),
+        failures, "hard cases")
