@@ -2,6 +2,7 @@
 #include "lbm/lattice.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <iterator>
 #include <chrono>
 #include <climits>
@@ -14,6 +15,7 @@
 #include <immintrin.h>
 #endif
 #include <unistd.h>
+#include <sys/mman.h>
 
 #include "lbm/errors.hpp"
 #include "lbm/psc.hpp"
@@ -39,18 +41,40 @@ constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from
 constexpr std::uint8_t kFace = 32;  // with kSlow: a link crosses a wall or pressure face
 
 // Allocator of 64-byte aligned storage (one cache line, one AVX-512 vector), so that the
-// population arrays can be written with aligned streaming stores.
+// population arrays can be written with aligned streaming stores. Arrays of 4 MiB or more are
+// also asked to be backed by 2 MiB pages (transparent huge pages, madvise): the sweep's 38
+// population streams, and the records and moments next to them, then cross a page boundary,
+// where the hardware prefetchers stop and a TLB entry is needed, 512 times less often (side
+// by side in development runs, 120^3, 2 threads: plain fluid in double 7-14% faster, the
+// packing 0-5%). Each such array starts a different multiple of 64 bytes into its first huge
+// page, so that the arrays' streams do not share their 4 KiB offsets; the address of the
+// allocation sits in the 8 bytes before the array.
 template <class T>
 struct LineAligned {
     using value_type = T;
+    static constexpr size_t kHuge = size_t(2) << 20;
     LineAligned() = default;
     template <class U>
     LineAligned(const LineAligned<U>&) {}
     T* allocate(size_t n) {
-        void* p = ::operator new(n * sizeof(T), std::align_val_t(64));
-        return static_cast<T*>(p);
+        const size_t bytes = n * sizeof(T);
+        if (bytes < 2 * kHuge) return static_cast<T*>(::operator new(bytes, std::align_val_t(64)));
+        static std::atomic<unsigned> count{0};
+        const size_t off = 64 * (1 + (7 * count++) % 60);
+        char* raw = static_cast<char*>(::operator new(bytes + off, std::align_val_t(kHuge)));
+#if defined(MADV_HUGEPAGE)
+        madvise(raw, (bytes + off) / kHuge * kHuge, MADV_HUGEPAGE);  // a hint: failure is harmless
+#endif
+        reinterpret_cast<void**>(raw + off)[-1] = raw;
+        return reinterpret_cast<T*>(raw + off);
     }
-    void deallocate(T* p, size_t) { ::operator delete(p, std::align_val_t(64)); }
+    void deallocate(T* p, size_t n) {
+        if (n * sizeof(T) < 2 * kHuge) {
+            ::operator delete(p, std::align_val_t(64));
+        } else {
+            ::operator delete(reinterpret_cast<void**>(p)[-1], std::align_val_t(kHuge));
+        }
+    }
     template <class U>
     bool operator==(const LineAligned<U>&) const { return true; }
     template <class U>
@@ -1728,7 +1752,7 @@ private:
         int wall, pid;
         float r[3];
     };
-    std::vector<ForceShare> force_shares_;
+    std::vector<ForceShare, LineAligned<ForceShare>> force_shares_;
     std::vector<WallShare> wall_shares_;
     CouplingStats stats_;
     T om_p_ = 1, om_m_ = 1;
