@@ -131,7 +131,15 @@ L += ["",
       "virtualised machine glibc reports the L3 of the whole package there, 320 MiB instead of the "
       "32 MiB its cores see, so lattices of less than 320 MiB of populations (float up to 2.2 million "
       "cells, 120³ included) were written without streaming stores. That is what had held float near "
-      "the double rate.",
+      "the double rate;",
+      "- the large arrays (populations, records, moments, force entries) asked for 2 MiB pages "
+      "(transparent huge pages through madvise; this machine gives them only on request): the 38 "
+      "population streams cross a page boundary, where the hardware prefetchers stop and a TLB entry is "
+      "needed, 512 times less often. Each array starts a different multiple of 64 bytes into its first "
+      "page, so that the streams of different arrays do not share their 4 KiB offsets. Side by side "
+      "(development runs, 120³, 2 threads, best of 14, four runs): plain double 97–111 → 109–119 MLUPS, "
+      "plain float unchanged (200–227 → 203–231), packing 58–65 → 58–68 in double and 88–106 → 93–108 "
+      "in float.",
       "",
       ]
 ns = {(r["precision"], r["collision"]): r for r in lbm if r["case"] == "plain-nostream" and r["threads"] == th}
@@ -183,7 +191,21 @@ L += [
       "building the runs made the geometry update 7 ms slower, more than it saves in a coupled run, "
       "where the geometry is updated every lattice step. Timing parts of the current loop away shows "
       "no single limit: without the moments' loads it is 17% faster, without the scatter 20%, and "
-      "reading the entries alone takes 42% of its time.", ""]
+      "reading the entries alone takes 42% of its time. Later still (the reduction clocked alone, "
+      "side by side, 2 threads; development runs on a busier machine, the current code at 5–8 ms per "
+      "float packing step): runs of cells along x in one block and row covered by one sphere alone, "
+      "their sums in closed form and in vector form over the block's lanes, for 0.56 million cells "
+      "(runs of 4 or more) or more: 10% faster in float, slower in double (5.3–6.4 → 6.9–8.4 ms), and "
+      "the geometry update 10 ms slower; the same with the entries and runs of 8 blocks taken together: "
+      "slower; each entry's force and torque formed in one AVX-512 vector and subtracted from its "
+      "sphere's 64-byte line at once (half the instructions): the same speed; two such lines per "
+      "sphere for alternate entries: slower; prefetching the entries or the moments 16 to 128 entries "
+      "ahead: the same. The time is linear in the number of entries (half of them: half the time) and "
+      "does not follow the instruction count; it was not found what bounds it (no hardware counters "
+      "on this virtual machine). Not kept. Kept: each thread's sums live from one step to the next and "
+      "are combined in parallel in thread order (no allocation, fill or critical section per step; the "
+      "sum no longer depends on which thread finishes first; no measurable speed change), and cells "
+      "next to walls or flagged solids take no moving-wall entries unless interior cells are skipped.", ""]
 if psc:
     L += [f"**Skipping interior cells** (`skip_interior_cells`: on by default in the lattice API, off in the "
           f"YADE engine, whose packings are the dense ones; `build/bench/psc_bench`, the same packing in "
