@@ -826,10 +826,10 @@ private:
     // Whether the block of cells from c0, which spans the end of a row and the start of the
     // next, is swept as one SIMD block (sweep): its rows are at least a block long, so that it
     // holds two rows only, and none of its cells needs the per-cell link rules.
-    inline bool junction_block(long c0) const { return junction_flags(any_flag(c0)); }
-    inline bool junction_flags(std::uint8_t any) const {
-        return nx_ >= kLanes && !(any & ~(kWrapX | kCoupled));
-    }
+    // (the block's flags are read only for rows of at least a block: a shorter row's block can
+    // reach past the last cell)
+    inline bool junction_block(long c0) const { return nx_ >= kLanes && junction_flags(any_flag(c0)); }
+    inline bool junction_flags(std::uint8_t any) const { return nx_ >= kLanes && !(any & ~(kWrapX | kCoupled)); }
 
     // Bits a..b-1 set (empty if b <= a).
     static unsigned lane_mask(int a, int b) {
@@ -1601,7 +1601,8 @@ private:
                 const int head = int((kLanes - row % kLanes) % kLanes);
                 const long rix = y + long(ny_) * z;  // row index
                 const bool skip_head = head > 0 && rix > 0 && junction_block(row - (kLanes - head));
-                const bool tail_split = (row + nx_) % kLanes != 0 && rix + 1 < long(ny_) * nz_;
+                // (rows of at least a block: the block then ends in the next row)
+                const bool tail_split = (row + nx_) % kLanes != 0 && rix + 1 < long(ny_) * nz_ && nx_ >= kLanes;
                 const std::uint8_t tail_any = tail_split ? any_flag(row + nx_ - (row + nx_) % kLanes) : 0;
                 const bool join_tail = tail_split && junction_flags(tail_any);
                 for (int xb = head > 0 ? (skip_head ? head : head - kLanes) : 0; xb < nx_; xb += kLanes) {
