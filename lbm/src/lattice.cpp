@@ -829,7 +829,7 @@ private:
     // (the block's flags are read only for rows of at least a block: a shorter row's block can
     // reach past the last cell)
     inline bool junction_block(long c0) const { return nx_ >= kLanes && junction_flags(any_flag(c0)); }
-    inline bool junction_flags(std::uint8_t any) const { return nx_ >= kLanes && !(any & ~(kWrapX | kCoupled)); }
+    static bool junction_flags(std::uint8_t any) { return !(any & ~(kWrapX | kCoupled)); }
 
     // Bits a..b-1 set (empty if b <= a).
     static unsigned lane_mask(int a, int b) {
