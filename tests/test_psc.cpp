@@ -340,4 +340,59 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
     expect_simd_matches_general({20, 20, 20}, q, "20^3");
 }
 
+// Each sphere gets its own force and torque whatever the order in which the spheres are
+// given (the force reduction keeps its sums in an order of its own, by place): the same
+// moving, spinning, partly overlapping spheres given in reverse order get the same forces
+// and torques, sphere by sphere, in both precisions.
+TEST(SolidCollision, ForcesFollowTheSpheresWhateverTheirOrder) {
+    const std::vector<std::array<double, 4>> s = {{8.3, 15.7, 14.1, 5.2}, {15.0, 9.9, 8.6, 2.6},
+                                                  {4.6, 4.2, 15.3, 3.1},  {3.4, 16.2, 3.3, 1.2},
+                                                  {20.2, 4.8, 6.1, 1.7},  {12.5, 17.0, 4.0, 2.2}};
+    const size_t n = s.size();
+    auto p = spheres(s);
+    for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 3; ++k) {
+            p.vel[3 * i + k] = 0.002 * double((int(i) * 3 + k) % 7 - 3);
+            p.omega[3 * i + k] = 0.001 * double((int(i) * 5 + k) % 5 - 2);
+        }
+    ParticleSet r;  // the same spheres, last first
+    for (size_t j = n; j-- > 0;) {
+        r.radius.push_back(p.radius[j]);
+        for (int k = 0; k < 3; ++k) {
+            r.pos.push_back(p.pos[3 * j + k]);
+            r.vel.push_back(p.vel[3 * j + k]);
+            r.omega.push_back(p.omega[3 * j + k]);
+        }
+    }
+    for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float}) {
+        lbm::LatticeConfig c;
+        c.shape = {24, 21, 19};
+        c.tau = 0.7;
+        c.body_force = {2e-5, 0, 1e-5};
+        auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(c, prec);
+        a->set_particles(p);
+        b->set_particles(r);
+        a->step(15);
+        b->step(15);
+        double diff = 0.0, fmax = 0.0, fmin = 1e300;
+        for (size_t i = 0; i < n; ++i) {
+            const size_t j = n - 1 - i;
+            double f = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                diff = std::max({diff, std::abs(a->particle_forces()[3 * i + k] - b->particle_forces()[3 * j + k]),
+                                 std::abs(a->particle_torques()[3 * i + k] - b->particle_torques()[3 * j + k])});
+                f += a->particle_forces()[3 * i + k] * a->particle_forces()[3 * i + k];
+            }
+            fmax = std::max(fmax, std::sqrt(f));
+            fmin = std::min(fmin, std::sqrt(f));
+        }
+        const double tol = 1e-12 * fmax;
+        report(prec == lbm::Precision::Double ? "renumbered spheres, double: max |dF|, |dT|"
+                                              : "renumbered spheres, float: max |dF|, |dT|",
+               diff, tol);
+        EXPECT_LE(diff, tol);
+        EXPECT_GT(fmin, 0.0);  // every sphere has a force of its own to compare
+    }
+}
+
 }  // namespace

@@ -783,6 +783,7 @@ public:
             }
         }
         particles_ = p;
+        rank_spheres(periodic);
         solid_sums();
         forces_.assign(static_cast<size_t>(3 * p.size()), 0.0);
         torques_.assign(static_cast<size_t>(3 * p.size()), 0.0);
@@ -1233,7 +1234,7 @@ private:
                 if (entries && wall_links_ && (fl & kSlow)) {
                     const Share& sh = shares_[cc.first];
                     const long wo = wall_offset(cc.cell);
-                    wall_shares_[kw++] = {int(wo), sh.pid, {sh.r[0], sh.r[1], sh.r[2]}};
+                    wall_shares_[kw++] = {int(wo), sphere_rank_[size_t(sh.pid)], {sh.r[0], sh.r[1], sh.r[2]}};
                     for (int q = 0; q < 3; ++q) wall_us_[size_t(wo + q * kLanes)] = sh.us[q];
                 }
                 const int mom = entries ? int(record_offset(cc.cell, kMomentFields)) : 0;
@@ -1268,7 +1269,7 @@ private:
                     if (entries) {
                         ForceShare& fs = force_shares_[ks++];
                         fs.mom = mom;
-                        fs.pid = sh.pid;
+                        fs.pid = sphere_rank_[size_t(sh.pid)];
                         fs.Bs = float(sh.Bs);
                         const double v[3] = {ux - 0.5 * ax, uy - 0.5 * ay, uz - 0.5 * az};
                         for (int k = 0; k < 3; ++k) {
@@ -1305,7 +1306,9 @@ private:
     // cell's flags and record, or entries for cells that are not updated. (Computing
     // u_s - (u_s x omega_s) / 2 here from the sphere's velocities instead of storing it made
     // the reduction slower in side-by-side runs during development: the loads of the spheres'
-    // velocities cost more than the 12 bytes per entry they save.)
+    // velocities cost more than the 12 bytes per entry they save.) The sums are kept by the
+    // spheres' rank (rank_spheres), force and torque side by side, so that the entries, which
+    // come in cell order, update sums that lie close together.
     void reduce_particle_forces() {
         const long np = particles_.size();
         if (thread_sums_.size() < size_t(omp_get_max_threads()))
@@ -1327,8 +1330,7 @@ private:
             // next, zero between them: no allocation, page faults or fill per step
             std::vector<double>& sums = thread_sums_[size_t(omp_get_thread_num())];
             if (sums.size() != size_t(6 * np)) sums.assign(static_cast<size_t>(6 * np), 0.0);
-            double* const F = sums.data();
-            double* const Tq = F + 3 * np;
+            double* const S = sums.data();  // per rank: force, then torque
 #pragma omp for schedule(static) nowait
             for (long k = 0; k < ns; ++k) {
                 const ForceShare& fs = force_shares_[k];
@@ -1338,7 +1340,7 @@ private:
                 const double r[3] = {fs.r[0], fs.r[1], fs.r[2]};
                 double d[3];
                 for (int q = 0; q < 3; ++q) d[q] = Bs * (double(mom[q * kLanes]) + rho * double(fs.v[q]));
-                add(&F[3 * fs.pid], &Tq[3 * fs.pid], r, d);
+                add(S + 6 * fs.pid, S + 6 * fs.pid + 3, r, d);
             }
 #pragma omp for schedule(static) nowait
             for (long k = 0; k < nw; ++k) {
@@ -1346,25 +1348,60 @@ private:
                 const double r[3] = {ws.r[0], ws.r[1], ws.r[2]};
                 double d[3];
                 for (int q = 0; q < 3; ++q) d[q] = double(wall_[long(ws.wall) + q * kLanes]);
-                add(&F[3 * ws.pid], &Tq[3 * ws.pid], r, d);
+                add(S + 6 * ws.pid, S + 6 * ws.pid + 3, r, d);
             }
             // the threads' sums combined in parallel, each component in thread order, and
             // set back to zero
 #pragma omp barrier
             const int team = omp_get_num_threads();
 #pragma omp for schedule(static)
-            for (long q = 0; q < 3 * np; ++q) {
-                double f = 0.0, t = 0.0;
+            for (long q = 0; q < np; ++q) {
+                double a[6] = {};
                 for (int u = 0; u < team; ++u) {
-                    double* const a = thread_sums_[size_t(u)].data();
-                    f += a[q];
-                    t += a[3 * np + q];
-                    a[q] = 0.0;
-                    a[3 * np + q] = 0.0;
+                    double* const t = thread_sums_[size_t(u)].data() + 6 * q;
+                    for (int i = 0; i < 6; ++i) {
+                        a[i] += t[i];
+                        t[i] = 0.0;
+                    }
                 }
-                forces_[q] = f;
-                torques_[q] = t;
+                const size_t p = size_t(3 * long(rank_sphere_[size_t(q)]));
+                for (int i = 0; i < 3; ++i) {
+                    forces_[p + i] = a[i];
+                    torques_[p + i] = a[3 + i];
+                }
             }
+        }
+    }
+
+    // The spheres' order in the force reduction's sums (sphere_rank_, and its inverse
+    // rank_sphere_): by the row (y, z) of the cell holding the centre, in the order of the
+    // sweep, and by index within a row. The entries come in cell order, so that one stretch of
+    // them updates the sums of the spheres near one stretch of rows, which then stay in the
+    // caches. In sphere order, as YADE numbers them, the spheres near a row are spread over
+    // all the sums (side by side in development runs, 120^3 packing of 21 008 spheres created
+    // at random places, 2 threads: the reduction 5.6 -> 3.5 ms per step in float, 5.9 -> 3.9
+    // in double). A counting sort: linear in the spheres and the rows.
+    void rank_spheres(const std::array<bool, 3>& periodic) {
+        const long np = particles_.size();
+        const long ny = ny_, nz = nz_;
+        const auto cell_of = [&](double x, int k, long n) {
+            double v = periodic[k] ? x - double(n) * std::floor(x / double(n)) : x;
+            v = std::min(std::max(v, 0.0), double(n - 1));
+            return static_cast<long>(v);
+        };
+        std::vector<long> row(static_cast<size_t>(np)), first(static_cast<size_t>(ny * nz + 1), 0);
+        for (long q = 0; q < np; ++q) {
+            const double* x = &particles_.pos[3 * q];
+            row[size_t(q)] = cell_of(x[1], 1, ny) + ny * cell_of(x[2], 2, nz);
+            ++first[size_t(row[size_t(q)] + 1)];
+        }
+        for (size_t r = 1; r < first.size(); ++r) first[r] += first[r - 1];
+        sphere_rank_.resize(static_cast<size_t>(np));
+        rank_sphere_.resize(static_cast<size_t>(np));
+        for (long q = 0; q < np; ++q) {
+            const long k = first[size_t(row[size_t(q)])]++;
+            sphere_rank_[size_t(q)] = int(k);
+            rank_sphere_[size_t(k)] = int(q);
         }
     }
 
@@ -1726,6 +1763,7 @@ private:
     std::vector<long> interior_;   // skipped cells inside spheres
     bool wall_links_ = false;       // interior_ is not empty: kSlow coupled cells get wall records
     std::vector<double> forces_, torques_;
+    std::vector<int> sphere_rank_, rank_sphere_;  // see rank_spheres
     std::vector<std::vector<double>> thread_sums_;  // per thread, see reduce_particle_forces
     // One record per coupled cell (index = slot), in cell order like the sweep: the solid sums
     // (B, force scale, L, T, R in float, as the shares' velocities are; solid_sums) and what
@@ -1742,9 +1780,9 @@ private:
     std::vector<float, LineAligned<float>> wall_us_;
     std::vector<T> wall_;
     // What the force reduction needs of one sphere of one updated coupled cell: where the
-    // cell's moments are, the sphere, B_s, the cell centre relative to the sphere r and
+    // cell's moments are, the sphere's rank (rank_spheres), B_s, the cell centre relative to the sphere r and
     // u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without link_velocity); and of the
-    // first sphere of a cell with a closed neighbour: its entry in wall_, the sphere and r.
+    // first sphere of a cell with a closed neighbour: its entry in wall_, the sphere's rank and r.
     struct ForceShare {
         int mom, pid;
         float Bs, r[3], v[3];
