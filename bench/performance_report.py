@@ -75,7 +75,11 @@ L += ["", "Each configuration is the best of 9 repetitions interleaved with the 
       "1.89× in that of commit 74e178e, whose plain sweep had been slowed when the compiler stopped "
       "inlining the collisions (fixed since; see below); in side-by-side development runs at 2 threads "
       "it went from 1.9× to 2.6× (earlier runs: float / double 1.83× to 2.16×, packing / plain 1.66× "
-      "to 2.27× in double; the triad from 47 to 75 GB/s). Rerun `make bench` for a figure of your own."]
+      "to 2.27× in double; the triad from 47 to 75 GB/s). With the force reduction's sums ordered by "
+      "place (below), four `make bench` runs of the same code read 2.03× / 2.08× (triad 64 GB/s), "
+      "2.02× / 2.05× (47 GB/s, plain float at 227–233 MLUPS) and, on a busier machine whose plain "
+      "sweep was slowed more than the packing, 1.77× / 1.77× and 1.80× / 1.57× (plain float at 155–179 "
+      "MLUPS). Rerun `make bench` for a figure of your own."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
