@@ -1269,7 +1269,7 @@ private:
                     if (entries) {
                         ForceShare& fs = force_shares_[ks++];
                         fs.mom = mom;
-                        fs.pid = sphere_rank_[size_t(sh.pid)];
+                        fs.rank = sphere_rank_[size_t(sh.pid)];
                         fs.Bs = float(sh.Bs);
                         const double v[3] = {ux - 0.5 * ax, uy - 0.5 * ay, uz - 0.5 * az};
                         for (int k = 0; k < 3; ++k) {
@@ -1340,7 +1340,7 @@ private:
                 const double r[3] = {fs.r[0], fs.r[1], fs.r[2]};
                 double d[3];
                 for (int q = 0; q < 3; ++q) d[q] = Bs * (double(mom[q * kLanes]) + rho * double(fs.v[q]));
-                add(S + 6 * fs.pid, S + 6 * fs.pid + 3, r, d);
+                add(S + 6 * fs.rank, S + 6 * fs.rank + 3, r, d);
             }
 #pragma omp for schedule(static) nowait
             for (long k = 0; k < nw; ++k) {
@@ -1348,7 +1348,7 @@ private:
                 const double r[3] = {ws.r[0], ws.r[1], ws.r[2]};
                 double d[3];
                 for (int q = 0; q < 3; ++q) d[q] = double(wall_[long(ws.wall) + q * kLanes]);
-                add(S + 6 * ws.pid, S + 6 * ws.pid + 3, r, d);
+                add(S + 6 * ws.rank, S + 6 * ws.rank + 3, r, d);
             }
             // the threads' sums combined in parallel, each component in thread order, and
             // set back to zero
@@ -1780,15 +1780,16 @@ private:
     std::vector<float, LineAligned<float>> wall_us_;
     std::vector<T> wall_;
     // What the force reduction needs of one sphere of one updated coupled cell: where the
-    // cell's moments are, the sphere's rank (rank_spheres), B_s, the cell centre relative to the sphere r and
-    // u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without link_velocity); and of the
-    // first sphere of a cell with a closed neighbour: its entry in wall_, the sphere's rank and r.
+    // cell's moments are, the sphere's rank (rank_spheres), B_s, the cell centre relative to
+    // the sphere r and u_s - (u_s x omega_s) / 2 (u_s at the cell centre; u_s without
+    // link_velocity); and of the first sphere of a cell with a closed neighbour: its entry in
+    // wall_, the sphere's rank and r.
     struct ForceShare {
-        int mom, pid;
+        int mom, rank;
         float Bs, r[3], v[3];
     };
     struct WallShare {
-        int wall, pid;
+        int wall, rank;
         float r[3];
     };
     std::vector<ForceShare, LineAligned<ForceShare>> force_shares_;
