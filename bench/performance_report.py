@@ -229,8 +229,11 @@ L += [
       "16 sums per sphere: the reduction 3.2 → 5.3–5.9 ms); the same entries with v = a + M r formed "
       "per entry from a 64-byte table per sphere (3.3 → 5.2 ms); the moments kept in the caches (a "
       "ring of 256 blocks written with normal stores, giving wrong forces, as a bound on what their "
-      "memory traffic costs: the sweep and the reduction both slower); R folded into T (T' = T − R I, "
-      "one float less per cell: float packing 2–4% faster, double up to 5% slower); the "
+      "memory traffic costs: the sweep and the reduction both slower); 32-byte entries with the cell "
+      "in 16-bit whole cells from that point, the torque moved to the centre once per sphere (3.4–3.5 "
+      "→ 3.7–3.8 ms in float); each entry's force and torque in one AVX-512 vector on the sphere's "
+      "64-byte line (3.5 → 4.0–4.3 ms); R folded into T (T' = T − R I, "
+      "one float less per cell: float packing between 1% slower and 11% faster, double 3–10% slower); the "
       "body-force scale computed from B instead of stored (t / (t + B) for the Noble–Torczynski weight: "
       "one division per block, packing 4% slower in float and 10% in double); the flags of a block "
       "or-ed as 8-byte words instead of a byte loop (the same).", ""]
