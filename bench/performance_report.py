@@ -212,7 +212,7 @@ L += [
       "next to walls or flagged solids take no moving-wall entries unless interior cells are skipped. "
       "What bounded the reduction was where the sums lie: the spheres are numbered as they were created "
       "(here, and in YADE samples made by random insertion, at random places), so the entries of one "
-      "stretch of cells updated sums spread over all 21 008 spheres' 1 MB per thread, beyond the "
+      "stretch of cells updated sums spread over all 21 008 spheres' 1 MB per thread, as large as the "
       "1 MB L2 cache of a core, while the entries and moments streamed through it. The lattice now "
       "ranks the spheres by the row (y, z) of the cell holding their centre, in sweep order (a counting "
       "sort at each geometry update), keeps the sums by rank with force and torque side by side, and "
