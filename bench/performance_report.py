@@ -79,7 +79,10 @@ L += ["", "Each configuration is the best of 9 repetitions interleaved with the 
       "place (below), four `make bench` runs of the same code read 2.03× / 2.08× (triad 64 GB/s), "
       "2.02× / 2.05× (47 GB/s, plain float at 227–233 MLUPS) and, on a busier machine whose plain "
       "sweep was slowed more than the packing, 1.77× / 1.77× and 1.80× / 1.57× (plain float at 155–179 "
-      "MLUPS). Rerun `make bench` for a figure of your own."]
+      "MLUPS). Rerun `make bench` for a figure of your own; `bash bench/side_by_side.sh COMMIT` times "
+      "the lattice of a commit against the working tree in one process (plain and packing rates, "
+      "their ratio and the geometry update, both precisions), which is how a change is best judged "
+      "on a shared machine."]
 fl = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "double" and r["threads"] == 1}
 ff = {r["collision"]: r for r in lbm if r["case"] == "cached" and r["precision"] == "float" and r["threads"] == 1}
 p1 = {r["collision"]: r for r in lbm if r["case"] == "plain" and r["precision"] == "double" and r["threads"] == 1}
@@ -223,7 +226,11 @@ L += [
       "(development runs, 120³ packing, 2 threads): the reduction went from 4.9–5.6 to 3.5–3.7 ms per "
       "step in float and from 5.3–5.9 to 3.6–3.9 ms in double; spheres presorted by position before "
       "they reach the lattice gave the same; the packing rate from 109.6 to 116.6 MLUPS in float and "
-      "from 69.0 to 73.5 in double, the plain rate unchanged. Tried on top of it, side by side, and not "
+      "from 69.0 to 73.5 in double, the plain rate unchanged. `bash bench/side_by_side.sh 0bc4b7e` "
+      "(the lattice of that commit, before the ranking, against the working tree, in one process; "
+      "two runs at this change): packing 108.2–112.8 → 116.7–119.6 MLUPS in float (packing / plain "
+      "2.04 → 1.97–1.99) and 69.2–69.8 → 71.7–76.8 in double, the geometry update the same "
+      "(66–73 ms). Tried on top of it, side by side, and not "
       "kept: 20-byte entries without the sphere's velocity, the cell counted in whole cells from a point "
       "near the sphere, with the velocity entering per sphere in closed form (v is linear in r, so "
       "16 sums per sphere: the reduction 3.2 → 5.3–5.9 ms); the same entries with v = a + M r formed "
