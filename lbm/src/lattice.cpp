@@ -1378,9 +1378,9 @@ private:
     // sweep, and by index within a row. The entries come in cell order, so that one stretch of
     // them updates the sums of the spheres near one stretch of rows, which then stay in the
     // caches. In sphere order, as YADE numbers them, the spheres near a row are spread over
-    // all the sums (side by side in development runs, 120^3 packing of 21 008 spheres created
-    // at random places, 2 threads: the reduction 5.6 -> 3.5 ms per step in float, 5.9 -> 3.9
-    // in double). A counting sort: linear in the spheres and the rows.
+    // all the sums (`bash bench/side_by_side.sh 0bc4b7e`, the 120^3 packing of 21 008 spheres
+    // created at random places, 2 threads: packing 108-113 -> 117-120 MLUPS in float, the
+    // forces unchanged to the last bit). A counting sort: linear in the spheres and the rows.
     void rank_spheres(const std::array<bool, 3>& periodic) {
         const long np = particles_.size();
         const long ny = ny_, nz = nz_;
