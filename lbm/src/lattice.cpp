@@ -294,14 +294,11 @@ struct SolidTerm {
 // the case omega_minus == omega_plus. With forcing, the velocity is u = (sum c f + F/2) / rho
 // and the source term S_i = (1 - omega/2) w_i [3 (c_i - u).F + 9 (c_i.u)(c_i.F)] is split into
 // its symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
-// With a solid term st (partially saturated cells), the result is
-//   f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i    (paper Eq. 8, see SolidTerm).
 // Every operation is a loop over the W lanes, which the compiler turns into SIMD instructions
 // (W = 1 is the scalar collision of the general path). F is the force per volume of each lane.
 // Returns the number of lanes whose density is outside (lo, hi) or not finite.
-template <class T, bool Forced, int W, bool Solid = false>
-__attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
-                   SolidTerm<T, W>* st = nullptr) {
+template <class T, bool Forced, int W>
+__attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi) {
     T drho[W], rho[W], ux[W], uy[W], uz[W], usq15[W], uF3[W];
     for (int l = 0; l < W; ++l) drho[l] = f[0][l];
 #pragma GCC unroll 18
@@ -315,12 +312,6 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
                      f[16][l] + f[17][l] - f[18][l];
         const T jz = f[5][l] - f[6][l] + f[11][l] - f[12][l] - f[13][l] + f[14][l] + f[15][l] -
                      f[16][l] - f[17][l] + f[18][l];
-        if constexpr (Solid) {
-            st->drho[l] = drho[l];
-            st->j[0][l] = jx;
-            st->j[1][l] = jy;
-            st->j[2][l] = jz;
-        }
         rho[l] = T(1) + drho[l];
         bad += ((rho[l] > lo) & (rho[l] < hi)) ? 0 : 1;  // no branch: the loop stays SIMD
         const T inv_rho = T(1) / rho[l];
@@ -339,38 +330,13 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
     }
     const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
     const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
-    // Solid term, per lane: the spheres' sums scaled by rho (the off-diagonal T doubled, as
-    // c.T c counts them twice), and the isotropic part B drho + rho (MS - |c|^2 R) for
-    // |c|^2 = 1 and 2, so that each direction pair only adds up its components.
-    T one_b[W], E1[W], E2[W], rL[3][W], rT[6][W];
-    if constexpr (Solid) {
-        for (int l = 0; l < W; ++l) {
-            one_b[l] = T(1) - st->B[l];
-            const T iso = st->B[l] * drho[l] + rho[l] * st->MS[l];
-            E1[l] = iso - rho[l] * st->R[l];
-            E2[l] = iso - T(2) * rho[l] * st->R[l];
-            for (int k = 0; k < 3; ++k) rL[k][l] = rho[l] * st->L[k][l];
-            rT[0][l] = rho[l] * st->Txx[l];
-            rT[1][l] = rho[l] * st->Tyy[l];
-            rT[2][l] = rho[l] * st->Tzz[l];
-            rT[3][l] = T(2) * rho[l] * st->Txy[l];
-            rT[4][l] = T(2) * rho[l] * st->Txz[l];
-            rT[5][l] = T(2) * rho[l] * st->Tyz[l];
-        }
-    }
     {
         const T w0 = T(L::w[0]);
         for (int l = 0; l < W; ++l) {
             const T eq0 = w0 * (drho[l] - rho[l] * usq15[l]);
             T d0 = -om_p * (f[0][l] - eq0);
             if constexpr (Forced) d0 -= sp * w0 * uF3[l];
-            if constexpr (Solid) {
-                const T B = st->B[l];
-                const T s0 = w0 * (B * drho[l] + rho[l] * st->MS[l]);
-                f[0][l] += (T(1) - B) * d0 - B * eq0 + s0;
-            } else {
-                f[0][l] += d0;
-            }
+            f[0][l] += d0;
         }
     }
 #pragma GCC unroll 9
@@ -392,31 +358,123 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
                 dp += sp * w * (T(9) * cu * cF - uF3[l]);
                 dm += sm * w * T(3) * cF;
             }
-            if constexpr (Solid) {
-                // Omega^f_i = dp + dm, Omega^f_o = dp - dm; f^eq_i = eqp + eqm, f^eq_o = eqp - eqm;
-                // sum_s B_s Omega^s_i = B (f_o - f^eq_o - f_i) + even + odd. In the pair's
-                // symmetric and antisymmetric parts (f_i = fp + fm, f_o = fp - fm):
-                //   fp* = fp + (1 - B) dp - B eqp + even,  fm* = fm + (1 - B) dm + B (eqm - 2 fm) + odd.
-                const T B = st->B[l];
-                const T cL = cdot(cx, cy, cz, rL[0][l], rL[1][l], rL[2][l]);
-                T cTc = T(0);
-                if (cx) cTc += rT[0][l];
-                if (cy) cTc += rT[1][l];
-                if (cz) cTc += rT[2][l];
-                if (cx && cy) cTc += cx == cy ? rT[3][l] : -rT[3][l];
-                if (cx && cz) cTc += cx == cz ? rT[4][l] : -rT[4][l];
-                if (cy && cz) cTc += cy == cz ? rT[5][l] : -rT[5][l];
-                const bool diag = cx * cx + cy * cy + cz * cz == 2;
-                const T even = w * ((diag ? E2[l] : E1[l]) + cTc);
-                const T odd = w * cL;
-                const T ps = fp + one_b[l] * dp - B * eqp + even;
-                const T ms = fm + one_b[l] * dm + B * (eqm - T(2) * fm) + odd;
-                f[i][l] = ps + ms;
-                f[o][l] = ps - ms;
-            } else {
-                f[i][l] += dp + dm;
-                f[o][l] += dp - dm;
-            }
+            f[i][l] += dp + dm;
+            f[o][l] += dp - dm;
+        }
+    }
+    return bad;
+}
+
+// The collision of a block of W partially saturated cells: the same update as collide<>
+// followed by the solid term (paper Eq. 8 with SolidTerm), in a form with fewer operations per
+// direction. Per direction pair (i, o = opp(i)), with fp, fm the pair's symmetric and
+// antisymmetric parts, the update f_i* = f_i + (1 - B) Omega^f_i + sum_s B_s Omega^s_i is
+//   fp* = (1 - a) fp + w (K_|c|^2 + c . M c),  fm* = (1 - (1 - B) om_m - 2 B) fm + w c . V,
+// a = (1 - B) om_p, the per-lane terms collected once per cell (every term of the pair is a
+// constant, linear or quadratic in c):
+//   K_n = (a - B)(drho - rho 1.5 u^2) - (1 - B) sp 3 u.F + B drho + rho MS - n rho R,
+//   M = 4.5 (a - B) rho u u + 9 (1 - B) sp sym(u F) + rho T,
+//   V = 3 rho ((1 - B) om_m + B) u + 3 (1 - B) sm F + rho L,
+// sp = 1 - om_p / 2, sm = 1 - om_m / 2 (Guo's forcing, F the force per volume of each lane).
+// The rest population is f0* = (1 - a) f0 + w0 K_0. This is the expanded form of
+//   fp* = fp + (1 - B) dp - B eqp + w (E + c.T c),  fm* = fm + (1 - B) dm + B (eqm - 2 fm) + w c.L
+// (E = B drho + rho (MS - |c|^2 R), T and L scaled by rho, see SolidTerm), with dp, dm the fluid
+// collision's pair parts and eqp, eqm those of f^eq(rho, u) (see collide). Each direction pair
+// then costs 4 to 6 operations instead of about 35, and the per-lane terms about 60 per cell:
+// the packing's sweep, whose time followed its arithmetic more than its memory traffic, got
+// faster (`bash bench/side_by_side.sh d22a1ce`, 120^3, 2 threads: packing 115 -> 130 MLUPS in
+// float, 73 -> 79 in double). The result differs from the unexpanded form by round-off only.
+// Returns the number of lanes whose density is outside (lo, hi) or not finite; st.drho and st.j
+// receive the cell's rho - 1 and sum c_i f_i before collision.
+template <class T, bool Forced, int W>
+__attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo,
+                                                          T hi, SolidTerm<T, W>& st) {
+    T rho[W], u[3][W];
+    for (int l = 0; l < W; ++l) st.drho[l] = f[0][l];
+#pragma GCC unroll 18
+    for (int i = 1; i < Q; ++i)
+        for (int l = 0; l < W; ++l) st.drho[l] += f[i][l];
+    int bad = 0;
+    for (int l = 0; l < W; ++l) {
+        st.j[0][l] = f[1][l] - f[2][l] + f[7][l] - f[8][l] + f[9][l] - f[10][l] + f[11][l] - f[12][l] +
+                     f[13][l] - f[14][l];
+        st.j[1][l] = f[3][l] - f[4][l] + f[7][l] - f[8][l] - f[9][l] + f[10][l] + f[15][l] - f[16][l] +
+                     f[17][l] - f[18][l];
+        st.j[2][l] = f[5][l] - f[6][l] + f[11][l] - f[12][l] - f[13][l] + f[14][l] + f[15][l] - f[16][l] -
+                     f[17][l] + f[18][l];
+        rho[l] = T(1) + st.drho[l];
+        bad += ((rho[l] > lo) & (rho[l] < hi)) ? 0 : 1;  // no branch: the loop stays SIMD
+        const T inv_rho = T(1) / rho[l];
+        for (int k = 0; k < 3; ++k) u[k][l] = (Forced ? st.j[k][l] + T(0.5) * F[k][l] : st.j[k][l]) * inv_rho;
+    }
+    const T sp = T(1) - T(0.5) * om_p;
+    const T sm = T(1) - T(0.5) * om_m;
+    const T w0 = T(L::w[0]), w1 = T(L::w[1]), w2 = T(L::w[7]);
+    // Per lane: the factors of fp and fm, K_0, and, premultiplied by the directions' weight,
+    // the even part of the axis directions (A = w1 (K_1 + M_kk)), of the diagonal ones
+    // (S = w2 (K_2 + M_aa + M_bb), D = w2 2 M_ab) and the odd part (V1 = w1 V, V2 = w2 V).
+    T hp[W], hm[W], f0k[W], A[3][W], S[3][W], D[3][W], V1[3][W], V2[3][W];
+    for (int l = 0; l < W; ++l) {
+        const T B = st.B[l];
+        const T ob = T(1) - B;
+        const T a = ob * om_p;
+        const T P2 = a - B;
+        const T r = rho[l];
+        const T usq15 = T(1.5) * (u[0][l] * u[0][l] + u[1][l] * u[1][l] + u[2][l] * u[2][l]);
+        T K0 = P2 * (st.drho[l] - r * usq15) + (B * st.drho[l] + r * st.MS[l]);
+        const T G9 = T(9) * ob * sp;
+        if constexpr (Forced) K0 -= ob * sp * T(3) * (u[0][l] * F[0][l] + u[1][l] * F[1][l] + u[2][l] * F[2][l]);
+        const T rR = r * st.R[l];
+        const T K1 = K0 - rR;
+        const T K2 = K1 - rR;
+        hp[l] = T(0.5) * (T(1) - a);
+        hm[l] = T(0.5) * (T(1) - ob * om_m - T(2) * B);
+        f0k[l] = w0 * K0;
+        const T q = T(4.5) * P2 * r;
+        const T* const Td[3] = {st.Txx, st.Tyy, st.Tzz};
+        T Mkk[3];
+        for (int k = 0; k < 3; ++k) {
+            Mkk[k] = q * u[k][l] * u[k][l] + r * Td[k][l];
+            if constexpr (Forced) Mkk[k] += G9 * u[k][l] * F[k][l];
+            A[k][l] = w1 * (K1 + Mkk[k]);
+        }
+        // pairs (x, y), (x, z), (y, z): index 0, 1, 2
+        const int pa[3] = {0, 0, 1}, pb[3] = {1, 2, 2};
+        const T* const To[3] = {st.Txy, st.Txz, st.Tyz};
+        for (int p = 0; p < 3; ++p) {
+            const int i = pa[p], k = pb[p];
+            T m2 = T(2) * (q * u[i][l] * u[k][l] + r * To[p][l]);
+            if constexpr (Forced) m2 += G9 * (u[i][l] * F[k][l] + u[k][l] * F[i][l]);
+            S[p][l] = w2 * (K2 + Mkk[i] + Mkk[k]);
+            D[p][l] = w2 * m2;
+        }
+        const T vm = T(3) * r * (ob * om_m + B);
+        for (int k = 0; k < 3; ++k) {
+            T v = vm * u[k][l] + r * st.L[k][l];
+            if constexpr (Forced) v += T(3) * ob * sm * F[k][l];
+            V1[k][l] = w1 * v;
+            V2[k][l] = w2 * v;
+        }
+    }
+    for (int l = 0; l < W; ++l) f[0][l] = T(2) * hp[l] * f[0][l] + f0k[l];
+#pragma GCC unroll 9
+    for (int k = 1; k <= 9; ++k) {
+        const int i = 2 * k - 1;
+        const int o = 2 * k;
+        const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+        const bool diag = cx * cx + cy * cy + cz * cz == 2;
+        // the plane of a diagonal direction and the sign of its cross term, or the axis
+        const int p = !cz ? 0 : (!cy ? 1 : 2);
+        const int ax = cx ? 0 : (cy ? 1 : 2);
+        const bool same = diag && (p == 0 ? cx == cy : (p == 1 ? cx == cz : cy == cz));
+        for (int l = 0; l < W; ++l) {
+            const T even = diag ? (same ? S[p][l] + D[p][l] : S[p][l] - D[p][l]) : A[ax][l];
+            const T odd = diag ? cdot(cx, cy, cz, V2[0][l], V2[1][l], V2[2][l])
+                               : cdot(cx, cy, cz, V1[0][l], V1[1][l], V1[2][l]);
+            const T ps = hp[l] * (f[i][l] + f[o][l]) + even;
+            const T ms = hm[l] * (f[i][l] - f[o][l]) + odd;
+            f[i][l] = ps + ms;
+            f[o][l] = ps - ms;
         }
     }
     return bad;
@@ -1090,7 +1148,7 @@ private:
     // and B_s each covering sphere's share of it. u_s is the sphere's velocity at the link
     // midpoint x + c_i/2 (Eq. 10) when link_velocity is set, at the cell centre otherwise.
     // The spheres enter through the per-cell sums of SolidTerm, computed once per geometry
-    // update (solid_sums), the collision through collide<..., Solid>. What the spheres'
+    // update (solid_sums), the collision through collide_partial. What the spheres'
     // momentum needs of the fluid (rho and F/2 - j, see reduce_particle_forces) is kept per
     // coupled cell in moments_ (the caller keeps the moving-wall momentum dP_wall of the
     // interior links in wall_).
@@ -1116,7 +1174,7 @@ private:
         T Fs[3][W];
         for (int k = 0; k < 3; ++k)
             for (int l = 0; l < W; ++l) Fs[k][l] = Forced ? F[k][l] * T(rec[kLanes + l]) : F[k][l];
-        const int bad = collide<T, Forced, W, true>(f, om_p, om_m, Fs, lo, hi, &st);
+        const int bad = collide_partial<T, Forced, W>(f, om_p, om_m, Fs, lo, hi, st);
         T m[kMomentFields][W];
         for (int l = 0; l < W; ++l) {
             for (int k = 0; k < 3; ++k) m[k][l] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
