@@ -79,7 +79,8 @@ L += ["", "Each configuration is the best of 9 repetitions interleaved with the 
       "place (below), four `make bench` runs of the same code read 2.03× / 2.08× (triad 64 GB/s), "
       "2.02× / 2.05× (47 GB/s, plain float at 227–233 MLUPS) and, on a busier machine whose plain "
       "sweep was slowed more than the packing, 1.77× / 1.77× and 1.80× / 1.57× (plain float at 155–179 "
-      "MLUPS). Rerun `make bench` for a figure of your own; `bash bench/side_by_side.sh COMMIT` times "
+      "MLUPS). With the partially saturated collision in expanded form (below), the first `make bench` "
+      "run read 1.93× / 1.91× (triad 44 GB/s, plain float at 213–220 MLUPS). Rerun `make bench` for a figure of your own; `bash bench/side_by_side.sh COMMIT` times "
       "the lattice of a commit against the working tree in one process (plain and packing rates, "
       "their ratio and the geometry update, both precisions), which is how a change is best judged "
       "on a shared machine."]
@@ -93,7 +94,11 @@ L += ["",
       "u² and u·F about 20, and per pair of opposite directions about 30 (equilibrium, relaxation of the "
       "symmetric and antisymmetric parts, Guo forcing): **~350 flops per cell update** with the body force "
       "(BGK and TRT alike: BGK is TRT with equal rates), ~250 without. That is ~1.15 flop per byte of the "
-      "minimum traffic in double and ~2.3 in float."]
+      "minimum traffic in double and ~2.3 in float. A coupled cell (`collide_partial`, with the body "
+      "force) costs about 280: the same 50 for density and momentum, about 130 per cell for the terms "
+      "that are constant, linear and quadratic in the lattice velocity (K, V and M, see below), and 8 to 10 "
+      "per pair of opposite directions; in the unexpanded form, the fluid collision followed by the "
+      "solid term, it was about 490."]
 if "trt" in fl and "trt" in p1:
     L += ["",
           f"Compute ceiling against memory, one thread, TRT: in the caches the update runs at "
@@ -161,7 +166,15 @@ L += [
       "Coupled cells (the packing) go through the same SIMD blocks: one fused collision computes the "
       "fluid and solid terms (paper Eq. 8); the spheres' sums over a cell are closed form on D3Q19 and "
       "precomputed at each geometry update, so the cost per coupled cell does not grow with the number of "
-      "spheres sharing it; the momentum each sphere takes (Eq. 11) is closed form from the cell's density "
+      "spheres sharing it; the collision is written in expanded form: every term of a direction pair's update "
+      "is a constant, linear or quadratic function of the lattice velocity c, so B, the relaxation rates, "
+      "the forcing, the equilibrium and the spheres' sums are first collected per cell into a scalar K, a "
+      "vector V and a symmetric matrix M, and each pair then costs 8 to 10 operations instead of about 35 "
+      "(side by side against the unexpanded form, `bash bench/side_by_side.sh d22a1ce`, 120³, 2 threads: "
+      "packing 115 → 130 MLUPS in float and 73 → 79 in double, the plain rate unchanged; the validation's "
+      "measured values unchanged to their 6 printed digits). The plain collision in the same form was "
+      "timed too and not kept: plain float 220–231 → 232–238 MLUPS, but plain double 117–125 → 100 "
+      "(two runs); the momentum each sphere takes (Eq. 11) is closed form from the cell's density "
       "and momentum and is summed in the force reduction. The records of solid sums (12 floats per cell: "
       "B, the force scale, L, T and R; S is not stored, as it enters only as Mc − S = R − tr T / 3) and "
       "the moments are stored per SIMD block (whole vectors, no per-lane gathers), the moments of full "
