@@ -396,3 +396,111 @@ TEST(SolidCollision, ForcesFollowTheSpheresWhateverTheirOrder) {
 }
 
 }  // namespace
+
+// The collision of coupled cells against paper Eq. 8 written out per direction, without the
+// closed forms and the expanded per-pair algebra of the lattice: f*_i = f_i + (1 - B) Omega^f_i
+// + B Omega^s_i, Omega^f the TRT (or BGK) collision with Guo's forcing (the force on the fluid
+// part, F (1 - eps) / (1 - B)), Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, v_i) - f_i
+// with v_i = u_p + omega x (x + c_i / 2 - x_p) the sphere's velocity at the link midpoint (Eq. 10),
+// plus the isotropic mass correction w_i (rho - sum_k f^eq_k(rho, v_k)). Every cell starts from
+// the same non-equilibrium populations, so streaming leaves them in place and each cell's state
+// after one step is its own collision: cells covered partly, fully and not at all, by a moving,
+// spinning sphere, with a body force.
+void expect_collision_matches_eq8(lbm::Collision col) {
+    using L = lbm::D3Q19;
+    lbm::LatticeConfig c;
+    const int n = 16;
+    c.shape = {n, n, n};
+    c.tau = 0.7;
+    c.collision = col;
+    c.body_force = {2e-5, -1e-5, 3e-5};
+    c.skip_interior_cells = false;
+    auto l = lbm::make_lattice(c);
+    auto p = spheres({{8.3, 7.6, 8.9, 3.7}});
+    p.vel = {0.01, -0.005, 0.003};
+    p.omega = {0.004, -0.006, 0.008};
+    l->set_particles(p);
+    const long nc = l->cells();
+    std::mt19937 gen(7);
+    std::uniform_real_distribution<double> jitter(-0.05, 0.05);
+    double f0[L::Q];
+    for (int i = 0; i < L::Q; ++i) f0[i] = L::w[i] * (1.0 + jitter(gen));
+    std::vector<double> f(static_cast<size_t>(L::Q * nc));
+    for (int i = 0; i < L::Q; ++i)
+        for (long q = 0; q < nc; ++q) f[static_cast<size_t>(i * nc + q)] = f0[i];
+    l->set_populations(f);
+    const std::vector<double> eps = l->solid_fraction();
+    l->step(1);
+    const std::vector<double> out = l->populations();
+
+    const double om_p = 1.0 / c.tau;
+    const double om_m = col == lbm::Collision::BGK ? om_p : 1.0 / (c.magic / (c.tau - 0.5) + 0.5);
+    const auto dot = [](const std::array<int, 3>& a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+    const auto feq = [&](int i, double rho, const double* u) {
+        const double cu = dot(L::c[i], u);
+        return L::w[i] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]));
+    };
+    double rho = 0, j[3] = {0, 0, 0};
+    for (int i = 0; i < L::Q; ++i) {
+        rho += f0[i];
+        for (int k = 0; k < 3; ++k) j[k] += L::c[i][k] * f0[i];
+    }
+    double err = 0, change = 0;
+    long partly = 0, fully = 0;
+    for (int z = 0; z < n; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const long cell = l->index(x, y, z);
+                // B and the force scale as the lattice stores them (in float)
+                const double e = eps[static_cast<size_t>(cell)];
+                const double B = double(float(lbm::weighting(c.weighting, e, c.tau)));
+                const double scale = B < 1.0 ? double(float((1.0 - e) / (1.0 - B))) : 0.0;
+                partly += e > 0.0 && e < 1.0;
+                fully += e >= 1.0;
+                double F[3], u[3];
+                for (int k = 0; k < 3; ++k) {
+                    F[k] = c.body_force[k] * scale;
+                    u[k] = (j[k] + 0.5 * F[k]) / rho;
+                }
+                // the sphere's velocity at each link midpoint, and its equilibria
+                const double r[3] = {x + 0.5 - p.pos[0], y + 0.5 - p.pos[1], z + 0.5 - p.pos[2]};
+                double fs[L::Q], msum = 0;
+                for (int i = 0; i < L::Q; ++i) {
+                    double a[3], v[3];
+                    for (int k = 0; k < 3; ++k) a[k] = r[k] + 0.5 * L::c[i][k];
+                    const double* w = p.omega.data();
+                    v[0] = p.vel[0] + w[1] * a[2] - w[2] * a[1];
+                    v[1] = p.vel[1] + w[2] * a[0] - w[0] * a[2];
+                    v[2] = p.vel[2] + w[0] * a[1] - w[1] * a[0];
+                    fs[i] = feq(i, rho, v);
+                    msum += fs[i];
+                }
+                const double uF = u[0] * F[0] + u[1] * F[1] + u[2] * F[2];
+                for (int i = 0; i < L::Q; ++i) {
+                    const int o = L::opp(i);
+                    const double S_i = L::w[i] * (3.0 * (dot(L::c[i], F) - uF) + 9.0 * dot(L::c[i], u) * dot(L::c[i], F));
+                    const double S_o = L::w[o] * (3.0 * (dot(L::c[o], F) - uF) + 9.0 * dot(L::c[o], u) * dot(L::c[o], F));
+                    const double fp = 0.5 * (f0[i] + f0[o]), fm = 0.5 * (f0[i] - f0[o]);
+                    const double ep = 0.5 * (feq(i, rho, u) + feq(o, rho, u)), em = 0.5 * (feq(i, rho, u) - feq(o, rho, u));
+                    const double omega_f = -om_p * (fp - ep) - om_m * (fm - em) + (1.0 - 0.5 * om_p) * 0.5 * (S_i + S_o) +
+                                           (1.0 - 0.5 * om_m) * 0.5 * (S_i - S_o);
+                    const double omega_s = f0[o] - feq(o, rho, u) + fs[i] + L::w[i] * (rho - msum) - f0[i];
+                    const double want = f0[i] + (1.0 - B) * omega_f + (B > 0.0 ? B * omega_s : 0.0);
+                    const double got = out[static_cast<size_t>(i * nc + cell)];
+                    err = std::max(err, std::abs(got - want));
+                    change = std::max(change, std::abs(want - f0[i]));
+                }
+            }
+    const double tol = 1e-9;
+    report((std::string("coupled collision vs Eq. 8 per direction, ") + (col == lbm::Collision::BGK ? "BGK" : "TRT") +
+            ": max |df|").c_str(), err, tol);
+    EXPECT_LE(err, tol);
+    EXPECT_GT(change, 1e-3);  // the collision changes the populations, by far more than tol
+    EXPECT_GT(partly, 100);
+    EXPECT_GT(fully, 50);
+}
+
+TEST(SolidCollision, MatchesEquation8PerDirection) {
+    expect_collision_matches_eq8(lbm::Collision::BGK);
+    expect_collision_matches_eq8(lbm::Collision::TRT);
+}
