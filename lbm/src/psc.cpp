@@ -37,8 +37,10 @@ double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
     double v = 0.0;
     for (int m = 0; m < 8; ++m) {
         const int b0 = m & 1, b1 = (m >> 1) & 1, b2 = (m >> 2) & 1;
-        const double s = t - (b0 * a[0] + b1 * a[1] + b2 * a[2]);
-        if (s > 0.0) v += ((b0 + b1 + b2) & 1 ? -1.0 : 1.0) * s * s * s;
+        // without a branch (corners behind the plane add a zero): one that depends on the
+        // cell's place is mispredicted often in the table build
+        const double s = std::max(0.0, t - (b0 * a[0] + b1 * a[1] + b2 * a[2]));
+        v += ((b0 + b1 + b2) & 1 ? -1.0 : 1.0) * s * s * s;
     }
     v /= 6.0 * a[0] * a[1] * a[2];
     return std::min(1.0, std::max(0.0, v));
