@@ -268,7 +268,8 @@ TEST(SolidCollision, ConservesMassWithSpinningSpheres) {
 // spheres: densities, velocities, forces and torques after 3 x 10 steps, the spheres moved
 // between the rounds (the table rebuilt; the second move, of up to 3 cells, turns most of the
 // interior over).
-void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleSet p, const char* what) {
+void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleSet p, const char* what,
+                                 const std::array<lbm::Boundary, 3>& boundary = {}, bool skip = true) {
     for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float})
         for (lbm::Collision col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
             lbm::LatticeConfig c;
@@ -276,14 +277,19 @@ void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleS
             c.tau = 0.7;
             c.collision = col;
             c.body_force = {2e-5, 0, 1e-5};
-            c.skip_interior_cells = true;  // the links from a skipped interior are covered too
+            c.skip_interior_cells = skip;  // the links from a skipped interior are covered too
+            c.boundary = boundary;
+            c.rho_low = 1.002;  // on the pressure axis, if any
+            c.rho_high = 0.998;
             lbm::LatticeConfig cg = c;
             cg.general_links_only = true;
             auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(cg, prec);
             const lbm::ParticleSet p0 = p;
             a->set_particles(p);
             b->set_particles(p);
-            EXPECT_GT(a->coupling_stats().interior_cells, 0);
+            if (skip) {
+                EXPECT_GT(a->coupling_stats().interior_cells, 0);
+            }
             double du = 0, dF = 0, Fmax = 0;
             for (int round = 0; round < 3; ++round) {
                 a->step(10);
@@ -338,6 +344,29 @@ TEST(SolidCollision, SimdBlocksMatchGeneralPath) {
     q.vel = {0.003, -0.002, 0.001};
     q.omega = {0.001, 0.002, -0.003};
     expect_simd_matches_general({20, 20, 20}, q, "20^3");
+}
+
+// The same on lattices with wall and pressure faces, whose SIMD blocks with face cells take the
+// general link rules lane by lane and then the SIMD collision (face_block), spheres touching
+// the faces; with interior cells updated (the engine's default: face blocks on the SIMD
+// collision) and skipped (coupled face blocks with moving-wall links: per cell).
+TEST(SolidCollision, FaceBlocksMatchGeneralPath) {
+    using B = lbm::Boundary;
+    auto p = spheres({{8.3, 9.7, 9.1, 5.2},    // with an interior
+                      {1.2, 9.9, 8.6, 2.6},    // cut by the x = 0 wall
+                      {24.6, 1.4, 15.3, 3.1},  // cut by the low pressure face (y), near x = 29
+                      {3.4, 16.2, 3.3, 1.2},
+                      {20.2, 14.8, 16.9, 1.7}});  // next to the z = 18 wall
+    p.vel = {0.01, -0.004, 0.002, -0.006, 0.0, 0.003, 0.0, 0.005, -0.002,
+             0.004, 0.004, 0.0, -0.003, 0.0, 0.001};
+    p.omega = {0.002, 0.0, -0.001, 0.0, 0.004, 0.0, 0.003, -0.002, 0.001,
+               0.0, 0.0, 0.006, 0.005, 0.002, 0.0};
+    for (bool skip : {false, true}) {
+        expect_simd_matches_general({29, 20, 18}, p, skip ? "walls x z, pressure y, skipped interior" : "walls x z, pressure y",
+                                    {B::Wall, B::Pressure, B::Wall}, skip);
+        expect_simd_matches_general({20, 20, 20}, p, skip ? "walls, 20^3, skipped interior" : "walls, 20^3",
+                                    {B::Wall, B::Wall, B::Wall}, skip);
+    }
 }
 
 // Each sphere gets its own force and torque whatever the order in which the spheres are

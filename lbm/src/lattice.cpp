@@ -1604,6 +1604,34 @@ private:
         return bad;
     }
 
+    // A SIMD block with cells on a face of the domain (wall or pressure faces): its cells on the
+    // face take their links by the general rules, lane by lane (gather), then the block takes the SIMD
+    // collision like any other (with the solid term if a lane is coupled). Lanes outside the
+    // row hold the rest state and are not stored. Blocks with closed cells, or with moving-wall
+    // links from skipped interior cells, keep the per-cell path, as does general_links_only
+    // (the reference the tests compare with). Before, every cell of such a block took the
+    // per-cell path, collision included: with walls across the rows (x) the first and last
+    // block of every row, which made a 120^3 lattice with walls 2.7x slower than a periodic one.
+    template <bool Forced>
+    __attribute__((noinline)) long face_block(const T* src, T* dst, long row, int y, int z, int xb, int l0, int l1,
+                                              const long (&srow)[Q], std::uint8_t any, T om_p, T om_m,
+                                              const T (&FL)[3][kLanes], T lo, T hi) {
+        // the plain gather (in its per-lane form, lanes outside the row zero), then the lanes
+        // with links that need a rule taken again by gather
+        T f[Q][kLanes];
+        gather_block(src, srow, xb, l0, l1, std::uint8_t(any | kWrapX), f);
+        const std::uint8_t* frow = flags_.data() + row;
+        for (int l = l0; l < l1; ++l) {
+            if (!(frow[xb + l] & (kSlow | kWrapX))) continue;
+            T g[Q][1];
+            gather(src, xb + l, y, z, row + xb + l, srow, g);
+            for (int i = 0; i < Q; ++i) f[i][l] = g[i][0];
+        }
+        const long bad = collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+        store_block(dst, row + xb, f, l0, l1);
+        return bad;
+    }
+
     // In a row with closed cells, the lines that closed_block reads beyond the plain gather (the
     // block's own lines, for the bounce-back, and its wall record) are asked for
     // kClosedPrefetchBlocks blocks ahead: the gathers have not brought the own lines in where
@@ -1708,13 +1736,19 @@ private:
                     if (!junction)
                         for (int l = l0; l < l1; ++l) any |= frow[xb + l];
                     if (row_closed) closed_prefetch(src, row, xb);
+                    // (a block with closed cells, or one whose coupled cells have moving-wall links)
+                    const bool per_cell_faces =
+                        cfg_.general_links_only || (any & kClosed) || (wall_links_ && (any & kCoupled));
                     if (any & kFace) {
                         // the source lines ahead are asked for here too, so that the blocks
                         // after cells on the per-cell path do not wait on them
 #pragma GCC unroll 19
                         for (int i = 0; i < Q; ++i)
                             __builtin_prefetch(src + srow[i] + xb + kPrefetchLines * kLanes, 0, 0);
-                        for (int l = l0; l < l1; ++l) update(xb + l);
+                        if (per_cell_faces)
+                            for (int l = l0; l < l1; ++l) update(xb + l);
+                        else
+                            bad += face_block<Forced>(src, dst, row, y, z, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
                     if (any & (kSlow | kClosed)) {  // closed cells in the block or upstream
