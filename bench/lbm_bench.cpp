@@ -8,6 +8,8 @@
 //   cached   plain fluid on 256 x 4 x 4 cells, small enough to stay in the caches (the compute
 //            ceiling of the update, without memory traffic),
 //   plain-nostream  plain, with normal instead of streaming stores (what streaming buys),
+//   plain-walls, packing-walls  plain and packing in a box with wall faces on every axis
+//            instead of periodic ones (the YADE engine's default boundaries),
 // in double and float, BGK and TRT (tau = 0.8, body force 1e-6 along x). Each configuration is
 // timed over `steps` steps (cached: as many cell updates), best of 9 repetitions interleaved with
 // the others. The triad is measured with normal and with streaming stores; the roofline is the
@@ -111,6 +113,8 @@ bool parse(const char* s, int& out, int lo) {
 
 }  // namespace
 
+constexpr const char* kCases[] = {"plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls"};
+
 int main(int argc, char** argv) {
     int N = 120, steps = 6;
     if ((argc > 1 && !parse(argv[1], N, 40)) || (argc > 2 && !parse(argv[2], steps, 1)) || argc > 3) {
@@ -134,7 +138,7 @@ int main(int argc, char** argv) {
     std::vector<double> bw(3, 0.0), bw_plain(3, 0.0), bw_stream(3, 0.0);
     std::vector<Config> cfgs;
     for (int t : thread_counts)
-        for (const char* kase : {"plain", "packing", "cached", "plain-nostream"})
+        for (const char* kase : kCases)
             for (auto p : {lbm::Precision::Double, lbm::Precision::Float})
                 for (auto c : {lbm::Collision::BGK, lbm::Collision::TRT}) {
                     Config k{kase, p, c, t, nullptr};
@@ -143,9 +147,10 @@ int main(int argc, char** argv) {
     // Lattices are built once per (case, precision, collision) and shared by the thread counts.
     std::vector<std::unique_ptr<lbm::LatticeBase>> lats;
     auto lattice_for = [&](const Config& k) -> lbm::LatticeBase* {
-        const size_t idx = (k.kase == "packing" ? 4 : (k.kase == "cached" ? 8 : (k.kase == "plain" ? 0 : 12))) +
-                           (k.prec == lbm::Precision::Float ? 2 : 0) + (k.col == lbm::Collision::TRT ? 1 : 0);
-        if (lats.size() < 16) lats.resize(16);
+        size_t kind = 0;
+        while (k.kase != kCases[kind]) ++kind;
+        const size_t idx = 4 * kind + (k.prec == lbm::Precision::Float ? 2 : 0) + (k.col == lbm::Collision::TRT ? 1 : 0);
+        if (lats.size() < 4 * std::size(kCases)) lats.resize(4 * std::size(kCases));
         if (!lats[idx]) {
             lbm::LatticeConfig cfg;
             cfg.shape = k.kase == "cached" ? cached_shape : std::array<int, 3>{N, N, N};
@@ -154,8 +159,10 @@ int main(int argc, char** argv) {
             cfg.body_force = {1e-6, 0, 0};
             cfg.skip_interior_cells = false;
             if (k.kase == "plain-nostream") cfg.streaming_stores = 0;
+            const bool walls = k.kase == "plain-walls" || k.kase == "packing-walls";
+            if (walls) cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
             lats[idx] = lbm::make_lattice(cfg, k.prec);
-            if (k.kase == "packing") lats[idx]->set_particles(pk.set);
+            if (k.kase == "packing" || k.kase == "packing-walls") lats[idx]->set_particles(pk.set);
             lats[idx]->step(1);
         }
         return lats[idx].get();
@@ -204,8 +211,8 @@ int main(int argc, char** argv) {
                      "\"coarse\": %ld, \"fines\": %ld}%s\n",
                      k.kase.c_str(), name(k.prec), name(k.col), k.threads, kcells, mlups, bytes, gbs,
                      bw[size_t(k.threads)], roof, k.best_s, bw_plain[size_t(k.threads)],
-                     bw_stream[size_t(k.threads)], k.kase == "packing" ? pk.n_coarse : 0L,
-                     k.kase == "packing" ? pk.n_fine : 0L,
+                     bw_stream[size_t(k.threads)], k.kase.rfind("packing", 0) == 0 ? pk.n_coarse : 0L,
+                     k.kase.rfind("packing", 0) == 0 ? pk.n_fine : 0L,
                      i + 1 < cfgs.size() ? "," : "");
     }
     std::fprintf(f, "]\n");

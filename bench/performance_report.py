@@ -40,7 +40,8 @@ L = ["# Performance", "",
      f"{pack[0]['coarse']} coarse and {pack[0]['fines']} fine spheres (partially saturated cells, interior "
      "cells updated); 'cached' is plain fluid on 256 × 4 × 4 cells, whose populations stay in the caches "
      "(the update rate without memory traffic: the compute ceiling; its roofline fraction is not a "
-     "bandwidth figure). Traffic counted as the D3Q19 minimum, 2 × 19 values per cell update. The "
+     "bandwidth figure); '-walls' are the same boxes with wall faces on every axis instead of periodic "
+     "ones (the YADE engine's default boundaries). Traffic counted as the D3Q19 minimum, 2 × 19 values per cell update. The "
      "bandwidth is the faster of two triads measured in the same run, with normal stores "
      f"({big[0].get('triad_gb_per_s', float('nan')):.1f} GB/s at {big[0]['threads']} thread) and with streaming stores "
      f"({big[0].get('triad_streaming_gb_per_s', float('nan')):.1f} GB/s), since the lattice writes its large arrays with "
@@ -69,6 +70,22 @@ for col in ("bgk", "trt"):
                  f"float / double = **{f['mlups'] / d['mlups']:.2f}×** (target ≥ 1.6); packing costs "
                  f"**{d['mlups'] / pk['mlups']:.2f}×** the plain rate per cell in double (target ≤ 2)"
                  + (f", {f['mlups'] / pkf['mlups']:.2f}× in float." if pkf else "."))
+walls = []
+for case in ("plain", "packing"):
+    for prec in ("double", "float"):
+        a, b = get(case, prec, "trt", th), get(case + "-walls", prec, "trt", th)
+        if a and b:
+            walls.append(f"{case} {prec} {b['mlups'] / a['mlups']:.2f}")
+if walls:
+    L += ["", f"With wall faces on every axis, against the periodic box (TRT, {th} threads, MLUPS ratio): "
+          + ", ".join(walls) + ". The SIMD blocks that hold cells on a face take the general link rules "
+          "(bounce-back, pressure extrapolation) for those cells only, lane by lane, then the SIMD "
+          "collision like any other block (`face_block` in lbm/src/lattice.cpp; tests/test_psc.cpp "
+          "`FaceBlocksMatchGeneralPath` checks them against the per-cell path, spheres cut by the faces "
+          "included). Before, every cell of such a block was updated on its own, collision included: with "
+          "walls across the rows that is the first and last block of every row, and the walled 120³ box "
+          "ran at 0.30 (float) and 0.33 (double) of the periodic rate in plain fluid, 0.38 and 0.50 with "
+          "the packing (a development run at 2 threads timing the same boxes)."]
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
       "still move from run to run on this shared machine. Packing / plain in float, the ratio nearest its "
       "target, read 2.20× / 2.04× (BGK / TRT) in the `make bench` run of commit f706586 and 1.81× / "
@@ -80,7 +97,8 @@ L += ["", "Each configuration is the best of 9 repetitions interleaved with the 
       "2.02× / 2.05× (47 GB/s, plain float at 227–233 MLUPS) and, on a busier machine whose plain "
       "sweep was slowed more than the packing, 1.77× / 1.77× and 1.80× / 1.57× (plain float at 155–179 "
       "MLUPS). With the partially saturated collision in expanded form (below), the first `make bench` "
-      "run read 1.93× / 1.91× (triad 44 GB/s, plain float at 213–220 MLUPS). Rerun `make bench` for a figure of your own; `bash bench/side_by_side.sh COMMIT` times "
+      "run read 1.93× / 1.91× (triad 44 GB/s, plain float at 213–220 MLUPS), a later one (with the "
+      "face blocks below, which periodic boxes do not use) 1.80× / 1.79× (triad 46 GB/s). Rerun `make bench` for a figure of your own; `bash bench/side_by_side.sh COMMIT` times "
       "the lattice of a commit against the working tree in one process (plain and packing rates, "
       "their ratio and the geometry update, both precisions), which is how a change is best judged "
       "on a shared machine."]
