@@ -85,7 +85,13 @@ if walls:
           "included). Before, every cell of such a block was updated on its own, collision included: with "
           "walls across the rows that is the first and last block of every row, and the walled 120³ box "
           "ran at 0.30 (float) and 0.33 (double) of the periodic rate in plain fluid, 0.38 and 0.50 with "
-          "the packing (a development run at 2 threads timing the same boxes)."]
+          "the packing (a development run at 2 threads timing the same boxes). "
+          "`SIDE_BOUNDARY=walls bash bench/side_by_side.sh 009ebd9` (the code before the change against "
+          "the code after it, walled 120³ boxes, in one process, 2 threads): plain 61.9 → 116.5 MLUPS in "
+          "float and 61.7 → 92.0 in double, packing 48.2 → 77.6 in float and 45.1 → 63.1 in double. The "
+          "YADE engine's lattices have wall faces unless told otherwise, so its runs gain this: in the "
+          "paper-scale coupled step below, the lattice took 0.096 s per step in the `make bench` run "
+          "before the change and 0.062 s in the one after (two runs, not one)."]
 L += ["", "Each configuration is the best of 9 repetitions interleaved with the others, but the ratios "
       "still move from run to run on this shared machine. Packing / plain in float, the ratio nearest its "
       "target, read 2.20× / 2.04× (BGK / TRT) in the `make bench` run of commit f706586 and 1.81× / "

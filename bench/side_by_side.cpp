@@ -8,12 +8,14 @@
 // For each precision: the plain-fluid and packing update rates (120^3 by default, TRT,
 // tau = 0.8, body force on, interior cells updated, as lbm_bench), their ratio, and the
 // geometry update (set_particles after moving every sphere by 0.003 cells), best of the
-// repetitions.
+// repetitions. With SIDE_BOUNDARY=walls in the environment, the boxes have wall faces on every
+// axis (the YADE engine's default) instead of periodic ones.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <string>
 
 #if defined(SIDE_IMPL)
 #include "lbm/lattice.hpp"
@@ -42,6 +44,8 @@ extern "C" double SIDE_IMPL(int n, int prec, int kind, int steps, int threads) {
         cfg.collision = lbm::Collision::TRT;
         cfg.body_force = {1e-6, 0, 0};
         cfg.skip_interior_cells = false;
+        const char* b = std::getenv("SIDE_BOUNDARY");
+        if (b && std::string(b) == "walls") cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
         lat = lbm::make_lattice(cfg, prec ? lbm::Precision::Float : lbm::Precision::Double);
         if (kind) lat->set_particles(packing.set);
         lat->step(1);
@@ -85,8 +89,10 @@ int main(int argc, char** argv) {
             for (auto& c : b) c = 1e30;
     for (auto& a : geo)
         for (auto& b : a) b = 1e30;
-    std::printf("side by side: A = the given commit, B = the working tree; %d^3 cells, %d threads, best of %d\n",
-                n, threads, reps);
+    const char* bnd = std::getenv("SIDE_BOUNDARY");
+    const bool walls = bnd && std::string(bnd) == "walls";
+    std::printf("side by side: A = the given commit, B = the working tree; %d^3 cells, %s, %d threads, best of %d\n",
+                n, walls ? "wall faces on every axis" : "periodic", threads, reps);
     for (int r = 0; r < reps; ++r) {
         for (int p = 0; p < 2; ++p)
             for (int k = 0; k < 2; ++k)

@@ -6,6 +6,7 @@
 # ratios between them mean something. About 2 minutes at the defaults.
 #
 #   bash bench/side_by_side.sh COMMIT [N=120] [REPETITIONS=10] [THREADS=2]
+#   SIDE_BOUNDARY=walls bash bench/side_by_side.sh COMMIT ...   (wall faces instead of periodic)
 set -euo pipefail
 if [ $# -lt 1 ]; then
   echo "usage: bash bench/side_by_side.sh COMMIT [N=120] [REPETITIONS=10] [THREADS=2]" >&2
