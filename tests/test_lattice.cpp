@@ -229,6 +229,52 @@ TEST(Streaming, GeneralRulesMatchInteriorSweep) {
         }
 }
 
+// Flagged solid cells next to both ends of a periodic x axis: the cells between them and the
+// wrap have closed neighbours and links that wrap around x at once. The SIMD sweep gives the
+// same flow as the general rules (before this was covered, the SIMD gather of such a cell read
+// the neighbouring row instead of wrapping: |du| ~ 1e-3), with rows that start on a SIMD block
+// (32, 16) and rows that do not (29), in both precisions.
+TEST(Boundary, SolidCellsNextToThePeriodicWrap) {
+    for (int nx : {32, 29, 16})
+        for (Precision prec : {Precision::Double, Precision::Float}) {
+            LatticeConfig c;
+            c.shape = {nx, 8, 6};
+            c.tau = 0.7;
+            c.collision = Collision::TRT;
+            c.body_force = {2e-5, 1e-5, 0};
+            LatticeConfig g = c;
+            g.general_links_only = true;
+            auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(g, prec);
+            std::vector<std::uint8_t> m(static_cast<size_t>(a->cells()), 0);
+            for (int z = 0; z < 6; ++z)
+                for (int y = 0; y < 8; ++y) {
+                    if ((y + z) % 3 == 0) m[static_cast<size_t>(a->index(1, y, z))] = 1;
+                    if ((y + z) % 3 == 1) m[static_cast<size_t>(a->index(nx - 2, y, z))] = 1;
+                }
+            a->set_solid(m);
+            b->set_solid(m);
+            std::vector<double> u(3 * static_cast<size_t>(a->cells()));
+            for (size_t q = 0; q < u.size() / 3; ++q) {
+                u[3 * q] = 0.02 * std::sin(0.37 * double(q));
+                u[3 * q + 1] = 0.01 * std::cos(0.11 * double(q));
+            }
+            a->initialize({}, u);
+            b->initialize({}, u);
+            a->step(20);
+            b->step(20);
+            std::vector<double> ra, va, rb, vb;
+            a->macroscopic(ra, va);
+            b->macroscopic(rb, vb);
+            double err = 0;
+            for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
+            const double tol = prec == Precision::Double ? 1e-15 : 1e-7;
+            report(("solid cells at the x wrap, nx = " + std::to_string(nx) +
+                    (prec == Precision::Double ? ", double" : ", float") + ": max |du| SIMD vs general").c_str(),
+                   err, tol);
+            EXPECT_LE(err, tol);
+        }
+}
+
 // Walls made of flagged solid cells give the same flow as wall faces of the domain.
 TEST(Boundary, SolidCellsMatchWallFaces) {
     const int H = 10;

@@ -34,7 +34,7 @@ constexpr int Q = L::Q;
 
 constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
 constexpr std::uint8_t kSlow = 2;   // cell needs per-cell link rules: a face (kFace) or a closed upstream cell
-constexpr std::uint8_t kWrapX = 4;  // cell's only special links wrap around a periodic x axis
+constexpr std::uint8_t kWrapX = 4;  // cell has links that wrap around a periodic x axis (kSlow too if it has closed neighbours)
 constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
 constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
 constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from it bounce back
@@ -966,10 +966,12 @@ private:
             bounce_links_[c] = face ? 0u : bounce;
             interior_links_[c] = face ? 0u : inner;
         }
+        // (a cell with closed neighbours whose links also wrap around x keeps kWrapX: the SIMD
+        // gather then wraps its upstream x before the closed links are set)
         if (face)
             flags_[c] |= kSlow | kFace;
         else if (closed)
-            flags_[c] |= kSlow;
+            flags_[c] |= wrapx ? kSlow | kWrapX : kSlow;
         else if (wrapx)
             flags_[c] |= kWrapX;
     }
