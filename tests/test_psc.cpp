@@ -361,6 +361,8 @@ TEST(SolidCollision, FaceBlocksMatchGeneralPath) {
              0.004, 0.004, 0.0, -0.003, 0.0, 0.001};
     p.omega = {0.002, 0.0, -0.001, 0.0, 0.004, 0.0, 0.003, -0.002, 0.001,
                0.0, 0.0, 0.006, 0.005, 0.002, 0.0};
+    // pressure faces alone (no walls: no link masks unless interior cells are skipped)
+    expect_simd_matches_general({29, 20, 18}, p, "pressure x", {B::Pressure, B::Periodic, B::Periodic}, false);
     for (bool skip : {false, true}) {
         expect_simd_matches_general({29, 20, 18}, p, skip ? "walls x z, pressure y, skipped interior" : "walls x z, pressure y",
                                     {B::Wall, B::Pressure, B::Wall}, skip);

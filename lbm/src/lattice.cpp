@@ -33,12 +33,12 @@ using L = D3Q19;
 constexpr int Q = L::Q;
 
 constexpr std::uint8_t kSolid = 1;  // cell is solid: not updated, links into it bounce back
-constexpr std::uint8_t kSlow = 2;   // cell needs per-cell link rules: a face (kFace) or a closed upstream cell
+constexpr std::uint8_t kSlow = 2;   // cell has links with rules: a closed upstream cell, a wall or a pressure face (kFace)
 constexpr std::uint8_t kWrapX = 4;  // cell has links that wrap around a periodic x axis (kSlow too if it has closed neighbours)
 constexpr std::uint8_t kCoupled = 8;  // partially saturated cell: collision with the solid term
 constexpr std::uint8_t kInterior = 16;  // inside a sphere, all neighbours fully covered: skipped
 constexpr std::uint8_t kClosed = kSolid | kInterior;  // not updated; links from it bounce back
-constexpr std::uint8_t kFace = 32;  // with kSlow: a link crosses a wall or pressure face
+constexpr std::uint8_t kFace = 32;  // with kSlow: a link crosses a pressure face (wall links are in the masks)
 
 // Allocator of 64-byte aligned storage (one cache line, one AVX-512 vector), so that the
 // population arrays can be written with aligned streaming stores. Arrays of 4 MiB or more are
@@ -506,6 +506,9 @@ public:
                               " GB of populations, more than this machine can allocate");
         }
         update_rates();
+        // wall faces bounce their links back by the link masks (classify_cell)
+        for (int k = 0; k < 3; ++k)
+            if (cfg_.boundary[k] == Boundary::Wall) link_masks();
         classify();
         initialize({}, {});
     }
@@ -905,8 +908,15 @@ private:
         return (long(block_slot_[c / kLanes]) * fields) * kLanes + c % kLanes;
     }
     inline float* solid_record(long c) { return solid_.data() + record_offset(c, kSolidFields); }
+    // Whether cell c can have links from skipped interior cells, whose moving-wall momentum the
+    // force reduction books (a wall record and entry, see solid_sums): per the link masks, or
+    // always for a cell with a pressure-face link (kFace: general rules, no masks kept).
+    inline bool has_interior_links(long c) const {
+        return (flags_[c] & kFace) || (!interior_links_.empty() && interior_links_[c] != 0);
+    }
+
     // Offset of cell c's first field in wall_ and wall_us_ (3 fields, kLanes apart), for a
-    // coupled cell with a closed neighbour (kSlow); see solid_sums.
+    // coupled cell with links from skipped interior cells (has_interior_links); see solid_sums.
     inline long wall_offset(long c) const { return (long(wall_slot_[c / kLanes]) * 3) * kLanes + c % kLanes; }
 
     // The one place that knows the memory layout: structure of arrays, direction-major.
@@ -948,12 +958,23 @@ private:
         std::uint32_t bounce = 0, inner = 0;
         for (int i = 1; i < Q && !face; ++i) {
             std::array<int, 3> s{x - L::c[i][0], y - L::c[i][1], z - L::c[i][2]};
+            bool wall = false, pressure = false;
             for (int k = 0; k < 3; ++k) {
                 if (s[k] >= 0 && s[k] < n[k]) continue;
-                if (cfg_.boundary[k] != Boundary::Periodic) face = true;
-                if (k == 0) wrapx = true;
+                if (cfg_.boundary[k] == Boundary::Wall) wall = true;
+                if (cfg_.boundary[k] == Boundary::Pressure) pressure = true;
+                if (k == 0 && cfg_.boundary[k] == Boundary::Periodic) wrapx = true;
                 s[k] = (s[k] + n[k]) % n[k];
             }
+            // A link through a wall face is bounced back (also when it crosses a pressure face
+            // too), like a link from a closed cell: the SIMD blocks take it from the masks.
+            // A link through a pressure face only needs the general rules (kFace).
+            if (wall) {
+                closed = true;
+                bounce |= 1u << i;
+                continue;
+            }
+            face = face || pressure;
             const std::uint8_t fs = face ? 0 : flags_[idx(s[0], s[1], s[2])];
             if (fs & kClosed) {
                 closed = true;
@@ -1014,12 +1035,18 @@ private:
             return;
         }
         if (!(flags_[c] & kFace)) {
-            // periodic axes only: the upstream x wraps around (kWrapX) and/or the upstream cell
-            // is closed (kSlow without kFace)
+            // the upstream x wraps around (kWrapX) and/or the upstream cell is closed or beyond a
+            // wall face (kSlow without kFace: bit i of bounce_links_)
             f[0] = src[c];
+            const std::uint32_t walls = bounce_links_.empty() ? 0u : bounce_links_[c];
 #pragma GCC unroll 18
             for (int i = 1; i < Q; ++i) {
                 const int cx = L::c[i][0];
+                if ((walls >> i) & 1u) {
+                    if (interior_links) *interior_links |= interior_links_[c] & (1u << i);
+                    f[i] = src[at(L::opp(i), c)];  // half-way bounce-back
+                    continue;
+                }
                 int xs = x - cx;
                 xs = xs < 0 ? xs + nx_ : (xs >= nx_ ? xs - nx_ : xs);
                 const long si = srow[i] + cx + xs;  // at(i, upstream cell)
@@ -1242,8 +1269,8 @@ private:
         stream_moments_ = stream_ && double(n_mom * sizeof(T)) > 0.5 * double(last_level_cache_bytes());
         // The force reduction's entries: one per sphere of each updated coupled cell (skipped
         // interior cells and flagged solid cells take no part), in cell order; and one per
-        // cell with a closed neighbour (kSlow), whose links from skipped interior cells give
-        // its first sphere a moving-wall momentum. Counted per block, then placed.
+        // cell with links from skipped interior cells (has_interior_links), which give its
+        // first sphere a moving-wall momentum. Counted per block, then placed.
         const auto updated = [&](const CoupledCell& cc) {
             return (flags_[cc.cell] & kCoupled) && !(flags_[cc.cell] & kClosed);
         };
@@ -1258,7 +1285,7 @@ private:
                 const CoupledCell& cc = coupled_[c];
                 if (!updated(cc) || cc.count == 0) continue;
                 n_share[b + 1] += cc.count;
-                n_wall[b + 1] += wall_links_ && (flags_[cc.cell] & kSlow);
+                n_wall[b + 1] += wall_links_ && has_interior_links(cc.cell);
             }
         // The blocks holding such a cell get a wall record (wall_slot_, in block order): per
         // such cell, its first sphere's u_s (wall_us_) and its moving-wall momentum (wall_,
@@ -1291,7 +1318,7 @@ private:
                 if (!(fl & kCoupled)) continue;  // a flagged solid cell
                 // entries for the force reduction: updated cells only (not skipped interior ones)
                 const bool entries = !(fl & kClosed) && cc.count > 0;
-                if (entries && wall_links_ && (fl & kSlow)) {
+                if (entries && wall_links_ && has_interior_links(cc.cell)) {
                     const Share& sh = shares_[cc.first];
                     const long wo = wall_offset(cc.cell);
                     wall_shares_[kw++] = {int(wo), sphere_rank_[size_t(sh.pid)], {sh.r[0], sh.r[1], sh.r[2]}};
@@ -1622,9 +1649,11 @@ private:
         // with links that need a rule taken again by gather
         T f[Q][kLanes];
         gather_block(src, srow, xb, l0, l1, std::uint8_t(any | kWrapX), f);
+        if (!bounce_links_.empty())  // links through walls, or from closed cells
+            closed_links(src, row + xb, f, 0u, lane_mask(l0, l1), any);
         const std::uint8_t* frow = flags_.data() + row;
         for (int l = l0; l < l1; ++l) {
-            if (!(frow[xb + l] & (kSlow | kWrapX))) continue;
+            if (!(frow[xb + l] & kFace)) continue;
             T g[Q][1];
             gather(src, xb + l, y, z, row + xb + l, srow, g);
             for (int i = 0; i < Q; ++i) f[i][l] = g[i][0];
@@ -1695,8 +1724,8 @@ private:
                     std::uint32_t inner = 0;
                     gather(src, x, y, z, c, srow, f, &inner);
                     if (fl & kCoupled) {
-                        // a cell without a closed neighbour (kSlow) has no interior links
-                        const long wo = wall_links_ && (fl & kSlow) ? wall_offset(c) : -1;
+                        // only a cell with links from skipped interior cells has a wall record
+                        const long wo = wall_links_ && has_interior_links(c) ? wall_offset(c) : -1;
                         T dP_wall[3][1] = {{T(0)}, {T(0)}, {T(0)}};
                         if (wo >= 0) interior_wall_links(f, inner, wall_us_.data() + wo, dP_wall);
                         bad += collide_coupled<Forced, 1>(f, solid_record(c), moments_.data() + record_offset(c, kMomentFields),
@@ -1855,7 +1884,7 @@ private:
     CouplingWorkspace work_;
     std::vector<int> slot_;        // per cell: index into coupled_, -1 if not coupled
     std::vector<long> interior_;   // skipped cells inside spheres
-    bool wall_links_ = false;       // interior_ is not empty: kSlow coupled cells get wall records
+    bool wall_links_ = false;       // interior_ is not empty: cells with interior links get wall records
     std::vector<double> forces_, torques_;
     std::vector<int> sphere_rank_, rank_sphere_;  // see rank_spheres
     std::vector<std::vector<double>> thread_sums_;  // per thread, see reduce_particle_forces
@@ -1867,7 +1896,7 @@ private:
     std::vector<int> block_slot_;  // per SIMD block of cells: its records' index, -1 if none
     std::vector<float, LineAligned<float>> solid_;
     std::vector<T, LineAligned<T>> moments_;
-    // Per block holding a coupled cell with a closed neighbour (kSlow): its wall record's index
+    // Per block holding a coupled cell with links from skipped interior cells: its wall record's index
     // (-1 if none); per such cell, in block layout like solid_: the first sphere's u_s and the
     // moving-wall momentum dP_wall of its links from skipped interior cells.
     std::vector<int> wall_slot_;
