@@ -183,6 +183,21 @@ TEST(Streaming, InteriorAndGeneralPathsAgree) {
     EXPECT_LE(err, 1e-14);
 }
 
+// Both lattices started from the velocity field u (rest density), `steps` steps on: the largest
+// difference of their velocities.
+double max_velocity_difference(lbm::LatticeBase& a, lbm::LatticeBase& b, const std::vector<double>& u, int steps) {
+    a.initialize({}, u);
+    b.initialize({}, u);
+    a.step(steps);
+    b.step(steps);
+    std::vector<double> ra, va, rb, vb;
+    a.macroscopic(ra, va);
+    b.macroscopic(rb, vb);
+    double err = 0;
+    for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
+    return err;
+}
+
 // The general link rules and the SIMD interior sweep (with its periodic shortcuts) give the
 // same flow, for both collisions and precisions.
 // Row lengths: 20 (partial first and last blocks), 37 (odd), 5 (shorter than one block) and 64
@@ -212,15 +227,7 @@ TEST(Streaming, GeneralRulesMatchInteriorSweep) {
                         u[3 * c + 1] = 0.02 * std::cos(2 * M_PI * x / N);
                         u[3 * c + 2] = 0.01 * std::sin(2 * M_PI * (x + y) / N);
                     }
-            a->initialize({}, u);
-            b->initialize({}, u);
-            a->step(40);
-            b->step(40);
-            std::vector<double> ra, va, rb, vb;
-            a->macroscopic(ra, va);
-            b->macroscopic(rb, vb);
-            double err = 0;
-            for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
+            const double err = max_velocity_difference(*a, *b, u, 40);
             const double tol = p == Precision::Double ? 1e-15 : 1e-7;
             report(("general rules vs interior sweep, nx = " + std::to_string(N) +
                     (streaming == 1 ? ", streaming stores" : "") + ": max |du|").c_str(),
@@ -258,15 +265,7 @@ TEST(Boundary, SolidCellsNextToThePeriodicWrap) {
                 u[3 * q] = 0.02 * std::sin(0.37 * double(q));
                 u[3 * q + 1] = 0.01 * std::cos(0.11 * double(q));
             }
-            a->initialize({}, u);
-            b->initialize({}, u);
-            a->step(20);
-            b->step(20);
-            std::vector<double> ra, va, rb, vb;
-            a->macroscopic(ra, va);
-            b->macroscopic(rb, vb);
-            double err = 0;
-            for (size_t k = 0; k < va.size(); ++k) err = std::max(err, std::abs(va[k] - vb[k]));
+            const double err = max_velocity_difference(*a, *b, u, 20);
             const double tol = prec == Precision::Double ? 1e-15 : 1e-7;
             report(("solid cells at the x wrap, nx = " + std::to_string(nx) +
                     (prec == Precision::Double ? ", double" : ", float") + ": max |du| SIMD vs general").c_str(),
