@@ -199,7 +199,7 @@ L += [
       "spheres sharing it; the collision is written in expanded form: every term of a direction pair's update "
       "is a constant, linear or quadratic function of the lattice velocity c, so B, the relaxation rates, "
       "the forcing, the equilibrium and the spheres' sums are first collected per cell into a scalar K, a "
-      "vector V and a symmetric matrix M, and each pair then costs 8 to 10 operations instead of about 35 "
+      "vector V and a symmetric matrix M, and each pair then costs 6 to 8 operations instead of about 35 "
       "(side by side against the unexpanded form, `bash bench/side_by_side.sh d22a1ce`, 120³, 2 threads: "
       "packing 115 → 130 MLUPS in float and 73 → 79 in double, the plain rate unchanged; the validation's "
       "measured values unchanged to their 6 printed digits). The plain collision in the same form was "

@@ -380,7 +380,8 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
 //   fp* = fp + (1 - B) dp - B eqp + w (E + c.T c),  fm* = fm + (1 - B) dm + B (eqm - 2 fm) + w c.L
 // (E = B drho + rho (MS - |c|^2 R), T and L scaled by rho, see SolidTerm), with dp, dm the fluid
 // collision's pair parts and eqp, eqm those of f^eq(rho, u) (see collide). Each direction pair
-// then costs 4 to 6 operations instead of about 35, and the per-lane terms about 60 per cell:
+// then costs 6 to 8 operations (8 to 10 flops) instead of about 35, and the per-lane terms
+// about 130 flops per cell:
 // the packing's sweep, whose time followed its arithmetic more than its memory traffic, got
 // faster (`bash bench/side_by_side.sh d22a1ce`, 120^3, 2 threads: packing 115 -> 130 MLUPS in
 // float, 73 -> 79 in double). The result differs from the unexpanded form by round-off only.
