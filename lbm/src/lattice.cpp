@@ -892,7 +892,7 @@ private:
     // (the block's flags are read only for rows of at least a block: a shorter row's block can
     // reach past the last cell)
     inline bool junction_block(long c0) const { return nx_ >= kLanes && junction_flags(any_flag(c0)); }
-    static bool junction_flags(std::uint8_t any) { return !(any & ~(kWrapX | kCoupled)); }
+    static bool junction_flags(std::uint8_t any) { return !(any & kFace); }
 
     // Bits a..b-1 set (empty if b <= a).
     static unsigned lane_mask(int a, int b) {
@@ -1505,8 +1505,8 @@ private:
         for (int k = 0; k < 3; ++k) m[1 + k] = (j[k] - 0.5 * cfg_.body_force[k]) / (1.0 + drho);
     }
 
-    // The links from closed cells in a SIMD block of the sweep (cells c0.., not a junction
-    // block, no face links), after the plain gather: a lane whose upstream cell in direction i
+    // The links from closed cells or through wall faces in a SIMD block of the sweep (cells
+    // c0.., a junction block too, no pressure-face links), after the plain gather: a lane whose upstream cell in direction i
     // is closed (bit i of bounce_links_) takes the half-way bounce-back f*_opp(i) of its own
     // cell, and if that cell is a skipped interior one (bit i of interior_links_) also the
     // moving-wall term of its first sphere, whose momentum goes to wall_; as on the general
@@ -1610,6 +1610,15 @@ private:
 #pragma GCC unroll 19
             for (int i = 0; i < Q; ++i) store_lanes(dst + at(i, c0), f[i], lane_mask(l0, l1));
         }
+    }
+
+    // The closed links of a junction block (cells c0.., whole), as closed_block sets them; returns
+    // its closed lanes. Apart from the sweep's main path, which it would otherwise make larger.
+    __attribute__((noinline)) unsigned junction_links(const T* src, long c0, T (&f)[Q][kLanes], std::uint8_t any) {
+        unsigned closed = 0;
+        for (int l = 0; l < kLanes; ++l) closed |= (flags_[c0 + l] & kClosed) ? 1u << l : 0u;
+        closed_links(src, c0, f, closed, lane_mask(0, kLanes) & ~closed, any);
+        return closed;
     }
 
     // A SIMD block (not a junction block, no face links) with closed cells in it or upstream:
@@ -1739,17 +1748,18 @@ private:
                     for (int i = 0; i < Q; ++i) dst[at(i, c)] = f[i][0];
                 };
                 // The row is swept in blocks of kLanes cells aligned to cache lines of the arrays
-                // (cell index a multiple of kLanes), the first and last blocks partial. A block
-                // without face links goes through the SIMD collision (with the solid term if any
-                // of its cells is coupled): the links from closed cells (skipped interior cells,
-                // flagged solids) are set per lane after the gather (closed_links), and closed
-                // lanes are not stored; a block of closed cells only is skipped. The cells of a
-                // block with a face link (walls, pressure faces) are updated on their own.
+                // (cell index a multiple of kLanes), the first and last blocks partial. Every block
+                // goes through the SIMD collision (with the solid term if any of its cells is
+                // coupled): the links from closed cells (skipped interior cells, flagged solids)
+                // and through wall faces are set per lane after the gather (closed_links), and
+                // closed lanes are not stored; a block of closed cells only is skipped. The cells
+                // on a pressure face take their links lane by lane (face_block); so do all cells of
+                // a block with such a cell and closed or moving-wall lanes, collision included.
                 // Lanes outside the row hold the rest state (f~ = 0, always a valid density),
                 // have no sphere and are not stored.
                 // Rows follow each other in memory, so the last block of a row and the first
-                // of the next are one block of the arrays: when all its cells can take the SIMD
-                // collision (junction_block), the row's last block takes both rows' lanes,
+                // of the next are one block of the arrays: unless a cell has a pressure-face link
+                // (junction_block), the row's last block takes both rows' lanes,
                 // whole (one collision instead of two half-empty ones, and streaming stores),
                 // and the next row starts after it.
                 const std::uint8_t* frow = flags_.data() + row;
@@ -1783,7 +1793,7 @@ private:
                             bad += face_block<Forced>(src, dst, row, y, z, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
-                    if (any & (kSlow | kClosed)) {  // closed cells in the block or upstream
+                    if (!junction && (any & (kSlow | kClosed))) {  // closed cells in the block or upstream
                         bad += closed_block<Forced>(src, dst, row, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
@@ -1816,7 +1826,11 @@ private:
                     } else {
                         gather_block(src, srow, xb, l0, l1, any, f);
                     }
+                    // a junction block with closed cells in it or upstream (walls across the rows:
+                    // the two cells next to the x faces) takes them as closed_block does
+                    const unsigned closed = junction && (any & (kSlow | kClosed)) ? junction_links(src, row + xb, f, any) : 0u;
                     bad += collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+                    if (closed) keep_closed(src, row + xb, f, closed);
                     store_block(dst, row + xb, f, l0, l1);
                 }
             }
