@@ -94,7 +94,11 @@ if walls:
           "61.9 → 116.5 MLUPS in float and 61.7 → 92.0 in double, packing 48.2 → 77.6 in float and 45.1 → "
           "63.1 in double; the wall links in the masks then, against that (`SIDE_BOUNDARY=walls bash "
           "bench/side_by_side.sh d4ee68c`): plain 109.8 → 135.4 and 85.7 → 105.7, packing 82.2 → 90.5 and "
-          "63.6 → 73.7. The "
+          "63.6 → 73.7; then the junction blocks (the last block of a row taken with the first of the next, "
+          "as one full block with streaming stores) also where they hold cells next to the x walls "
+          "(`SIDE_BOUNDARY=walls bash bench/side_by_side.sh c308ae7`, two runs): float plain 146–149 → "
+          "182–183 and packing 91–95 → 108–118 MLUPS, double unchanged (its rows of 120 cells fill whole "
+          "blocks of 8). The "
           "YADE engine's lattices have wall faces unless told otherwise, so its runs gain this: in the "
           "paper-scale coupled step below, the lattice took 0.096 s per step in the `make bench` run "
           "before the change and 0.062 s in the one after (two runs, not one)."]
