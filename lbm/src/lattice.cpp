@@ -1037,27 +1037,21 @@ private:
         }
         if (!(flags_[c] & kFace)) {
             // the upstream x wraps around (kWrapX) and/or the upstream cell is closed or beyond a
-            // wall face (kSlow without kFace: bit i of bounce_links_)
+            // wall face: bit i of bounce_links_ (kSlow without kFace; the masks exist whenever a
+            // lattice has closed cells or walls, see classify_cell)
             f[0] = src[c];
-            const std::uint32_t walls = bounce_links_.empty() ? 0u : bounce_links_[c];
+            const std::uint32_t bounced = bounce_links_.empty() ? 0u : bounce_links_[c];
+            if (interior_links && bounced) *interior_links |= interior_links_[c];
 #pragma GCC unroll 18
             for (int i = 1; i < Q; ++i) {
-                const int cx = L::c[i][0];
-                if ((walls >> i) & 1u) {
-                    if (interior_links) *interior_links |= interior_links_[c] & (1u << i);
+                if ((bounced >> i) & 1u) {
                     f[i] = src[at(L::opp(i), c)];  // half-way bounce-back
                     continue;
                 }
+                const int cx = L::c[i][0];
                 int xs = x - cx;
                 xs = xs < 0 ? xs + nx_ : (xs >= nx_ ? xs - nx_ : xs);
-                const long si = srow[i] + cx + xs;  // at(i, upstream cell)
-                const std::uint8_t fs = flags_[si - i * stride_];
-                if (!(fs & kClosed)) {
-                    f[i] = src[si];
-                    continue;
-                }
-                if (interior_links && (fs & kInterior)) *interior_links |= 1u << i;
-                f[i] = src[at(L::opp(i), c)];  // half-way bounce-back
+                f[i] = src[srow[i] + cx + xs];
             }
             return;
         }
