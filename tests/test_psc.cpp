@@ -535,3 +535,47 @@ TEST(SolidCollision, MatchesEquation8PerDirection) {
     expect_collision_matches_eq8(lbm::Collision::BGK);
     expect_collision_matches_eq8(lbm::Collision::TRT);
 }
+
+// The threads take the spheres in an order that varies from run to run; the fluid must not
+// depend on it, nor on the number of threads: the populations after a run with many
+// overlapping moving spheres (cells with up to kMaxShare and more spheres, interior cells
+// skipped, walls) are the same bit for bit at 1, 2 and 3 threads and in repeated runs.
+TEST(HardCases, FluidDoesNotDependOnThreads) {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> X(0.0, 1.0), V(-0.01, 0.01);
+    ParticleSet p;
+    for (int s = 0; s < 400; ++s) {
+        p.pos.insert(p.pos.end(), {2 + 28 * X(rng), 2 + 20 * X(rng), 2 + 16 * X(rng)});
+        p.vel.insert(p.vel.end(), {V(rng), V(rng), V(rng)});
+        p.omega.insert(p.omega.end(), {V(rng), V(rng), V(rng)});
+        p.radius.push_back(0.6 + 2.4 * X(rng));
+    }
+    const int threads = lbm::num_threads();
+    std::vector<std::vector<double>> states;
+    for (int t : {1, 2, 3, 2}) {
+        lbm::set_num_threads(t);
+        lbm::LatticeConfig cfg;
+        cfg.shape = {32, 24, 20};
+        cfg.tau = 0.7;
+        cfg.collision = lbm::Collision::TRT;
+        cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
+        cfg.body_force = {5e-6, 0, 0};
+        cfg.skip_interior_cells = true;
+        auto lat = lbm::make_lattice(cfg);
+        ParticleSet q = p;
+        for (int s = 0; s < 12; ++s) {
+            lat->set_particles(q);
+            lat->step(1);
+            for (size_t k = 0; k < q.pos.size(); ++k) q.pos[k] += q.vel[k];
+        }
+        states.push_back(lat->state());
+    }
+    lbm::set_num_threads(threads);
+    for (size_t r = 1; r < states.size(); ++r) {
+        long differ = 0;
+        for (size_t k = 0; k < states[0].size(); ++k) differ += states[r][k] != states[0][k];
+        std::printf("  run %zu against the 1-thread run: %ld of %zu populations differ (tolerance 0)\n", r,
+                    differ, states[0].size());
+        EXPECT_EQ(differ, 0);
+    }
+}

@@ -50,6 +50,18 @@ namespace {
 
 using Entry = CouplingWorkspace::Entry;
 
+// The one order of a cell's shares, whatever order the threads found them in (it varies from
+// run to run): by fraction, largest first, then by sphere index, then by position (a sphere
+// that covers the cell through two periodic images). A cell covered by more spheres than
+// kMaxShare keeps the first kMaxShare in this order.
+inline bool share_before(const Share& a, const Share& b) {
+    if (a.eps != b.eps) return a.eps > b.eps;
+    if (a.pid != b.pid) return a.pid < b.pid;
+    for (int q = 0; q < 3; ++q)
+        if (a.r[q] != b.r[q]) return a.r[q] < b.r[q];
+    return false;
+}
+
 void check_particles(const ParticleSet& p) {
     const long n = p.size();
     auto bad_size = [&](const char* what, size_t got, long want) {
@@ -257,8 +269,12 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 if (c.count == K) {
                     at = 0;
                     for (int q = 1; q < K; ++q)
-                        if (shares[c.first + q].eps < shares[c.first + at].eps) at = q;
-                    if (shares[c.first + at].eps >= en.eps) continue;
+                        if (share_before(shares[c.first + at], shares[c.first + q])) at = q;
+                    Share cand;
+                    cand.pid = en.pid;
+                    cand.eps = en.eps;
+                    for (int q = 0; q < 3; ++q) cand.r[q] = en.r[q];
+                    if (!share_before(cand, shares[c.first + at])) continue;
                 } else {
                     ++c.count;
                 }
@@ -267,6 +283,13 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 sh.eps = en.eps;
                 for (int q = 0; q < 3; ++q) sh.r[q] = en.r[q];
             }
+        // The threads take the spheres in an order that varies from run to run; each cell's
+        // shares are put in one order (share_before) so that the sums over them do not.
+        for (long cc = n_cells[u]; cc < n_cells[u + 1]; ++cc) {
+            Share* const s = shares.data() + cells[cc].first;
+            for (int q = 1; q < cells[cc].count; ++q)
+                for (int a = q; a > 0 && share_before(s[a], s[a - 1]); --a) std::swap(s[a], s[a - 1]);
+        }
     }
     // Pass 4: weights and solid velocities.
     long covered = 0;
