@@ -19,6 +19,10 @@ option(YADELBM_NATIVE "Optimise for the build machine (-march=native)" ON)
 add_library(yadelbm_warnings INTERFACE)
 target_compile_options(yadelbm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
   -Wno-sign-conversion)
+if(NOT YADELBM_OPENMP)
+  # the parallel loops' pragmas are then ignored on purpose
+  target_compile_options(yadelbm_warnings INTERFACE -Wno-unknown-pragmas)
+endif()
 if(YADELBM_WERROR)
   target_compile_options(yadelbm_warnings INTERFACE -Werror)
 endif()

@@ -158,7 +158,7 @@ int main(int argc, char** argv) {
             cfg.collision = k.col;
             cfg.body_force = {1e-6, 0, 0};
             cfg.skip_interior_cells = false;
-            if (k.kase == "plain-nostream") cfg.streaming_stores = 0;
+            if (k.kase == "plain-nostream") cfg.sweep.streaming_stores = 0;
             const bool walls = k.kase == "plain-walls" || k.kase == "packing-walls";
             if (walls) cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
             lats[idx] = lbm::make_lattice(cfg, k.prec);

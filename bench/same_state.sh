@@ -1,8 +1,10 @@
 #!/bin/bash
 # Runs the lattice of a commit (A) and of the working tree (B) on the same cases in one process
 # and compares the results bit for bit: populations, forces and torques on the spheres,
-# coupling counts, error text (bench/same_state.cpp). A change that only moves code must print
-# "identical" for every case. About a minute.
+# coupling counts, error text (bench/same_state.cpp). Both are compiled without fused
+# multiply-add contraction (-ffp-contract=off): where code moves, the compiler fuses a multiply
+# and an add in other places, which changes results at round-off; without it, a change that
+# only moves code must print "identical" for every case. About two minutes.
 #
 #   bash bench/same_state.sh COMMIT [THREADS=2]
 set -euo pipefail
@@ -18,7 +20,7 @@ mkdir -p "$work/A" "$work/B/bench"
 git -C "$top" archive "$commit" lbm bench/packing.hpp | tar -x -C "$work/A"
 cp -r "$top/lbm" "$work/B/"
 cp "$top/bench/packing.hpp" "$work/B/bench/"
-flags="-O3 -march=native -fopenmp -std=c++17 -DNDEBUG"
+flags="-O3 -march=native -fopenmp -std=c++17 -DNDEBUG -ffp-contract=off"
 pids=()
 for v in A B; do
   for f in $(find "$work/$v/lbm/src" -name '*.cpp') "$top/bench/same_state.cpp"; do

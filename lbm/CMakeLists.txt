@@ -1,11 +1,15 @@
 add_library(yadelbm_lbm
+  src/config.cpp
   src/units.cpp
   src/vtk.cpp
   src/lattice.cpp
   src/psc.cpp
+  src/boundary/links.cpp
+  src/detail/memory.cpp
 )
 add_library(yadelbm::lbm ALIAS yadelbm_lbm)
-target_include_directories(yadelbm_lbm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(yadelbm_lbm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(yadelbm_lbm PRIVATE yadelbm_warnings)
 if(YADELBM_OPENMP)
   find_package(OpenMP REQUIRED)

@@ -213,10 +213,10 @@ TEST(Streaming, GeneralRulesMatchInteriorSweep) {
             cfg.tau = 0.7;
             cfg.collision = col;
             cfg.body_force = {2e-5, 1e-5, 0};
-            cfg.streaming_stores = streaming;
+            cfg.sweep.streaming_stores = streaming;
             LatticeConfig cg = cfg;
-            cg.general_links_only = true;
-            cg.streaming_stores = 0;
+            cg.sweep.general_links_only = true;
+            cg.sweep.streaming_stores = 0;
             auto a = lbm::make_lattice(cfg, p), b = lbm::make_lattice(cg, p);
             std::vector<double> u(3 * static_cast<size_t>(a->cells()));
             for (int z = 0; z < nz; ++z)
@@ -250,7 +250,7 @@ TEST(Boundary, SolidCellsNextToThePeriodicWrap) {
             c.collision = Collision::TRT;
             c.body_force = {2e-5, 1e-5, 0};
             LatticeConfig g = c;
-            g.general_links_only = true;
+            g.sweep.general_links_only = true;
             auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(g, prec);
             std::vector<std::uint8_t> m(static_cast<size_t>(a->cells()), 0);
             for (int z = 0; z < 6; ++z)

@@ -282,7 +282,7 @@ void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleS
             c.rho_low = 1.002;  // on the pressure axis, if any
             c.rho_high = 0.998;
             lbm::LatticeConfig cg = c;
-            cg.general_links_only = true;
+            cg.sweep.general_links_only = true;
             auto a = lbm::make_lattice(c, prec), b = lbm::make_lattice(cg, prec);
             const lbm::ParticleSet p0 = p;
             a->set_particles(p);

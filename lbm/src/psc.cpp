@@ -8,6 +8,7 @@
 #include <string>
 
 #include "lbm/errors.hpp"
+#include "lbm/format.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -62,6 +63,8 @@ inline bool share_before(const Share& a, const Share& b) {
     return false;
 }
 
+}  // namespace
+
 void check_particles(const ParticleSet& p) {
     const long n = p.size();
     auto bad_size = [&](const char* what, size_t got, long want) {
@@ -75,8 +78,8 @@ void check_particles(const ParticleSet& p) {
     bad_size("omega", p.omega.size(), 3 * n);
     for (long i = 0; i < n; ++i) {
         if (!std::isfinite(p.radius[i]) || p.radius[i] <= 0.0)
-            throw ConfigError("particle " + std::to_string(i) + ": radius = " +
-                              std::to_string(p.radius[i]) + " cells; must be finite and > 0");
+            throw ConfigError("particle " + std::to_string(i) + ": radius = " + fmt(p.radius[i]) +
+                              " cells; must be finite and > 0");
         for (int k = 0; k < 3; ++k) {
             const double vals[3] = {p.pos[3 * i + k], p.vel[3 * i + k], p.omega[3 * i + k]};
             const char* names[3] = {"position", "velocity", "angular velocity"};
@@ -88,15 +91,12 @@ void check_particles(const ParticleSet& p) {
         double v2 = 0.0;
         for (int k = 0; k < 3; ++k) v2 += p.vel[3 * i + k] * p.vel[3 * i + k];
         if (v2 >= 1.0)
-            throw ConfigError("particle " + std::to_string(i) + ": speed " +
-                              std::to_string(std::sqrt(v2)) +
+            throw ConfigError("particle " + std::to_string(i) + ": speed " + fmt(std::sqrt(v2)) +
                               " cells per lattice step; a particle may move less than one cell "
                               "per step (and should stay below 0.1 for low Mach): use a smaller "
                               "lattice time step");
     }
 }
-
-}  // namespace
 
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting wfun, double tau,

@@ -29,42 +29,11 @@
 #include <string>
 #include <vector>
 
+#include "lbm/config.hpp"
 #include "lbm/d3q19.hpp"
 #include "lbm/psc.hpp"
-#include "lbm/units.hpp"
 
 namespace lbm {
-
-enum class Boundary : std::uint8_t { Periodic = 0, Wall = 1, Pressure = 2 };
-enum class Precision { Double, Float };
-
-// Everything that defines a lattice, in lattice units (dx = dt = 1, reference density 1).
-struct LatticeConfig {
-    std::array<int, 3> shape{1, 1, 1};
-    double tau = 1.0;                      // relaxation time of BGK, tau+ of TRT; > 1/2
-    Collision collision = Collision::BGK;
-    double magic = 3.0 / 16.0;             // TRT magic parameter (tau+ - 1/2)(tau- - 1/2)
-    std::array<Boundary, 3> boundary{Boundary::Periodic, Boundary::Periodic, Boundary::Periodic};
-    double rho_low = 1.0;                  // density on the low face of the pressure axis
-    double rho_high = 1.0;                 // density on the high face of the pressure axis
-    std::array<double, 3> body_force{0.0, 0.0, 0.0};  // force per volume on every fluid cell
-    double rho_min = 0.5;                  // instability detector: allowed density range
-    double rho_max = 2.0;
-    // Testing aid: every cell takes the general link rules instead of the SIMD interior sweep
-    // and the periodic shortcuts; results must be identical (to round-off), only slower.
-    bool general_links_only = false;
-    // Streaming (non-temporal) stores for the SIMD sweep's full blocks: -1 when the two
-    // population arrays are larger than the last-level cache (the default), 0 never, 1 always.
-    // The results are the same either way; only the speed differs.
-    int streaming_stores = -1;
-    // Partially saturated cells (spheres): weighting function of the solid term, whether the
-    // solid velocity is taken at the link midpoint (paper Eq. 10) or at the cell centre, and
-    // whether cells deep inside a sphere (fully covered, all neighbours fully covered) are
-    // skipped.
-    Weighting weighting = Weighting::NobleTorczynski;
-    bool link_velocity = true;
-    bool skip_interior_cells = true;
-};
 
 struct Diagnostics {
     double mass = 0.0;                     // sum of rho over fluid cells
@@ -73,9 +42,6 @@ struct Diagnostics {
     double max_mach = 0.0;                 // max_speed / cs
     long fluid_cells = 0;
 };
-
-// Validates a configuration; throws ConfigError naming the parameter, its value and the range.
-void validate(const LatticeConfig& config);
 
 // Precision-independent interface. Virtual calls happen once per sweep or per query, never
 // per cell.

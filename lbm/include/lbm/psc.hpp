@@ -75,6 +75,10 @@ struct CouplingStats {
     double update_seconds = 0;  // wall time of the last geometry update
 };
 
+// Throws ConfigError naming the particle and the value unless the arrays have matching sizes,
+// every value is finite, every radius > 0 and every speed below one cell per step.
+void check_particles(const ParticleSet& particles);
+
 // Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
 // periodic wrap spheres around; on other axes the cells outside the domain are left out.
 // `slot` has one entry per lattice cell, all -1 on entry; on return slot[cell] is the index of

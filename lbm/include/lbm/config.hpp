@@ -1,0 +1,53 @@
+// The configuration of a lattice: its physics in lattice units (dx = dt = 1, reference density
+// 1), and apart from it the options of the sweep that change only its speed.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "lbm/psc.hpp"
+#include "lbm/units.hpp"
+
+namespace lbm {
+
+enum class Boundary : std::uint8_t { Periodic = 0, Wall = 1, Pressure = 2 };
+enum class Precision { Double, Float };
+
+// How the sweep runs, apart from the physics: a test switch and a tuning choice. The results
+// are the same whatever is chosen (to round-off for general_links_only); only the speed differs.
+struct SweepOptions {
+    // Every cell takes the general link rules instead of the SIMD blocks and the periodic
+    // shortcuts: the reference the tests compare the SIMD paths with.
+    bool general_links_only = false;
+    // Streaming (non-temporal) stores for the SIMD sweep's full blocks: -1 when the two
+    // population arrays are larger than the last-level cache (the default), 0 never, 1 always.
+    int streaming_stores = -1;
+};
+
+// Everything that defines a lattice, in lattice units (dx = dt = 1, reference density 1).
+struct LatticeConfig {
+    std::array<int, 3> shape{1, 1, 1};
+    double tau = 1.0;                      // relaxation time of BGK, tau+ of TRT; > 1/2
+    Collision collision = Collision::BGK;
+    double magic = 3.0 / 16.0;             // TRT magic parameter (tau+ - 1/2)(tau- - 1/2)
+    std::array<Boundary, 3> boundary{Boundary::Periodic, Boundary::Periodic, Boundary::Periodic};
+    double rho_low = 1.0;                  // density on the low face of the pressure axis
+    double rho_high = 1.0;                 // density on the high face of the pressure axis
+    std::array<double, 3> body_force{0.0, 0.0, 0.0};  // force per volume on every fluid cell
+    double rho_min = 0.5;                  // instability detector: allowed density range
+    double rho_max = 2.0;
+    // Partially saturated cells (spheres): weighting function of the solid term, whether the
+    // solid velocity is taken at the link midpoint (paper Eq. 10) or at the cell centre, and
+    // whether cells deep inside a sphere (fully covered, all neighbours fully covered) are
+    // skipped.
+    Weighting weighting = Weighting::NobleTorczynski;
+    bool link_velocity = true;
+    bool skip_interior_cells = true;
+    // How the sweep runs; the flow is the same whatever is chosen.
+    SweepOptions sweep;
+};
+
+// Validates a configuration; throws ConfigError naming the parameter, its value and the range.
+void validate(const LatticeConfig& config);
+
+}  // namespace lbm

@@ -1,0 +1,176 @@
+// The records of the partially saturated cells: per SIMD block, the per-cell sums over the
+// covering spheres that the coupled collision reads (paper Eqs. 8-10, see kernels/collide_psc.hpp),
+// and the entries of the force reduction.
+#pragma once
+
+#include <algorithm>
+#include <climits>
+#include <string>
+
+#include "detail/simd.hpp"
+#include "lbm/errors.hpp"
+#include "psc/coupling.hpp"
+
+namespace lbm {
+
+// The per-cell sums over the covering spheres that the solid term needs (SolidTerm), and
+// the force scale (1 - eps) / (1 - B), one record per coupled cell. The fluid collision
+// enters with weight (1 - B), so with the scale the cell's fluid receives (1 - eps) F
+// whatever the weighting (for NT the factor is ((1 - eps) + (tau - 1/2)) / (1 + (tau - 1/2));
+// 1 for linear weighting). Also the force reduction's entries (force_shares).
+//
+// Records are kept per SIMD block of the sweep (kLanes cells from a multiple of kLanes) that
+// holds a coupled cell, numbered in cell order (block_slot): block b's field q for lane l
+// is solid[(b * kSolidFields + q) * kLanes + l], and its moments are laid out the same way
+// in moments. A block's records are thus whole vectors, loaded without gathers; lanes
+// without spheres hold B = 0 and force scale 1 (the plain fluid collision).
+template <class T>
+void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, const Grid& g, const CellLinks& links,
+                         bool stream) {
+    const long nc = static_cast<long>(coupled.size());
+    if (coupled.size() > size_t(INT_MAX))
+        throw ConfigError("particles: " + std::to_string(nc) + " coupled cells, more than the " +
+                          std::to_string(INT_MAX) + " the force reduction can index");
+    // The blocks holding a coupled cell, numbered in cell order, and the coupled cells of
+    // each (cc_first[b] .. cc_first[b + 1] of coupled, which is in cell order; flagged solid
+    // cells in that range take no part).
+    block_slot.assign(static_cast<size_t>((g.n + kLanes - 1) / kLanes), -1);
+    std::vector<long> cc_first, block_id;
+    long nb = 0;
+    for (long c = 0, k_at = -1, c_at = 0; c < nc; ++c) {
+        const long k = coupled[c].cell / kLanes;
+        if (k != k_at) {
+            k_at = k;
+            c_at = c;
+        }
+        if ((links.flags[coupled[c].cell] & kCoupled) && block_slot[k] < 0) {
+            block_slot[k] = int(nb++);
+            cc_first.push_back(c_at);
+            block_id.push_back(k);
+        }
+    }
+    cc_first.push_back(nc);
+    if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
+        throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
+                          std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
+    // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
+    // The moments and wall are written by the sweep before they are read: they only grow.
+    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
+    const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
+    if (moments.size() < n_mom) moments.resize(n_mom);
+    // Like the populations, moments that do not stay in the caches until the force
+    // reduction reads them are written with streaming stores.
+    stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
+    // The force reduction's entries: one per sphere of each updated coupled cell (skipped
+    // interior cells and flagged solid cells take no part), in cell order; and one per
+    // cell with links from skipped interior cells (has_interior_links), which give its
+    // first sphere a moving-wall momentum. Counted per block, then placed.
+    const auto updated = [&](const CoupledCell& cc) {
+        return (links.flags[cc.cell] & kCoupled) && !(links.flags[cc.cell] & kClosed);
+    };
+    // Only links from skipped interior cells carry a moving wall: without such cells (interior
+    // cells updated, the engine's default), the cells next to walls or flagged solids need
+    // no wall entries.
+    wall_links = !interior_cells.empty();
+    std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
+#pragma omp parallel for schedule(static)
+    for (long b = 0; b < nb; ++b)
+        for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
+            const CoupledCell& cc = coupled[c];
+            if (!updated(cc) || cc.count == 0) continue;
+            n_share[b + 1] += cc.count;
+            n_wall[b + 1] += wall_links && links.has_interior_links(cc.cell);
+        }
+    // The blocks holding such a cell get a wall record (wall_slot, in block order): per
+    // such cell, its first sphere's u_s (wall_us) and its moving-wall momentum (wall,
+    // written by the sweep before it is read: it only grows).
+    wall_slot.assign(block_slot.size(), -1);
+    long nwb = 0;
+    for (long b = 0; b < nb; ++b) {
+        if (n_wall[b + 1] > 0) wall_slot[block_id[b]] = int(nwb++);
+        n_share[b + 1] += n_share[b];
+        n_wall[b + 1] += n_wall[b];
+    }
+    wall_us.resize(static_cast<size_t>(3 * kLanes * nwb));
+    if (wall.size() < wall_us.size()) wall.resize(wall_us.size());
+    force_shares.resize(static_cast<size_t>(n_share[nb]));
+    wall_shares.resize(static_cast<size_t>(n_wall[nb]));
+    const bool spin = cfg.link_velocity;
+#pragma omp parallel
+    {
+#pragma omp for schedule(static) nowait
+    for (long b = 0; b < nb; ++b) {
+        // the block's records are made here, then written out whole (with streaming stores
+        // on large lattices: the old records need not be read first)
+        alignas(64) float rec[kSolidFields * kLanes];
+        std::fill(rec, rec + kSolidFields * kLanes, 0.0f);
+        std::fill(rec + kLanes, rec + 2 * kLanes, 1.0f);
+        long ks = n_share[b], kw = n_wall[b];
+        for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
+            const CoupledCell& cc = coupled[c];
+            const std::uint8_t fl = links.flags[cc.cell];
+            if (!(fl & kCoupled)) continue;  // a flagged solid cell
+            // entries for the force reduction: updated cells only (not skipped interior ones)
+            const bool entries = !(fl & kClosed) && cc.count > 0;
+            if (entries && wall_links && links.has_interior_links(cc.cell)) {
+                const Share& sh = shares[cc.first];
+                const long wo = wall_offset(cc.cell);
+                wall_shares[kw++] = {int(wo), sphere_rank[size_t(sh.pid)], {sh.r[0], sh.r[1], sh.r[2]}};
+                for (int q = 0; q < 3; ++q) wall_us[size_t(wo + q * kLanes)] = sh.us[q];
+            }
+            const int mom = entries ? int(record_offset(cc.cell, kMomentFields)) : 0;
+            double acc[kSolidFields] = {};
+            acc[0] = double(cc.B);
+            const double one_b = 1.0 - double(cc.B);
+            acc[1] = one_b > 1e-12 ? (1.0 - double(cc.eps)) / one_b : 0.0;
+            for (int q = 0; q < cc.count; ++q) {
+                const Share& sh = shares[cc.first + q];
+                const double bs = sh.Bs;
+                const double ux = sh.us[0], uy = sh.us[1], uz = sh.us[2];
+                double ax = 0, ay = 0, az = 0, wx = 0, wy = 0, wz = 0;
+                if (spin) {
+                    const double* om = &p.omega[3 * sh.pid];
+                    wx = om[0];
+                    wy = om[1];
+                    wz = om[2];
+                    ax = uy * wz - uz * wy;  // u_s x omega_s
+                    ay = uz * wx - ux * wz;
+                    az = ux * wy - uy * wx;
+                }
+                acc[2] += bs * (3.0 * ux - 1.5 * ax);
+                acc[3] += bs * (3.0 * uy - 1.5 * ay);
+                acc[4] += bs * (3.0 * uz - 1.5 * az);
+                acc[5] += bs * (4.5 * ux * ux + 0.375 * wx * wx);
+                acc[6] += bs * (4.5 * uy * uy + 0.375 * wy * wy);
+                acc[7] += bs * (4.5 * uz * uz + 0.375 * wz * wz);
+                acc[8] += bs * (4.5 * ux * uy + 0.375 * wx * wy);
+                acc[9] += bs * (4.5 * ux * uz + 0.375 * wx * wz);
+                acc[10] += bs * (4.5 * uy * uz + 0.375 * wy * wz);
+                acc[11] += bs * 0.375 * (wx * wx + wy * wy + wz * wz);
+                if (entries) {
+                    ForceShare& fs = force_shares[ks++];
+                    fs.mom = mom;
+                    fs.rank = sphere_rank[size_t(sh.pid)];
+                    fs.Bs = float(sh.Bs);
+                    const double v[3] = {ux - 0.5 * ax, uy - 0.5 * ay, uz - 0.5 * az};
+                    for (int k = 0; k < 3; ++k) {
+                        fs.r[k] = sh.r[k];
+                        fs.v[k] = float(v[k]);
+                    }
+                }
+            }
+            float* const out = rec + cc.cell % kLanes;
+            for (int q = 0; q < kSolidFields; ++q) out[q * kLanes] = float(acc[q]);
+        }
+        float* const dst = solid.data() + b * kSolidFields * kLanes;
+        if (stream) {
+            for (int q = 0; q < kSolidFields * kLanes; q += 16) simd::stream_line(dst + q, rec + q);
+        } else {
+            std::copy(rec, rec + kSolidFields * kLanes, dst);
+        }
+    }
+    simd::fence_streams();
+    }
+}
+
+}  // namespace lbm
