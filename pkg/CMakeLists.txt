@@ -33,7 +33,9 @@ function(yadelbm_python_module target output)
   target_link_libraries(${target} PRIVATE yadelbm_warnings)
 endfunction()
 
-yadelbm_python_module(yadelbm_core _core src/module.cpp)
+yadelbm_python_module(yadelbm_core _core src/module.cpp src/convert.cpp src/bind_errors.cpp
+  src/bind_threads.cpp src/bind_d3q19.cpp src/bind_lattice.cpp src/bind_fields.cpp
+  src/bind_particles.cpp src/bind_units.cpp)
 target_link_libraries(yadelbm_core PRIVATE yadelbm::lbm)
 
 # Copy the pure-Python sources next to the extension on every build, so that edits to
@@ -49,6 +51,8 @@ add_dependencies(yadelbm_core yadelbm_python_sources)
 # The detachment indicators (Eqs. 13-16) as a second extension module, yadelbm._analysis: plain
 # C++ (src/analysis.cpp, no Python or YADE headers) plus its binding, next to _core.
 yadelbm_python_module(yadelbm_analysis _analysis src/analysis_module.cpp src/analysis.cpp)
+# The number formatter of the messages is the core's header (lbm/format.hpp); nothing is linked.
+target_include_directories(yadelbm_analysis PRIVATE ${CMAKE_SOURCE_DIR}/lbm/include)
 if(YADELBM_OPENMP)
   find_package(OpenMP REQUIRED)
   target_link_libraries(yadelbm_analysis PRIVATE OpenMP::OpenMP_CXX)

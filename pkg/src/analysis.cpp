@@ -6,8 +6,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <sstream>
 #include <string>
+
+#include "lbm/format.hpp"
 
 // OpenMP pragmas that vanish (without an unknown-pragma warning) in a build without OpenMP.
 #ifdef _OPENMP
@@ -48,12 +49,7 @@ inline bool finite(const Vec3& v) {
 
 // ---- messages ----------------------------------------------------------------------------------
 
-std::string fmt(double v) {
-    std::ostringstream s;
-    s.precision(6);
-    s << v;
-    return s.str();
-}
+using lbm::fmt;
 
 std::string fmt(const Vec3& v) { return "(" + fmt(v[0]) + ", " + fmt(v[1]) + ", " + fmt(v[2]) + ")"; }
 

@@ -16,11 +16,11 @@
 #include <cstdint>
 #include <exception>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "analysis.hpp"
+#include "lbm/format.hpp"
 
 namespace py = pybind11;
 namespace an = yadelbm::analysis;
@@ -38,13 +38,6 @@ using CArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 PyObject* g_config_error = nullptr;
 
 std::string repr_of(py::handle h) { return py::repr(h).cast<std::string>(); }
-
-std::string fmt(double v) {
-    std::ostringstream s;
-    s.precision(6);
-    s << v;
-    return s.str();
-}
 
 std::string shape_str(const py::array& a) {
     std::string s = "(";
@@ -115,7 +108,7 @@ Coefficient as_coefficient(py::handle obj, const std::string& name, Index m, boo
     if (c.array.ndim() == 0) {
         c.value = c.array.data()[0];
         if (!std::isfinite(c.value) || (strictly_positive ? !(c.value > 0.0) : c.value < 0.0))
-            throw InputError(name + " = " + fmt(c.value) + " is not allowed: expected " + expected);
+            throw InputError(name + " = " + lbm::fmt(c.value) + " is not allowed: expected " + expected);
         return c;
     }
     if (c.array.ndim() != 1 || c.array.shape(0) != m)
