@@ -44,8 +44,10 @@ std::vector<double> parse_rows3(const py::object& obj, const std::string& param,
 
 void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radius_obj,
                    const py::object& vel_obj, const py::object& omega_obj) {
-    // The number of spheres n comes from pos; every other argument must match it. Everything is
-    // checked before the C++ call, so that a bad value leaves the lattice untouched.
+    // The number of spheres n comes from pos; every other argument must match it. Shapes and
+    // values are checked here, before the C++ call, so that a bad one leaves the lattice
+    // untouched. The speed limit (less than one cell per step) is checked by the core, which
+    // leaves the lattice without spheres when it refuses them.
     const DArray pos = as_double_array(pos_obj, "pos", "an array of shape (n, 3)");
     Index n = 0;
     if (pos.ndim() == 2 && pos.shape(1) == 3) {
@@ -77,17 +79,6 @@ void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radi
         p.vel.assign(static_cast<size_t>(3 * n), 0.0);
     else
         p.vel = parse_rows3(vel_obj, "vel", n, "one velocity (x, y, z) per sphere");
-    for (Index i = 0; i < n; ++i) {
-        const double* v = &p.vel[static_cast<size_t>(3 * i)];
-        const double speed = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-        if (!(speed < 1.0))
-            throw ConfigError("vel" + index_str({i}) + " = (" + lbm::fmt(v[0]) + ", " +
-                              lbm::fmt(v[1]) + ", " + lbm::fmt(v[2]) + ") has speed " +
-                              lbm::fmt(speed) +
-                              " cells per step and is not allowed: a sphere must move less than "
-                              "one cell per lattice time step (and should stay below about 0.1 "
-                              "for low Mach numbers); use a smaller lattice time step");
-    }
     if (omega_obj.is_none())
         p.omega.assign(static_cast<size_t>(3 * n), 0.0);
     else
@@ -95,7 +86,7 @@ void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radi
 
     auto lk = L.lock();
     py::gil_scoped_release release;
-    L.impl().set_particles(p);  // its own ConfigError (if any) reaches Python as ConfigError
+    L.impl().set_particles(p);  // its ConfigError (e.g. a speed >= 1) reaches Python as ConfigError
 }
 
 // A copy of 3 values per sphere as an (n, 3) float64 array.

@@ -244,8 +244,14 @@ class TestBadInput(unittest.TestCase):
         self.check(["omega[0, 0]"], pos=[[5, 5, 5]], radius=[1], omega=[[float("nan"), 0, 0]])
 
     def test_speed(self):
-        self.check(["vel[0]", "speed 2"], pos=[[5, 5, 5]], radius=[1], vel=[[2.0, 0.0, 0.0]])
-        self.check(["vel[0]", "speed 1"], pos=[[5, 5, 5]], radius=[1], vel=[[0.6, 0.8, 0.0]])
+        # The core refuses a sphere that moves one cell per lattice step or faster; the message
+        # names the sphere (its row in pos) and its speed.
+        self.check(["particle 0", "speed 2", "cells per lattice step"], pos=[[5, 5, 5]],
+                   radius=[1], vel=[[2.0, 0.0, 0.0]])
+        self.check(["particle 0", "speed 1", "cells per lattice step"], pos=[[5, 5, 5]],
+                   radius=[1], vel=[[0.6, 0.8, 0.0]])
+        self.check(["particle 1", "speed 1.5"], pos=[[3, 3, 3], [7, 7, 7]], radius=[1, 1],
+                   vel=[[0.5, 0.0, 0.0], [0.0, 0.0, -1.5]])
 
     def test_bad_input_leaves_lattice_unchanged(self):
         self.lat.set_particles([[5.0, 5.0, 5.0]], [2.0])
