@@ -131,8 +131,10 @@ precision : str
     'double' or 'float': the storage and arithmetic precision of the populations.
 boundary : sequence of 3 str, or one str for all axes
     Per axis (x, y, z): 'periodic', 'wall' (half-way bounce-back, no slip) or 'pressure'
-    (anti-bounce-back imposing rho_low on the low face and rho_high on the high face). At most
-    one axis may be 'pressure'.
+    (non-equilibrium extrapolation, Guo, Zheng & Shi 2002, imposing rho_low on the low face and
+    rho_high on the high face). The densities hold at the half-way faces, half a cell beyond the
+    outermost cell centres, where the walls also sit, so n cells along that axis span a length
+    n. At most one axis may be 'pressure'.
 rho_low, rho_high : float
     Densities (lattice units) imposed on the low and high face of the pressure axis; a lattice
     pressure drop dp needs rho_low - rho_high = 3 dp.
