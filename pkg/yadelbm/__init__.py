@@ -3,8 +3,9 @@
 The compiled core (``yadelbm._core``) provides:
 
 * ``Lattice`` -- a D3Q19 lattice in lattice units (dx = dt = 1, reference density 1) with BGK
-  or TRT collision, periodic, wall (bounce-back) and pressure (anti-bounce-back) boundaries,
-  solid cells, Guo body forcing, single or double precision, NumPy access to density, velocity,
+  or TRT collision; periodic, wall (half-way bounce-back) and pressure boundaries (non-equilibrium
+  extrapolation, Guo, Zheng & Shi 2002, imposing the density at the half-way face); solid
+  cells, Guo body forcing, single or double precision, NumPy access to density, velocity,
   pressure and populations, and VTK ImageData (.vti) output.
 * ``UnitConverter`` -- conversion between SI units and lattice units, with stability and Mach
   number advice.
@@ -15,6 +16,11 @@ The compiled core (``yadelbm._core``) provides:
   sound, 1/3).
 
 NumPy arrays are indexed ``[x, y, z]``.
+
+Inside YADE the package adds the engines ``LBMEngine`` (the fluid coupled to YADE's spheres;
+its parameters are parsed and checked by ``yadelbm.engine_settings``, which needs no YADE),
+``DetachmentRecorder`` (``yadelbm.analyzers``) and ``CheckpointEngine``
+(``yadelbm.checkpoint``).
 
 Example::
 

@@ -22,39 +22,21 @@ had contacts at its last record before leaving gets that record. A grain that ne
 contact in any record has no critical time (it was free from the start of the recording).
 """
 import csv
-import itertools
 import math
 import os
-import sys
 import time
 
 import numpy as np
 
-from . import _lazy
-
-from . import _analysis
-
-_KEYS = itertools.count()
-_RECORDERS = {}
-
-
-def _run_recorder(key):
-    _RECORDERS[key]._run()
-
-
-def _yade():
-    if "yade" not in sys.modules:
-        raise ImportError("yadelbm.DetachmentRecorder runs inside YADE (yade -n -x script.py)")
-    return sys.modules["yade"]
+from . import _analysis, _core, _lazy, _runner
 
 
 def _bad(name, value, allowed):
-    from . import _core
     raise _core.ConfigError(f"{name} = {value!r} is not allowed: {allowed}")
 
 
 def make_recorder_class():
-    yade = _yade()
+    yade = _runner.yade("yadelbm.DetachmentRecorder")
     PyRunner = yade.PyRunner
     O = yade.O
 
@@ -113,9 +95,7 @@ def make_recorder_class():
             self.record_s = 0.0
             self._t0 = None
             self._subdomain = yade.Subdomain()
-            self._key = next(_KEYS)
-            _RECORDERS[self._key] = self
-            self.command = f"__import__('yadelbm.analyzers').analyzers._run_recorder({self._key})"
+            _runner.register(self)
 
         # ------------------------------------------------------------------ recording
         def eroded(self, body_id, face):
@@ -238,7 +218,6 @@ def make_recorder_class():
 
         def restore_state(self, st):
             if not np.array_equal(np.asarray(st["ids"]), self.ids):
-                from . import _core
                 raise _core.ConfigError("checkpoint: the recorder's candidate ids differ from the checkpoint's")
             self.alive = np.array(st["alive"], dtype=bool)
             self.times = [float(t) for t in st["t"]]

@@ -16,25 +16,36 @@ A crash while writing leaves the previous checkpoint and LATEST intact (a stale 
 removed by the next save). The `keep` newest checkpoints are kept.
 
 The engines to save must carry a YADE label (it names their file and finds them again in the
-loaded scene). YADE saves PyRunner subclasses as plain PyRunners: restore() puts the live engines
-passed to it in place of those, with their iteration counters, so the run continues on the same
-schedule. In double precision a resumed run continues bit for bit like an uninterrupted one
-(tests/yade/test_checkpoint.py).
+loaded scene). YADE saves PyRunner subclasses as plain PyRunners with their command strings, and
+such a command calls the engine through the registry of the process that wrote it
+(yadelbm._runner). restore() therefore puts the live engines passed to it in place of those
+PyRunners, with their iteration counters, so the run continues on the same schedule, and refuses
+a saved scene with a package engine that was not passed to it. In double precision a resumed run
+continues bit for bit like an uninterrupted one (tests/yade/test_checkpoint.py).
 """
 import json
 import os
+import re
 import shutil
-import sys
 
 import numpy as np
 
-from . import _lazy
+from . import _core, _lazy, _runner
+
+# The command of a package engine saved by YADE as a plain PyRunner: it only works again once
+# restore() has put the live engine in its place.
+_PACKAGE_COMMAND = re.compile(r"__import__\('yadelbm[.\w]*'\)")
 
 
 def _O():
-    if "yade" not in sys.modules:
-        raise ImportError("yadelbm.checkpoint runs inside YADE")
-    return sys.modules["yade"].O
+    return _runner.yade("yadelbm.checkpoint").O
+
+
+def _whole(value, minimum=1):
+    try:
+        return not isinstance(value, bool) and int(value) == value and int(value) >= minimum
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 def _fsync_dir(path):
@@ -53,20 +64,18 @@ def _fsync_file(path):
         os.fsync(f.fileno())
 
 
-def _check_engines(engines):
+def _check_engines(engines, saving=True):
+    """The engines' labels; each engine needs one (distinct), and checkpoint_state() when saved."""
     labels = []
     for e in engines:
         label = getattr(e, "label", "")
         if not label:
-            from . import _core
             raise _core.ConfigError(f"engines: {type(e).__name__} has no label; give every saved engine a "
                                     "YADE label (label='lbm')")
-        if not hasattr(e, "checkpoint_state"):
-            from . import _core
+        if saving and not hasattr(e, "checkpoint_state"):
             raise _core.ConfigError(f"engines: {label} ({type(e).__name__}) has no checkpoint_state()")
         labels.append(label)
     if len(set(labels)) != len(labels):
-        from . import _core
         raise _core.ConfigError(f"engines: labels {labels} must be distinct")
     return labels
 
@@ -75,8 +84,7 @@ def save(folder, engines=(), keep=2):
     """Writes a checkpoint of the scene and of the given engines into folder; returns its path."""
     O = _O()
     labels = _check_engines(engines)
-    if int(keep) != keep or keep < 1:
-        from . import _core
+    if not _whole(keep):
         raise _core.ConfigError(f"keep = {keep!r} is not allowed: an integer >= 1 (checkpoints kept)")
     os.makedirs(folder, exist_ok=True)
     final = os.path.join(folder, f"ckpt-{O.iter:012d}")
@@ -131,22 +139,24 @@ def latest(folder):
 
 def restore(path, engines=()):
     """Loads the checkpoint at path: O.load of its scene, then each engine's state from
-    <label>.npz, and puts the engines in place of the plain PyRunners YADE saved for them in O.engines."""
+    <label>.npz, and puts the engines in place of the plain PyRunners YADE saved for them in
+    O.engines (found by label). Every package engine of the saved scene must be among `engines`:
+    its saved command only runs the engine it was built for in the process that wrote it. An
+    engine without restore_state() (or without a saved state) is only put in place."""
     O = _O()
-    labels = _check_engines(engines)
+    labels = _check_engines(engines, saving=False)
     meta_p = os.path.join(path, "meta.json")
     if not os.path.exists(meta_p):
-        from . import _core
         raise _core.ConfigError(f"path = {path!r} is not a complete checkpoint (no meta.json)")
     with open(meta_p) as f:
         meta = json.load(f)
     O.load(os.path.join(path, "scene.yade.gz"))
-    saved_at = {getattr(e, "label", ""): k for k, e in enumerate(O.engines)}
     eng = list(O.engines)
+    saved_at = {getattr(e, "label", ""): k for k, e in enumerate(eng)}
+    replaced = set()
     for e, label in zip(engines, labels):
         k = saved_at.get(label)
         if k is None:
-            from . import _core
             raise _core.ConfigError(f"checkpoint {path}: no engine labelled {label!r} in the saved scene")
         old = eng[k]
         for attr in ("iterLast", "nDone", "virtLast", "realLast", "iterPeriod"):
@@ -154,21 +164,25 @@ def restore(path, engines=()):
                 setattr(e, attr, getattr(old, attr))
         e.initRun = False
         eng[k] = e
+        replaced.add(k)
+    for k, old in enumerate(eng):
+        if k not in replaced and _PACKAGE_COMMAND.search(getattr(old, "command", "") or ""):
+            label = getattr(old, "label", "") or "(no label)"
+            raise _core.ConfigError(
+                f"checkpoint {path}: the saved scene's engine {k}, label {label}, is a yadelbm engine "
+                f"(command {old.command!r}) that is not in engines = {labels}: build it again and pass it "
+                "to restore() with the same label")
     O.engines = eng
     for e, label in zip(engines, labels):
         p = os.path.join(path, f"{label}.npz")
-        if os.path.exists(p):
+        if os.path.exists(p) and hasattr(e, "restore_state"):
             with np.load(p) as st:
                 e.restore_state({k: st[k] for k in st.files})
     return meta
 
 
 def make_checkpoint_class():
-    yade = sys.modules["yade"]
-    PyRunner = yade.PyRunner
-
-    import itertools
-    keys = itertools.count()
+    PyRunner = _runner.yade("yadelbm.CheckpointEngine").PyRunner
 
     class CheckpointEngine(PyRunner):
         """Saves a checkpoint every iterPeriod DEM steps. Put it FIRST in O.engines: it then saves
@@ -181,14 +195,13 @@ def make_checkpoint_class():
 
         def __init__(self, folder=None, engines=(), iterPeriod=None, keep=2, label="checkpoint", **kw):
             PyRunner.__init__(self)
-            from . import _core
             if not folder or not isinstance(folder, str):
                 raise _core.ConfigError(f"folder = {folder!r} is not allowed: a folder name for the checkpoints")
-            if iterPeriod is None or int(iterPeriod) != iterPeriod or int(iterPeriod) < 1:
+            if not _whole(iterPeriod):
                 raise _core.ConfigError(f"iterPeriod = {iterPeriod!r} is not allowed: an integer >= 1 (DEM steps "
                                         "between checkpoints)")
-            if int(keep) != keep or keep < 1:
-                raise _core.ConfigError(f"keep = {keep!r} is not allowed: an integer >= 1")
+            if not _whole(keep):
+                raise _core.ConfigError(f"keep = {keep!r} is not allowed: an integer >= 1 (checkpoints kept)")
             _check_engines(engines)
             for k, v in kw.items():
                 setattr(self, k, v)
@@ -199,9 +212,7 @@ def make_checkpoint_class():
             self.label = label
             self.initRun = False
             self.saved = []
-            self._key = next(keys)
-            _CHECKPOINTERS[self._key] = self
-            self.command = f"__import__('yadelbm.checkpoint').checkpoint._run_checkpoint({self._key})"
+            _runner.register(self)
 
         def checkpoint_state(self):
             return {"saved": np.array(len(self.saved))}
@@ -213,13 +224,6 @@ def make_checkpoint_class():
             self.saved.append(save(self.folder, self.engines, self.keep))
 
     return CheckpointEngine
-
-
-_CHECKPOINTERS = {}
-
-
-def _run_checkpoint(key):
-    _CHECKPOINTERS[key]._run()
 
 
 __getattr__ = _lazy.class_getattr(__name__, "CheckpointEngine", make_checkpoint_class)

@@ -10,289 +10,114 @@ before ``NewtonIntegrator``::
                            tau=0.8, label="lbm"),
                  NewtonIntegrator(gravity=(0, 0, -9.81))]
 
-Every parameter is in SI units. The engine runs one lattice step every ``substeps`` DEM steps
-(derived from the lattice and DEM time steps when not given); the hydrodynamic force and
-torque of the last lattice step are held on the bodies in between as YADE permanent forces
-(they survive ``ForceResetter``). The velocity the fluid sees at a lattice step is the body's
-current one.
+Every parameter is in SI units; ``yadelbm.engine_settings`` parses and checks them and holds the
+unit converter. The engine runs one lattice step every ``substeps`` DEM steps (derived from the
+lattice and DEM time steps when not given); the hydrodynamic force and torque of the last lattice
+step are held on the bodies in between as YADE permanent forces (they survive
+``ForceResetter``). The velocity the fluid sees at a lattice step is the body's current one.
 """
 import atexit
 import gc
-import itertools
 import math
-import sys
+import re
 import time
 import warnings
 
 import numpy as np
 
-from . import _lazy
+from . import _core, _lazy, _runner
+from .engine_settings import KEYWORDS, PARAMETERS_DOC, EngineSettings
 
-from . import _core
+# The particle an error of the lattice's set_particles is about: "particle i: ..." from the
+# core, "vel[i] = ..." (and the like) from the binding's own checks.
+_PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 
-_ENGINES = {}
-_KEYS = itertools.count(1)
-
-_AXES = {"x": 0, "y": 1, "z": 2, 0: 0, 1: 1, 2: 2}
-
-
-def _run_engine(key):
-    _ENGINES[key]._run()
-
-
-def _yade():
-    try:
-        import yade  # noqa: F401
-        from yade import O, PyRunner  # noqa: F401
-    except ImportError as e:  # pragma: no cover - only outside YADE
-        raise ImportError("yadelbm.LBMEngine needs YADE: run the script with `yade -n -x script.py`") from e
-    return sys.modules["yade"]
-
-
-def _check_positive(name, value, unit, allow_none=False):
-    if value is None and allow_none:
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise _core.ConfigError(f"{name} = {value!r} is not a number; expected a finite value > 0 {unit}")
-    if not math.isfinite(v) or v <= 0:
-        raise _core.ConfigError(f"{name} = {value!r} {unit} is not allowed: it must be finite and > 0")
-    return v
+# The parameters, read from the settings (read-only on the engine).
+_SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
+                        "weighting", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
+                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed",
+                        "skip_interior", "gradient_force", "substeps", "conv")
 
 
 def make_engine_class():
     """Builds the engine class on YADE's PyRunner (YADE must be importable)."""
-    yade = _yade()
+    yade = _runner.yade("yadelbm.LBMEngine")
     PyRunner = yade.PyRunner
     O = yade.O
 
     class LBMEngine(PyRunner):
-        """Lattice Boltzmann fluid engine (D3Q19, partially saturated cells), SI units.
+        __doc__ = ("Lattice Boltzmann fluid engine (D3Q19, partially saturated cells), SI units.\n\n"
+                   + PARAMETERS_DOC + "  label and the other PyRunner attributes: as for any YADE engine.\n\n"
+                   "The parameters are read back as attributes (lbm.dx, lbm.shape, ...), the "
+                   "validated whole as lbm.settings (yadelbm.engine_settings.EngineSettings); "
+                   "lbm.conv is its UnitConverter and lbm.substeps the DEM steps per lattice step "
+                   "(None until the first lattice step fixes them).\n")
 
-        Parameters (keywords):
-          box: ((x0, y0, z0), (x1, y1, z1)) in m, the fluid domain; its size is rounded to whole
-            cells of size dx.
-          dx: lattice spacing in m.
-          nu: kinematic viscosity in m^2/s (water: 1.0e-6). rho: fluid density in kg/m^3.
-          dt or tau: the lattice time step in s, or the relaxation time (one of the two).
-          collision: "trt" (default) or "bgk". magic: TRT magic parameter (default 3/16).
-          precision: "double" (default) or "float".
-          boundary: per axis "periodic", "wall" (no slip) or "pressure", e.g.
-            ("pressure", "wall", "wall"); default walls everywhere.
-          flow_axis: "x", "y" or "z" with pressure faces; set with pressure_drop (Pa, inlet at
-            the low face) or hydraulic_gradient I (pressure drop rho g h I over the domain
-            length h along the axis).
-          drive: how the pressure drop is imposed along flow_axis. "pressure" (default):
-            pressure faces at both ends (the density differs by 3 dp in lattice units between
-            them, which limits dt). "body_force": the fluid is periodic along the axis and driven
-            by the uniform force density dp / h, and every coupled sphere receives the matching
-            pressure-gradient force V dp / h; the total force on the grains is dp A as with
-            pressure faces, but the density stays uniform, so dt is free of that limit.
-          gravity: gravity vector in m/s^2 used for the hydraulic gradient and for buoyancy.
-          buoyancy: if True (default), each coupled sphere receives the buoyancy -rho V g (the
-            fluid's hydrostatic pressure is not simulated, only its effect on the grains).
-          ids: list of body ids that take part, or mask: a bit mask matched against
-            Body.mask; default: every sphere. Non-spherical bodies (walls, facets) are ignored.
-          couple_torques: apply the hydrodynamic torques too (default True).
-          substeps: DEM steps per lattice step; default round(dt_lbm / O.dt). The lattice time
-            step is then set to substeps * O.dt exactly (and tau follows from it).
-          verbose: print set-up, warnings and progress (default True).
-          skip_interior: skip the cells deep inside spheres (default False). Safe for spheres
-            surrounded by fluid; in dense packings of moving grains the fully covered pockets
-            between touching grains have no fluid to refill them and lose mass, so it is off.
-          fast_particles: "refuse" (default) or "clamp" a sphere moving a cell or more per step.
-          label: YADE label to find the engine again.
-        """
-
-        def __init__(self, box=None, dx=None, nu=1.0e-6, rho=1000.0, dt=None, tau=None,
-                     collision="trt", magic=3.0 / 16.0, precision="double", boundary=None,
-                     flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
-                     gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
-                     couple_torques=True, substeps=None, verbose=True, weighting="nt",
-                     report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
-                     drive="pressure", **kw):
+        def __init__(self, **kw):
             PyRunner.__init__(self)
+            unknown = [k for k in kw if k not in KEYWORDS and not hasattr(PyRunner, k)]
+            if unknown:
+                raise _core.ConfigError(
+                    f"LBMEngine: unknown keyword {unknown[0]} = {kw[unknown[0]]!r}; the keywords are "
+                    f"{', '.join(KEYWORDS)} and YADE's PyRunner attributes (label, dead, ...)")
             for k, v in kw.items():
-                setattr(self, k, v)  # label and any PyRunner attribute
-            if box is None or dx is None:
-                raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
-            try:
-                lo = np.asarray(box[0], dtype=float).reshape(3)
-                hi = np.asarray(box[1], dtype=float).reshape(3)
-            except (TypeError, ValueError, IndexError):
-                raise _core.ConfigError(f"box = {box!r} must be ((x0, y0, z0), (x1, y1, z1)) in m")
-            if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
-                raise _core.ConfigError(f"box = {box!r}: corners must be finite with x1 > x0, y1 > y0, z1 > z0")
-            self.dx = _check_positive("dx", dx, "m")
-            self.nu = _check_positive("nu", nu, "m^2/s")
-            self.rho = _check_positive("rho", rho, "kg/m^3")
-            if (dt is None) == (tau is None):
-                raise _core.ConfigError("LBMEngine: give exactly one of dt (lattice time step, s) or tau (relaxation time)")
-            self._dt_request = _check_positive("dt", dt, "s", allow_none=True)
-            self._tau_request = tau
-            if tau is not None:
-                _core.UnitConverter.from_tau(self.dx, self.nu, self.rho, float(tau))  # validates
-            # The nearest whole number of cells (a scene that needs the box covered entirely
-            # passes a box of whole cells, as scripts/suffusion.py does).
-            shape = np.rint((hi - lo) / self.dx).astype(int)
-            if (shape < 1).any():
-                raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
-            self.shape = tuple(int(s) for s in shape)
-            self.origin = lo
-            self.collision = str(collision).lower()
-            if self.collision not in ("bgk", "trt"):
-                raise _core.ConfigError(f"collision = {collision!r}: use 'bgk' or 'trt'")
-            self.magic = float(magic)
-            self.precision = str(precision).lower()
-            self.weighting = weighting
-            boundary = tuple(boundary) if boundary is not None else ("wall", "wall", "wall")
-            if len(boundary) != 3:
-                raise _core.ConfigError(f"boundary = {boundary!r}: give one of periodic/wall/pressure per axis")
-            self.boundary = [str(b).lower() for b in boundary]
-            self.gravity = np.asarray(gravity, dtype=float).reshape(3)
-            if not np.isfinite(self.gravity).all():
-                raise _core.ConfigError(f"gravity = {gravity!r} must be finite (m/s^2)")
-            self.buoyancy = bool(buoyancy)
-            self.flow_axis = None
-            self.pressure_drop = 0.0
-            if flow_axis is not None:
-                if flow_axis not in _AXES:
-                    raise _core.ConfigError(f"flow_axis = {flow_axis!r}: use 'x', 'y' or 'z'")
-                self.flow_axis = _AXES[flow_axis]
-                if drive not in ("pressure", "body_force"):
-                    raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' (pressure faces) or 'body_force' "
-                                            "(periodic fluid driven by dp / h)")
-                self.boundary[self.flow_axis] = "pressure" if drive == "pressure" else "periodic"
-                if (pressure_drop is None) == (hydraulic_gradient is None):
-                    raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-)")
-                length = float(hi[self.flow_axis] - lo[self.flow_axis])
-                if hydraulic_gradient is not None:
-                    I = float(hydraulic_gradient)
-                    if not math.isfinite(I) or I < 0:
-                        raise _core.ConfigError(f"hydraulic_gradient = {hydraulic_gradient!r} must be finite and >= 0")
-                    g = float(np.linalg.norm(self.gravity))
-                    self.pressure_drop = self.rho * g * length * I  # dp = rho g h I
-                else:
-                    self.pressure_drop = float(pressure_drop)
-                    if not math.isfinite(self.pressure_drop):
-                        raise _core.ConfigError(f"pressure_drop = {pressure_drop!r} Pa must be finite")
-            elif drive not in ("pressure", "body_force"):
-                raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' or 'body_force' (with flow_axis)")
-            elif "pressure" in self.boundary:
-                raise _core.ConfigError("boundary has pressure faces: set flow_axis and pressure_drop or hydraulic_gradient")
-            if ids is not None and mask is not None:
-                raise _core.ConfigError("give ids or mask, not both")
-            self.drive = drive if self.flow_axis is not None else None
-            self.ids = None if ids is None else [int(i) for i in ids]
-            self.mask = None if mask is None else int(mask)
-            self.couple_torques = bool(couple_torques)
-            if fast_particles not in ("refuse", "clamp"):
-                raise _core.ConfigError(f"fast_particles = {fast_particles!r}: use 'refuse' (error when a sphere moves "
-                                        "one cell or more per lattice step) or 'clamp' (the fluid sees a sphere faster "
-                                        "than clamp_speed cells per step at that speed; counted in clamped_particles)")
-            self.fast_particles = fast_particles
-            self.clamp_speed = _check_positive("clamp_speed", clamp_speed, "cells per lattice step")
-            self.skip_interior = bool(skip_interior)
-            self.clamped_particles = 0
-            if substeps is not None:
-                if int(substeps) != substeps or int(substeps) < 1:
-                    raise _core.ConfigError(f"substeps = {substeps!r} must be an integer >= 1")
-                substeps = int(substeps)
-            self._substeps_request = substeps
-            # The lattice time step as requested (the DEM step may round it at the first run):
-            # check the pressure drop now, so that a bad value is refused at construction.
-            dt_req = self._dt_request or (float(tau) - 0.5) * self.dx ** 2 / (3.0 * self.nu)
-            self._check_pressure_drop(_core.UnitConverter.from_dt(self.dx, self.nu, self.rho, dt_req))
-            self.verbose = bool(verbose)
+                if k not in KEYWORDS:
+                    setattr(self, k, v)  # label and any PyRunner attribute
+            self.settings = EngineSettings(**{k: v for k, v in kw.items() if k in KEYWORDS})
+            self.verbose = self.settings.verbose
             self.lattice = None
-            self.conv = None
-            self.substeps = None
+            self.clamped_particles = 0
             self.timing_s = {"lattice": 0.0, "geometry": 0.0, "exchange": 0.0}
             self.lattice_steps = 0
             self._held = set()  # bodies that currently hold a permanent fluid force
             self._t_start = None
             self._iter_start = None
-            self._key = next(_KEYS)
-            _ENGINES[self._key] = self
-            self.command = f"__import__('yadelbm.engine').engine._run_engine({self._key})"
+            _runner.register(self)
             self.iterPeriod = 1
             self.initRun = True
-            if report_at_exit:
+            if self.settings.report_at_exit:
                 atexit.register(self._report_at_exit)
 
         # ------------------------------------------------------------------ set-up
-        def _check_pressure_drop(self, conv):
-            if self.drive == "body_force":
-                return
-            drho = 3.0 * conv.pressure_to_lattice(self.pressure_drop)
-            if abs(drho) > 0.05:
-                dp_max = conv.pressure_to_si(0.05 / 3.0)
-                raise _core.ConfigError(
-                    f"pressure_drop = {self.pressure_drop:.6g} Pa is {drho:.3g} in lattice density "
-                    f"difference with dx = {self.dx} m and dt = {conv.dt:.4g} s; at most 0.05 keeps the "
-                    f"flow weakly compressible, i.e. |pressure_drop| <= {dp_max:.4g} Pa here. Lower the "
-                    f"hydraulic gradient, or the lattice time step dt (the allowed drop grows like 1/dt^2).")
-
         def _setup(self):
+            s = self.settings
             dem_dt = float(O.dt)
-            if not (dem_dt > 0 and math.isfinite(dem_dt)):
-                raise _core.ConfigError(f"O.dt = {dem_dt}: set the DEM time step before running the LBMEngine")
-            if self._dt_request is not None:
-                dt_lbm = self._dt_request
-            else:
-                dt_lbm = (float(self._tau_request) - 0.5) * self.dx ** 2 / (3.0 * self.nu)
-            n = self._substeps_request or max(1, int(round(dt_lbm / dem_dt)))
-            self.substeps = n
-            self.conv = _core.UnitConverter.from_dt(self.dx, self.nu, self.rho, n * dem_dt)
-            warn = list(self.conv.stability_warnings(self.collision))
-            self._check_pressure_drop(self.conv)
-            dp_lat = self.conv.pressure_to_lattice(self.pressure_drop)
-            drho = 3.0 * dp_lat
-            body = [0.0, 0.0, 0.0]
-            self.gradient_force = np.zeros(3)  # pressure-gradient force per solid volume, N/m^3
-            if self.drive == "body_force":
-                n_ax = self.shape[self.flow_axis]
-                body[self.flow_axis] = dp_lat / n_ax  # lattice force density dp / h
-                self.gradient_force[self.flow_axis] = self.pressure_drop / (n_ax * self.dx)
-                drho = 0.0
-            self.lattice = _core.Lattice(
-                shape=self.shape, tau=self.conv.tau, collision=self.collision, magic=self.magic,
-                precision=self.precision, boundary=tuple(self.boundary),
-                rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
-                skip_interior=self.skip_interior, body_force=tuple(body))
-            self.iterPeriod = n
+            warn = s.fix_time_step(dem_dt)
+            self.lattice = _core.Lattice(**s.lattice_arguments())
+            self.iterPeriod = s.substeps
             if self.verbose:
-                print(f"LBMEngine: {self.shape[0]}x{self.shape[1]}x{self.shape[2]} cells, {self.conv.describe()}")
-                print(f"LBMEngine: {n} DEM steps of {dem_dt:.4g} s per lattice step of {n * dem_dt:.4g} s, "
-                      f"{self.collision.upper()}, {self.precision}, boundaries {tuple(self.boundary)}")
-                if self.drive == "pressure":
-                    print(f"LBMEngine: pressure drop {self.pressure_drop:.6g} Pa along {'xyz'[self.flow_axis]} "
-                          f"(lattice density difference {drho:.3g})")
-                elif self.drive == "body_force":
-                    print(f"LBMEngine: pressure drop {self.pressure_drop:.6g} Pa along {'xyz'[self.flow_axis]} as the "
-                          f"body force {self.gradient_force[self.flow_axis]:.6g} N/m^3 (lattice "
-                          f"{body[self.flow_axis]:.3g}) on the fluid and V dp/h on each grain, periodic fluid")
+                axis = "xyz"[s.flow_axis] if s.flow_axis is not None else None
+                print(f"LBMEngine: {s.shape[0]}x{s.shape[1]}x{s.shape[2]} cells, {s.conv.describe()}")
+                print(f"LBMEngine: {s.substeps} DEM steps of {dem_dt:.4g} s per lattice step of {s.conv.dt:.4g} s, "
+                      f"{s.collision.upper()}, {s.precision}, boundaries {s.boundary}")
+                if s.drive == "pressure":
+                    print(f"LBMEngine: pressure drop {s.pressure_drop:.6g} Pa along {axis} "
+                          f"(lattice density difference {s.density_difference:.3g})")
+                elif s.drive == "body_force":
+                    print(f"LBMEngine: pressure drop {s.pressure_drop:.6g} Pa along {axis} as the "
+                          f"body force {s.gradient_force[s.flow_axis]:.6g} N/m^3 (lattice "
+                          f"{s.body_force[s.flow_axis]:.3g}) on the fluid and V dp/h on each grain, periodic fluid")
             for w in warn:
                 warnings.warn(w, stacklevel=2)
                 if self.verbose:
                     print("LBMEngine warning:", w)
-            self._subdomain = sys.modules["yade"].Subdomain()
+            self._subdomain = yade.Subdomain()
             self._t_start = time.perf_counter()
             self._iter_start = O.iter
 
         # ------------------------------------------------------------------ exchange
         def _coupled_bodies(self):
             """Ids and radii of the coupled spheres, in one pass over the bodies (each Python
-            access to a body or its shape costs; see ARCHITECTURE.md)."""
-            Sphere = sys.modules["yade"].Sphere
+            access to a body or its shape costs)."""
+            Sphere = yade.Sphere
             ids, radii = [], []
-            if self.ids is not None:
+            s = self.settings
+            if s.ids is not None:
                 nb = len(O.bodies)
-                candidates = (O.bodies[i] if i < nb else None for i in self.ids)
+                candidates = (O.bodies[i] if i < nb else None for i in s.ids)
             else:
                 candidates = O.bodies
-            mask = self.mask
+            mask = s.mask
             for b in candidates:
                 if b is None:
                     continue
@@ -305,10 +130,11 @@ def make_engine_class():
         def _run(self):
             if self.lattice is None:
                 self._setup()
-            # The exchange makes some 100 000 small Python objects per lattice step (lists of
-            # ids, forces and torques) and no reference cycles; with the collector on, they
-            # set off collections of every object of the interpreter, 10 to 60 ms each time in
-            # a paper-scale run. It is paused for the exchange and put back as it was.
+            # The exchange makes many small Python objects per lattice step (lists of ids, forces
+            # and torques, several per body) and no reference cycles; with the collector on,
+            # they set off collections that walk every object of the interpreter, which in a
+            # large scene costs more than the exchange itself. It is paused for the exchange and
+            # put back as it was.
             collecting = gc.isenabled()
             gc.disable()
             try:
@@ -317,66 +143,87 @@ def make_engine_class():
                 if collecting:
                     gc.enable()
 
+        def _clamp(self, v_lat, w_lat, r_lat):
+            """The clamp policy: the fluid sees a sphere whose centre or rim moves faster than
+            clamp_speed cells per lattice step at that speed (v_lat, w_lat scaled in place)."""
+            cap = self.settings.clamp_speed
+            speed = np.sqrt((v_lat ** 2).sum(axis=1))
+            fast = speed > cap
+            if fast.any():
+                v_lat[fast] *= (cap / speed[fast])[:, None]
+                self.clamped_particles += int(fast.sum())
+            rim = np.abs(w_lat).max(axis=1) * r_lat
+            spin = rim > cap
+            if spin.any():
+                w_lat[spin] *= (cap / rim[spin])[:, None]
+                self.clamped_particles += int(spin.sum())
+
+        def _particle_error(self, error, body_ids, v_lat):
+            """The lattice's refusal of a particle, restated for the YADE body it is."""
+            msg = str(error)
+            m = _PARTICLE.search(msg)
+            if m is None:
+                return error
+            k = int(m.group(1) or m.group(2))
+            if k >= len(body_ids):
+                return error
+            s = self.settings
+            bid = int(body_ids[k])
+            if "speed" in msg and "cells per" in msg:
+                lat = float(np.sqrt((v_lat[k] ** 2).sum()))
+                remedy = ("Use a smaller lattice time step, or fast_particles='clamp' to let the fluid see it "
+                          "at clamp_speed cells per step" if s.fast_particles == "refuse"
+                          else "Use a smaller lattice time step")
+                return _core.ConfigError(
+                    f"body {bid}: speed {s.conv.velocity_to_si(lat):.4g} m/s is {lat:.3g} cells per lattice "
+                    f"step (dx = {s.dx} m, dt = {s.conv.dt:.4g} s); a sphere may move less than one cell per "
+                    f"step. {remedy}")
+            return _core.ConfigError(f"body {bid} (particle {k} of the lattice): {msg}")
+
         def _exchange_and_step(self):
             t0 = time.perf_counter()
+            s = self.settings
             ids_list, radii = self._coupled_bodies()
             n = len(ids_list)
             ids = np.array(ids_list, dtype=np.int64)
-            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body
-            # (np.fromiter reads the list about twice as fast as np.array).
+            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body, read
+            # with np.fromiter (one pass over the list, no intermediate objects).
             flat = self._subdomain.getStateValuesFromIds(ids_list)
             state = np.fromiter(flat, dtype=float, count=13 * n).reshape(n, 13)
             pos, vel, angvel = state[:, 0:3], state[:, 3:6], state[:, 6:9]
             radius = np.array(radii, dtype=float)
             # Only spheres whose centre lies in the fluid box take part.
-            rel = (pos - self.origin) / self.dx
-            inside = np.all((rel >= 0) & (rel < np.asarray(self.shape)), axis=1) if n else np.zeros(0, bool)
-            c = self.conv
-            dt = c.dt
+            rel = s.positions_to_lattice(pos)
+            inside = np.all((rel >= 0) & (rel < np.asarray(s.shape)), axis=1) if n else np.zeros(0, bool)
             t_read = time.perf_counter()
-            v_lat = vel[inside] * dt / self.dx
-            w_lat = angvel[inside] * dt
-            if self.fast_particles == "refuse" and len(v_lat):
-                speed = np.sqrt((v_lat ** 2).sum(axis=1))
-                k = int(np.argmax(speed))
-                if speed[k] >= 1.0:
-                    bid = int(ids[inside][k])
-                    raise _core.ConfigError(
-                        f"body {bid}: speed {speed[k] * self.dx / dt:.4g} m/s is {speed[k]:.3g} cells per lattice "
-                        f"step (dx = {self.dx} m, dt = {dt:.4g} s); a sphere may move less than one cell per step. "
-                        "Use a smaller lattice time step, or fast_particles='clamp' to let the fluid see it at "
-                        "clamp_speed cells per step")
-            if self.fast_particles == "clamp" and len(v_lat):
-                speed = np.sqrt((v_lat ** 2).sum(axis=1))
-                cap = self.clamp_speed
-                fast = speed > cap
-                if fast.any():
-                    v_lat[fast] *= (cap / speed[fast])[:, None]
-                    self.clamped_particles += int(fast.sum())
-                rim = np.abs(w_lat).max(axis=1) * (radius[inside] / self.dx)
-                spin = rim > cap
-                if spin.any():
-                    w_lat[spin] *= (cap / rim[spin])[:, None]
-                    self.clamped_particles += int(spin.sum())
-            self.lattice.set_particles(rel[inside], radius[inside] / self.dx, v_lat, w_lat)
+            in_ids_arr = ids[inside]
+            r_lat = s.lengths_to_lattice(radius[inside])
+            v_lat = s.velocities_to_lattice(vel[inside])
+            w_lat = s.angular_velocities_to_lattice(angvel[inside])
+            if s.fast_particles == "clamp" and len(v_lat):
+                self._clamp(v_lat, w_lat, r_lat)
+            try:
+                self.lattice.set_particles(rel[inside], r_lat, v_lat, w_lat)
+            except _core.ConfigError as e:
+                raise self._particle_error(e, in_ids_arr, v_lat) from e
             t1 = time.perf_counter()
             self.lattice.step(1)
             t2 = time.perf_counter()
-            f_si = self.lattice.particle_forces() * (c.rho * self.dx ** 4 / dt ** 2)
-            t_si = self.lattice.particle_torques() * (c.rho * self.dx ** 5 / dt ** 2)
-            if self.buoyancy or self.drive == "body_force":
+            f_si = s.forces_to_si(self.lattice.particle_forces())
+            t_si = s.torques_to_si(self.lattice.particle_torques())
+            if s.buoyancy or s.drive == "body_force":
                 vol = 4.0 / 3.0 * math.pi * radius[inside] ** 3
-                if self.buoyancy:
-                    f_si = f_si - self.rho * vol[:, None] * self.gravity[None, :]
-                if self.drive == "body_force":
-                    f_si = f_si + vol[:, None] * self.gradient_force[None, :]
+                if s.buoyancy:
+                    f_si = f_si - s.rho * vol[:, None] * s.gravity[None, :]
+                if s.drive == "body_force":
+                    f_si = f_si + vol[:, None] * s.gradient_force[None, :]
             forces = O.forces
-            in_ids = ids[inside].tolist()
+            in_ids = in_ids_arr.tolist()
             f_list = f_si.tolist()
             t_list = t_si.tolist()
             # map over bound methods: the cheapest bulk form of YADE's per-body setters
             list(map(forces.setPermF, in_ids, f_list))
-            if self.couple_torques:
+            if s.couple_torques:
                 list(map(forces.setPermT, in_ids, t_list))
             # Bodies that left the fluid box (or the coupling) drop their held fluid force.
             now = set(in_ids)
@@ -390,7 +237,7 @@ def make_engine_class():
             self.timing_s["geometry"] += t1 - t_read
             self.timing_s["exchange"] += (t_read - t0) + (t3 - t2)
             self.lattice_steps += 1
-            self._last_ids = ids[inside]
+            self._last_ids = in_ids_arr
             self._last_f = f_si
 
         # ------------------------------------------------------------------ checkpoints
@@ -495,7 +342,7 @@ def make_engine_class():
 
         def fluid_velocity(self):
             """Fluid velocity field in m/s, numpy (nx, ny, nz, 3)."""
-            return self.lattice.velocity() * (self.dx / self.conv.dt)
+            return self.conv.velocity_to_si(self.lattice.velocity())
 
         def fluid_pressure(self):
             """Pressure deviation from the reference in Pa, numpy (nx, ny, nz)."""
@@ -506,6 +353,9 @@ def make_engine_class():
             o = self.origin + 0.5 * self.dx
             self.lattice.write_vti(str(path), spacing=self.dx, origin=tuple(o))
 
+    for name in _SETTINGS_ATTRIBUTES:
+        setattr(LBMEngine, name, property(lambda self, _n=name: getattr(self.settings, _n),
+                                          doc=f"The settings' {name} (read-only)."))
     return LBMEngine
 
 

@@ -1,0 +1,340 @@
+"""The parameters of ``LBMEngine``: parsing, validation and the unit converter.
+
+``EngineSettings(**keywords)`` takes every keyword of ``LBMEngine`` except YADE's own
+``PyRunner`` attributes (``label``, ``dead``, ...), checks each one and refuses a bad value with a
+``yadelbm.ConfigError`` that names the parameter, its value and what is allowed. It needs the
+compiled core but not YADE, so the checks can be exercised with a plain Python interpreter::
+
+    from yadelbm.engine_settings import EngineSettings
+    s = EngineSettings(box=((0, 0, 0), (0.1, 0.1, 0.16)), dx=1e-3, nu=1e-6, rho=1000.0, tau=0.8)
+    s.shape                       # (100, 100, 160)
+    s.fix_time_step(dem_dt=1e-4)  # substeps and the converter of the lattice step in use
+
+The settings own the one ``yadelbm.UnitConverter`` of the engine (``conv``). Every conversion
+between SI and lattice units that the engine makes (time step, relaxation time, lengths,
+velocities, forces, torques, pressures) is one of the converter's, or a product with a scale it
+gave. Until ``fix_time_step`` the converter is the one of the requested time step (``dt`` or
+``tau``); ``fix_time_step`` sets the lattice step to a whole number of DEM steps and replaces it
+with the converter of that step.
+"""
+import inspect
+import math
+
+import numpy as np
+
+from . import _core
+
+AXES = {"x": 0, "y": 1, "z": 2, 0: 0, 1: 1, 2: 2}
+BOUNDARIES = ("periodic", "wall", "pressure")
+COLLISIONS = ("bgk", "trt")
+PRECISIONS = ("double", "float")
+WEIGHTINGS = ("nt", "linear")
+DRIVES = ("pressure", "body_force")
+FAST_PARTICLES = ("refuse", "clamp")
+
+# The largest lattice density difference between the pressure faces that keeps the flow weakly
+# compressible.
+MAX_DENSITY_DIFFERENCE = 0.05
+
+PARAMETERS_DOC = """Parameters (keywords, SI units):
+  box: ((x0, y0, z0), (x1, y1, z1)) in m, the fluid domain; its size is rounded to the nearest
+    whole number of cells of size dx along each axis.
+  dx: lattice spacing in m.
+  nu: kinematic viscosity in m^2/s (default 1.0e-6, water). rho: fluid density in kg/m^3
+    (default 1000).
+  dt or tau: the lattice time step in s, or the relaxation time (exactly one of the two).
+  collision: "trt" (default) or "bgk". magic: TRT magic parameter (default 3/16).
+  precision: "double" (default) or "float".
+  boundary: per axis "periodic", "wall" (no slip) or "pressure", e.g.
+    ("pressure", "wall", "wall"); default walls everywhere.
+  flow_axis: "x", "y" or "z"; with pressure_drop (Pa, inlet at the low face) or
+    hydraulic_gradient I (pressure drop rho g h I over the domain length h along the axis),
+    exactly one of the two.
+  drive: how the pressure drop is imposed along flow_axis. "pressure" (default): pressure
+    faces at both ends (the density differs by 3 dp in lattice units between them, at most
+    0.05, which limits dt). "body_force": the fluid is periodic along the axis and driven by the
+    uniform force density dp / h, and every coupled sphere receives the matching
+    pressure-gradient force V dp / h; the total force on the grains is dp A as with pressure
+    faces, but the density stays uniform, so dt is free of that limit.
+  gravity: gravity vector in m/s^2 used for the hydraulic gradient and for buoyancy.
+  buoyancy: if True (default), each coupled sphere receives the buoyancy -rho V g (the fluid's
+    hydrostatic pressure is not simulated, only its effect on the grains).
+  ids: list of body ids that take part, or mask: a bit mask matched against Body.mask;
+    default: every sphere. Non-spherical bodies (walls, facets) are ignored.
+  couple_torques: apply the hydrodynamic torques too (default True).
+  substeps: DEM steps per lattice step; default round(dt_lbm / O.dt). The lattice time step is
+    then set to substeps * O.dt exactly (and tau follows from it).
+  weighting: solid weighting of the partially saturated cells, "nt" (Noble-Torczynski,
+    default) or "linear" (B = solid fraction).
+  skip_interior: skip the cells deep inside spheres (default False). Safe for spheres
+    surrounded by fluid; in dense packings of moving grains the fully covered pockets between
+    touching grains have no fluid to refill them and lose mass.
+  fast_particles: "refuse" (default: the lattice refuses a sphere moving a cell or more per
+    lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
+    clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that
+    speed; counted in clamped_particles.
+  verbose: print set-up, warnings and progress (default True).
+  report_at_exit: print the timing report when the interpreter exits (default True).
+"""
+
+
+def _bad(name, value, allowed):
+    raise _core.ConfigError(f"{name} = {value!r} is not allowed: {allowed}")
+
+
+def _number(name, value, unit, allowed):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise _core.ConfigError(f"{name} = {value!r} is not a number; expected {allowed}") from None
+    if not math.isfinite(v):
+        raise _core.ConfigError(f"{name} = {value!r} {unit} is not allowed: it must be {allowed}")
+    return v
+
+
+def _positive(name, value, unit):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise _core.ConfigError(f"{name} = {value!r} is not a number; expected a finite value > 0 {unit}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise _core.ConfigError(f"{name} = {value!r} {unit} is not allowed: it must be finite and > 0")
+    return v
+
+
+def _choice(name, value, choices, meaning=""):
+    if isinstance(value, str) and value.lower() in choices:
+        return value.lower()
+    allowed = " or ".join(repr(c) for c in choices)
+    raise _core.ConfigError(f"{name} = {value!r} is not allowed: use {allowed}{meaning}")
+
+
+def _integer(name, value, minimum, meaning):
+    try:
+        ok = int(value) == value and int(value) >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok or isinstance(value, bool):
+        raise _core.ConfigError(f"{name} = {value!r} must be an integer >= {minimum} ({meaning})")
+    return int(value)
+
+
+def _vector3(name, value, unit):
+    try:
+        v = np.asarray(value, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise _core.ConfigError(f"{name} = {value!r} is not allowed: three numbers (x, y, z) in {unit}") from None
+    if not np.isfinite(v).all():
+        raise _core.ConfigError(f"{name} = {value!r} must be finite ({unit})")
+    return v
+
+
+class EngineSettings:
+    __doc__ = "The validated parameters of an LBMEngine and its unit converter.\n\n" + PARAMETERS_DOC
+
+    def __init__(self, box=None, dx=None, nu=1.0e-6, rho=1000.0, dt=None, tau=None,
+                 collision="trt", magic=3.0 / 16.0, precision="double", boundary=None,
+                 flow_axis=None, pressure_drop=None, hydraulic_gradient=None,
+                 gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
+                 couple_torques=True, substeps=None, verbose=True, weighting="nt",
+                 report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
+                 drive="pressure"):
+        # -- the domain
+        if box is None or dx is None:
+            raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
+        try:
+            lo = np.asarray(box[0], dtype=float).reshape(3)
+            hi = np.asarray(box[1], dtype=float).reshape(3)
+            if len(box) != 2:
+                raise ValueError
+        except (TypeError, ValueError, IndexError, KeyError):
+            raise _core.ConfigError(f"box = {box!r} must be ((x0, y0, z0), (x1, y1, z1)) in m") from None
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi > lo).all()):
+            raise _core.ConfigError(f"box = {box!r}: corners must be finite with x1 > x0, y1 > y0, z1 > z0")
+        self.dx = _positive("dx", dx, "m")
+        self.nu = _positive("nu", nu, "m^2/s")
+        self.rho = _positive("rho", rho, "kg/m^3")
+        # The nearest whole number of cells (a scene that needs the box covered entirely passes a
+        # box of whole cells).
+        shape = np.rint((hi - lo) / self.dx).astype(int)
+        if (shape < 1).any():
+            raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
+        self.shape = tuple(int(s) for s in shape)
+        self.origin = lo
+
+        # -- the time step: the converter of the requested one
+        if (dt is None) == (tau is None):
+            raise _core.ConfigError("LBMEngine: give exactly one of dt (lattice time step, s) or tau (relaxation time)")
+        if dt is not None:
+            self._use(_core.UnitConverter.from_dt(self.dx, self.nu, self.rho, _positive("dt", dt, "s")))
+        else:
+            tau_v = _number("tau", tau, "", "a finite relaxation time > 0.5")
+            self._use(_core.UnitConverter.from_tau(self.dx, self.nu, self.rho, tau_v))
+        self.dt_request = None if dt is None else float(dt)
+        self.tau_request = None if tau is None else float(tau)
+        self.requested_dt = self.conv.dt
+        self.substeps_request = None if substeps is None else _integer("substeps", substeps, 1,
+                                                                        "DEM steps per lattice step")
+        self.substeps = None
+
+        # -- the lattice
+        self.collision = _choice("collision", collision, COLLISIONS)
+        self.magic = _positive("magic", magic, "(TRT magic parameter)")
+        self.precision = _choice("precision", precision, PRECISIONS)
+        self.weighting = _choice("weighting", weighting, WEIGHTINGS,
+                                 " (Noble-Torczynski or linear solid weighting)")
+        if boundary is None:
+            boundary = ("wall", "wall", "wall")
+        if isinstance(boundary, str):
+            _bad("boundary", boundary, "give one of periodic/wall/pressure per axis, e.g. ('periodic', 'wall', 'wall')")
+        try:
+            boundary = tuple(boundary)
+        except TypeError:
+            boundary = None
+        if boundary is None or len(boundary) != 3:
+            raise _core.ConfigError(f"boundary = {boundary!r}: give one of periodic/wall/pressure per axis")
+        faces = [_choice(f"boundary[{k}] ({'xyz'[k]})", b, BOUNDARIES) for k, b in enumerate(boundary)]
+        self.skip_interior = bool(skip_interior)
+
+        # -- forces on the fluid and on the grains
+        self.gravity = _vector3("gravity", gravity, "m/s^2")
+        self.buoyancy = bool(buoyancy)
+        if drive not in DRIVES:
+            where = "" if flow_axis is not None else " (with flow_axis)"
+            raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' (pressure faces) or 'body_force' "
+                                    f"(periodic fluid driven by dp / h){where}")
+        self.flow_axis = None
+        self.pressure_drop = 0.0
+        if flow_axis is not None:
+            if not isinstance(flow_axis, (str, int)) or isinstance(flow_axis, bool) or flow_axis not in AXES:
+                raise _core.ConfigError(f"flow_axis = {flow_axis!r}: use 'x', 'y' or 'z'")
+            self.flow_axis = AXES[flow_axis]
+            faces[self.flow_axis] = "pressure" if drive == "pressure" else "periodic"
+            if (pressure_drop is None) == (hydraulic_gradient is None):
+                raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-)")
+            length = float(hi[self.flow_axis] - lo[self.flow_axis])
+            if hydraulic_gradient is not None:
+                I = _number("hydraulic_gradient", hydraulic_gradient, "", "finite and >= 0")
+                if I < 0:
+                    raise _core.ConfigError(f"hydraulic_gradient = {hydraulic_gradient!r} must be finite and >= 0")
+                g = float(np.linalg.norm(self.gravity))
+                self.pressure_drop = self.rho * g * length * I  # dp = rho g h I
+            else:
+                self.pressure_drop = _number("pressure_drop", pressure_drop, "Pa", "finite")
+        else:
+            for name, value in (("pressure_drop", pressure_drop), ("hydraulic_gradient", hydraulic_gradient)):
+                if value is not None and _number(name, value, "", "finite") != 0.0:
+                    raise _core.ConfigError(f"{name} = {value!r} needs flow_axis ('x', 'y' or 'z'), the axis "
+                                            "along which it is imposed")
+            if "pressure" in faces:
+                raise _core.ConfigError("boundary has pressure faces: set flow_axis and pressure_drop or hydraulic_gradient")
+        self.boundary = tuple(faces)
+        self.drive = drive if self.flow_axis is not None else None
+
+        # -- which bodies, and how they are coupled
+        if ids is not None and mask is not None:
+            raise _core.ConfigError("give ids or mask, not both")
+        if ids is not None:
+            try:
+                ids = [_integer("ids", i, 0, "body ids") for i in ids]
+            except (TypeError, _core.ConfigError):
+                raise _core.ConfigError(f"ids = {ids!r} is not allowed: a list of body ids (integers >= 0)") from None
+        self.ids = ids
+        self.mask = None if mask is None else _integer("mask", mask, 0, "a bit mask matched against Body.mask")
+        self.couple_torques = bool(couple_torques)
+        self.fast_particles = _choice(
+            "fast_particles", fast_particles, FAST_PARTICLES,
+            " ('refuse': error when a sphere moves one cell or more per lattice step; 'clamp': the fluid "
+            "sees a sphere faster than clamp_speed cells per step at that speed; counted in clamped_particles)")
+        self.clamp_speed = _positive("clamp_speed", clamp_speed, "cells per lattice step")
+        if self.clamp_speed >= 1.0:
+            _bad("clamp_speed", clamp_speed, "a speed in cells per lattice step, > 0 and < 1 (a sphere may "
+                 "move less than one cell per step; 0.1 keeps the lattice Mach number low)")
+        self.verbose = bool(verbose)
+        self.report_at_exit = bool(report_at_exit)
+
+        # A bad pressure drop is refused now, with the requested time step (the DEM step may
+        # round it at the first run, where it is checked again).
+        self._check_pressure_drop(self.conv)
+        self.gradient_force = np.zeros(3)
+        self.body_force = (0.0, 0.0, 0.0)
+        self.density_difference = 0.0
+
+    # ------------------------------------------------------------------ the time step
+    def _use(self, conv):
+        self.conv = conv
+        self._force_scale = conv.force_to_si(1.0)
+        self._torque_scale = conv.torque_to_si(1.0)
+
+    def _check_pressure_drop(self, conv):
+        if self.drive == "body_force":
+            return
+        drho = 3.0 * conv.pressure_to_lattice(self.pressure_drop)
+        if abs(drho) > MAX_DENSITY_DIFFERENCE:
+            dp_max = conv.pressure_to_si(MAX_DENSITY_DIFFERENCE / 3.0)
+            raise _core.ConfigError(
+                f"pressure_drop = {self.pressure_drop:.6g} Pa is {drho:.3g} in lattice density "
+                f"difference with dx = {self.dx} m and dt = {conv.dt:.4g} s; at most "
+                f"{MAX_DENSITY_DIFFERENCE} keeps the flow weakly compressible, i.e. |pressure_drop| <= "
+                f"{dp_max:.4g} Pa here. Lower the hydraulic gradient, or the lattice time step dt (the "
+                "allowed drop grows like 1/dt^2).")
+
+    def fix_time_step(self, dem_dt):
+        """Sets the lattice time step to substeps DEM steps of dem_dt (s): substeps as given, or
+        the nearest whole number of DEM steps to the requested time step. Replaces the converter
+        with the one of that step, checks the pressure drop with it and derives the forcing.
+        Returns the converter's stability warnings (a list of str)."""
+        dem_dt = float(dem_dt)
+        if not (dem_dt > 0 and math.isfinite(dem_dt)):
+            raise _core.ConfigError(f"O.dt = {dem_dt}: set the DEM time step before running the LBMEngine")
+        n = self.substeps_request or max(1, int(round(self.requested_dt / dem_dt)))
+        conv = _core.UnitConverter.from_dt(self.dx, self.nu, self.rho, n * dem_dt)
+        self._check_pressure_drop(conv)
+        self._use(conv)
+        self.substeps = n
+        dp_lat = conv.pressure_to_lattice(self.pressure_drop)
+        drho = 3.0 * dp_lat
+        body = [0.0, 0.0, 0.0]
+        self.gradient_force = np.zeros(3)  # pressure-gradient force per solid volume, N/m^3
+        if self.drive == "body_force":
+            n_ax = self.shape[self.flow_axis]
+            body[self.flow_axis] = dp_lat / n_ax  # lattice force density dp / h
+            self.gradient_force[self.flow_axis] = self.pressure_drop / (n_ax * self.dx)
+            drho = 0.0
+        self.body_force = tuple(body)
+        self.density_difference = drho
+        return list(conv.stability_warnings(self.collision))
+
+    def lattice_arguments(self):
+        """The keywords of yadelbm.Lattice for these settings (after fix_time_step)."""
+        drho = self.density_difference
+        return dict(shape=self.shape, tau=self.conv.tau, collision=self.collision, magic=self.magic,
+                    precision=self.precision, boundary=self.boundary,
+                    rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
+                    skip_interior=self.skip_interior, body_force=self.body_force)
+
+    # ------------------------------------------------------------------ conversions
+    def positions_to_lattice(self, pos):
+        """SI positions (m), array (n, 3), to lattice coordinates from the box's low corner."""
+        return self.conv.length_to_lattice(pos - self.origin)
+
+    def lengths_to_lattice(self, x):
+        return self.conv.length_to_lattice(x)
+
+    def velocities_to_lattice(self, v):
+        return self.conv.velocity_to_lattice(v)
+
+    def angular_velocities_to_lattice(self, w):
+        """rad/s to rad per lattice step."""
+        return w * self.conv.dt
+
+    def forces_to_si(self, f_lat):
+        """Lattice forces, array, to N (the converter's force scale, after fix_time_step)."""
+        return f_lat * self._force_scale
+
+    def torques_to_si(self, t_lat):
+        """Lattice torques, array, to N m (the converter's torque scale, after fix_time_step)."""
+        return t_lat * self._torque_scale
+
+
+KEYWORDS = tuple(p for p in inspect.signature(EngineSettings.__init__).parameters if p != "self")
