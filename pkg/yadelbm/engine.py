@@ -39,6 +39,48 @@ _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magi
                         "skip_interior", "gradient_force", "substeps", "conv")
 
 
+def clamp(v_lat, w_lat, r_lat, cap):
+    """The clamp policy: the fluid sees a sphere whose centre or rim moves faster than cap cells
+    per lattice step at that speed. v_lat and w_lat (n, 3) are scaled in place (r_lat: radii in
+    cells); returns the number of clamped centre speeds and spins."""
+    count = 0
+    speed = np.sqrt((v_lat ** 2).sum(axis=1))
+    fast = speed > cap
+    if fast.any():
+        v_lat[fast] *= (cap / speed[fast])[:, None]
+        count += int(fast.sum())
+    rim = np.abs(w_lat).max(axis=1) * r_lat
+    spin = rim > cap
+    if spin.any():
+        w_lat[spin] *= (cap / rim[spin])[:, None]
+        count += int(spin.sum())
+    return count
+
+
+def particle_error(error, body_ids, v_lat, settings):
+    """The lattice's refusal of particle k (a ConfigError of Lattice.set_particles), restated for
+    the YADE body body_ids[k]; for a sphere too fast, with its SI speed, dx, dt and the remedies.
+    An error about no particle is returned as it is."""
+    msg = str(error)
+    m = _PARTICLE.search(msg)
+    if m is None:
+        return error
+    k = int(m.group(1) or m.group(2))
+    if k >= len(body_ids):
+        return error
+    bid = int(body_ids[k])
+    if "speed" in msg and "cells per" in msg:
+        lat = float(np.sqrt((np.asarray(v_lat[k]) ** 2).sum()))
+        remedy = ("Use a smaller lattice time step, or fast_particles='clamp' to let the fluid see it at "
+                  "clamp_speed cells per step" if settings.fast_particles == "refuse"
+                  else "Use a smaller lattice time step")
+        return _core.ConfigError(
+            f"body {bid}: speed {float(settings.conv.velocity_to_si(lat)):.4g} m/s is {lat:.3g} cells per "
+            f"lattice step (dx = {settings.dx} m, dt = {settings.conv.dt:.4g} s); a sphere may move less "
+            f"than one cell per step. {remedy}")
+    return _core.ConfigError(f"body {bid} (particle {k} of the lattice): {msg}")
+
+
 def make_engine_class():
     """Builds the engine class on YADE's PyRunner (YADE must be importable)."""
     yade = _runner.yade("yadelbm.LBMEngine")
@@ -143,43 +185,6 @@ def make_engine_class():
                 if collecting:
                     gc.enable()
 
-        def _clamp(self, v_lat, w_lat, r_lat):
-            """The clamp policy: the fluid sees a sphere whose centre or rim moves faster than
-            clamp_speed cells per lattice step at that speed (v_lat, w_lat scaled in place)."""
-            cap = self.settings.clamp_speed
-            speed = np.sqrt((v_lat ** 2).sum(axis=1))
-            fast = speed > cap
-            if fast.any():
-                v_lat[fast] *= (cap / speed[fast])[:, None]
-                self.clamped_particles += int(fast.sum())
-            rim = np.abs(w_lat).max(axis=1) * r_lat
-            spin = rim > cap
-            if spin.any():
-                w_lat[spin] *= (cap / rim[spin])[:, None]
-                self.clamped_particles += int(spin.sum())
-
-        def _particle_error(self, error, body_ids, v_lat):
-            """The lattice's refusal of a particle, restated for the YADE body it is."""
-            msg = str(error)
-            m = _PARTICLE.search(msg)
-            if m is None:
-                return error
-            k = int(m.group(1) or m.group(2))
-            if k >= len(body_ids):
-                return error
-            s = self.settings
-            bid = int(body_ids[k])
-            if "speed" in msg and "cells per" in msg:
-                lat = float(np.sqrt((v_lat[k] ** 2).sum()))
-                remedy = ("Use a smaller lattice time step, or fast_particles='clamp' to let the fluid see it "
-                          "at clamp_speed cells per step" if s.fast_particles == "refuse"
-                          else "Use a smaller lattice time step")
-                return _core.ConfigError(
-                    f"body {bid}: speed {s.conv.velocity_to_si(lat):.4g} m/s is {lat:.3g} cells per lattice "
-                    f"step (dx = {s.dx} m, dt = {s.conv.dt:.4g} s); a sphere may move less than one cell per "
-                    f"step. {remedy}")
-            return _core.ConfigError(f"body {bid} (particle {k} of the lattice): {msg}")
-
         def _exchange_and_step(self):
             t0 = time.perf_counter()
             s = self.settings
@@ -201,11 +206,11 @@ def make_engine_class():
             v_lat = s.velocities_to_lattice(vel[inside])
             w_lat = s.angular_velocities_to_lattice(angvel[inside])
             if s.fast_particles == "clamp" and len(v_lat):
-                self._clamp(v_lat, w_lat, r_lat)
+                self.clamped_particles += clamp(v_lat, w_lat, r_lat, s.clamp_speed)
             try:
                 self.lattice.set_particles(rel[inside], r_lat, v_lat, w_lat)
             except _core.ConfigError as e:
-                raise self._particle_error(e, in_ids_arr, v_lat) from e
+                raise particle_error(e, in_ids_arr, v_lat, s) from e
             t1 = time.perf_counter()
             self.lattice.step(1)
             t2 = time.perf_counter()

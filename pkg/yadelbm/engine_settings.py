@@ -164,7 +164,8 @@ class EngineSettings:
 
         # -- the time step: the converter of the requested one
         if (dt is None) == (tau is None):
-            raise _core.ConfigError("LBMEngine: give exactly one of dt (lattice time step, s) or tau (relaxation time)")
+            raise _core.ConfigError("LBMEngine: give exactly one of dt (lattice time step, s) or tau (relaxation time); "
+                                    f"given dt = {dt!r}, tau = {tau!r}")
         if dt is not None:
             self._use(_core.UnitConverter.from_dt(self.dx, self.nu, self.rho, _positive("dt", dt, "s")))
         else:
@@ -211,7 +212,8 @@ class EngineSettings:
             self.flow_axis = AXES[flow_axis]
             faces[self.flow_axis] = "pressure" if drive == "pressure" else "periodic"
             if (pressure_drop is None) == (hydraulic_gradient is None):
-                raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-)")
+                raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-); "
+                                        f"given pressure_drop = {pressure_drop!r}, hydraulic_gradient = {hydraulic_gradient!r}")
             length = float(hi[self.flow_axis] - lo[self.flow_axis])
             if hydraulic_gradient is not None:
                 I = _number("hydraulic_gradient", hydraulic_gradient, "", "finite and >= 0")
@@ -329,11 +331,11 @@ class EngineSettings:
         return w * self.conv.dt
 
     def forces_to_si(self, f_lat):
-        """Lattice forces, array, to N (the converter's force scale, after fix_time_step)."""
+        """Lattice forces, array, to N: times the converter's force scale."""
         return f_lat * self._force_scale
 
     def torques_to_si(self, t_lat):
-        """Lattice torques, array, to N m (the converter's torque scale, after fix_time_step)."""
+        """Lattice torques, array, to N m: times the converter's torque scale."""
         return t_lat * self._torque_scale
 
 

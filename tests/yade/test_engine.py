@@ -165,6 +165,8 @@ def bad_input():
         ("ids or mask", dict(box=box, dx=1e-3, tau=0.8, ids=[1], mask=1)),
         ("gravity", dict(box=box, dx=1e-3, tau=0.8, gravity=(0, 0, float("inf")))),
         ("boundary", dict(box=box, dx=1e-3, tau=0.8, boundary=("wall", "wall"))),
+        ("clamp_speed", dict(box=box, dx=1e-3, tau=0.8, fast_particles="clamp", clamp_speed=2.0)),
+        ("unknown keyword substep", dict(box=box, dx=1e-3, tau=0.8, substep=5)),
     ]
     for word, kw in cases:
         try:
@@ -180,6 +182,26 @@ def bad_input():
         else:
             print(f"  bad input {word!r}: FAIL, accepted")
             failures.append(f"bad input {word} accepted")
+
+
+def settings_read_back():
+    """The parameters read back from the engine are the settings' (the engine keeps no copy);
+    YADE's own PyRunner attributes pass through."""
+    O.reset()
+    O.dt = 1e-4
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.01, 0.01, 0.01)), dx=1e-3, tau=0.8, label="lbm", dead=True,
+                            report_at_exit=False, verbose=False)
+    s = lbm.settings
+    same = all(getattr(lbm, k) is getattr(s, k) for k in ("dx", "shape", "boundary", "conv", "gravity"))
+    ok = same and lbm.label == "lbm" and lbm.dead and lbm.substeps is None and lbm.shape == (10, 10, 10)
+    try:
+        lbm.dx = 2e-3
+        ok = False
+    except AttributeError:
+        pass
+    print(f"  settings read back: shape {lbm.shape}, label {lbm.label!r}, dead {lbm.dead}  {'PASS' if ok else 'FAIL'}")
+    if not ok:
+        failures.append("settings read back")
 
 
 def paper_parameters_warn():
@@ -207,5 +229,5 @@ def fixed_bed_body_force():
     fixed_bed("body_force", 0.6, tol=1e-3)
 
 
-run_all((bad_input, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere),
+run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere),
         failures, "engine checks")

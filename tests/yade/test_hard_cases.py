@@ -70,20 +70,27 @@ def tiny_and_shared():
 
 
 def fast_particle_refused():
+    """The lattice refuses a sphere moving a cell or more per lattice step; the engine's error
+    names the YADE body, its speed in m/s and in cells per step, dx, dt and the remedies."""
     O.reset()
     O.dt = 1e-4
     m = mat()
-    b = O.bodies.append(utils.sphere((0.008, 0.008, 0.008), 0.002, material=m))
-    O.bodies[b].state.vel = (50.0, 0, 0)  # 5 cells per lattice step
-    lbm = engine()
+    # Body 0 is not coupled (mask): the fast sphere is body 1 and the lattice's particle 0.
+    O.bodies.append(utils.sphere((0.004, 0.004, 0.004), 0.001, material=m, fixed=True, mask=1))
+    b = O.bodies.append(utils.sphere((0.008, 0.008, 0.008), 0.002, material=m, mask=2))
+    O.bodies[b].state.vel = (50.0, 0, 0)  # dt = 0.01 s: 500 cells per lattice step
+    lbm = engine(mask=2)
     scene(lbm)
     try:
         O.run(2, True)
         ok("particle faster than a cell per step: refused", False, "ran")
     except Exception as e:
         msg = str(e)
-        ok("particle faster than a cell per step: refused", "cell" in msg and "fast_particles" in msg,
-           msg.splitlines()[-1][:110] if msg else "")
+        words = [f"body {b}: speed 50 m/s", "500 cells per lattice step", "dx = 0.001 m", "dt = 0.01 s",
+                 "smaller lattice time step", "fast_particles='clamp'"]
+        missing = [w for w in words if w not in msg]
+        ok("particle faster than a cell per step: refused, body named", not missing,
+           (f"missing {missing}: " if missing else "") + (msg.splitlines()[-1][:110] if msg else ""))
 
 
 def fast_particle_clamped():
