@@ -90,13 +90,21 @@ def make_engine_class():
     class LBMEngine(PyRunner):
         __doc__ = ("Lattice Boltzmann fluid engine (D3Q19, partially saturated cells), SI units.\n\n"
                    + PARAMETERS_DOC + "  label and the other PyRunner attributes: as for any YADE engine.\n\n"
-                   "The parameters are read back as attributes (lbm.dx, lbm.shape, ...), the "
-                   "validated whole as lbm.settings (yadelbm.engine_settings.EngineSettings); "
-                   "lbm.conv is its UnitConverter and lbm.substeps the DEM steps per lattice step "
-                   "(None until the first lattice step fixes them).\n")
+                   "The parameters are read back as attributes (lbm.dx, lbm.shape, ...; read-only), "
+                   "the validated whole as lbm.settings (yadelbm.engine_settings.EngineSettings). "
+                   "lbm.conv is its UnitConverter: the one of the requested dt or tau until the "
+                   "first lattice step sets the step to lbm.substeps DEM steps (None until then) "
+                   "and replaces it with the converter of that step.\n")
 
-        def __init__(self, **kw):
+        def __init__(self, *args, **kw):
             PyRunner.__init__(self)
+            if len(args) > len(KEYWORDS):
+                raise _core.ConfigError(f"LBMEngine takes at most {len(KEYWORDS)} positional arguments "
+                                        f"({', '.join(KEYWORDS)}); {len(args)} given")
+            for name, value in zip(KEYWORDS, args):  # in the order of EngineSettings
+                if name in kw:
+                    raise _core.ConfigError(f"LBMEngine: {name} given twice, by position and as a keyword")
+                kw[name] = value
             unknown = [k for k in kw if k not in KEYWORDS and not hasattr(PyRunner, k)]
             if unknown:
                 raise _core.ConfigError(

@@ -19,6 +19,7 @@ with the converter of that step.
 """
 import inspect
 import math
+import numbers
 
 import numpy as np
 
@@ -88,7 +89,8 @@ def _number(name, value, unit, allowed):
     except (TypeError, ValueError):
         raise _core.ConfigError(f"{name} = {value!r} is not a number; expected {allowed}") from None
     if not math.isfinite(v):
-        raise _core.ConfigError(f"{name} = {value!r} {unit} is not allowed: it must be {allowed}")
+        unit = f" {unit}" if unit else ""
+        raise _core.ConfigError(f"{name} = {value!r}{unit} is not allowed: it must be {allowed}")
     return v
 
 
@@ -207,9 +209,10 @@ class EngineSettings:
         self.flow_axis = None
         self.pressure_drop = 0.0
         if flow_axis is not None:
-            if not isinstance(flow_axis, (str, int)) or isinstance(flow_axis, bool) or flow_axis not in AXES:
+            if not isinstance(flow_axis, (str, numbers.Integral)) or isinstance(flow_axis, bool) \
+                    or flow_axis not in AXES:
                 raise _core.ConfigError(f"flow_axis = {flow_axis!r}: use 'x', 'y' or 'z'")
-            self.flow_axis = AXES[flow_axis]
+            self.flow_axis = AXES[flow_axis if isinstance(flow_axis, str) else int(flow_axis)]
             faces[self.flow_axis] = "pressure" if drive == "pressure" else "periodic"
             if (pressure_drop is None) == (hydraulic_gradient is None):
                 raise _core.ConfigError("flow_axis is set: give exactly one of pressure_drop (Pa) or hydraulic_gradient (-); "

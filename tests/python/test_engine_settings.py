@@ -149,6 +149,10 @@ class TestGoodInput(unittest.TestCase):
         np.testing.assert_allclose(s.forces_to_si(f), c.force_to_si(f), rtol=1e-14)
         np.testing.assert_allclose(s.torques_to_si(f), c.torque_to_si(f), rtol=1e-14)
 
+    def test_flow_axis_forms(self):
+        for axis in ("z", 2, np.int64(2)):
+            self.assertEqual(settings(flow_axis=axis, pressure_drop=0.01).flow_axis, 2)
+
     def test_ids_and_mask(self):
         self.assertEqual(settings(ids=(3, 1, np.int64(7))).ids, [3, 1, 7])
         self.assertEqual(settings(mask=5).mask, 5)
@@ -168,6 +172,7 @@ class TestBadInput(unittest.TestCase):
         (dict(rho=float("nan")), ["rho", "nan"]),
         (dict(tau=0.4), ["tau", "0.4"]),
         (dict(tau="abc"), ["tau", "'abc'"]),
+        (dict(tau=float("nan")), ["tau = nan is not allowed"]),
         (dict(tau=None, dt=-1.0), ["dt", "-1.0"]),
         (dict(tau=None), ["one of dt", "tau"]),
         (dict(dt=1e-3), ["one of dt", "dt = 0.001", "tau = 0.8"]),

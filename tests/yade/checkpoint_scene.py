@@ -2,7 +2,9 @@
 TRT) with a detachment recorder and a checkpoint every 150 DEM steps.
 
     yade -n -x tests/yade/checkpoint_scene.py MODE FOLDER STEPS
-MODE: "run" (from the start; checkpoints in FOLDER/ckpt) or "resume" (from FOLDER/ckpt's latest).
+MODE: "run" (from the start; checkpoints in FOLDER/ckpt), "resume" (from FOLDER/ckpt's latest) or
+"resume_without_recorder" (restore() given the fluid engine and the checkpoint engine only: it
+must refuse, since the saved recorder's command would run nothing; prints "refused: ...").
 At the end writes FOLDER/final_<MODE>.npz (positions, velocities, angular velocities, the lattice
 state and the recorder's history). Prints "iter N" after every 50 steps.
 """
@@ -57,6 +59,13 @@ elif mode == "resume":
         sys.exit("no checkpoint to resume from")
     meta = ckpt.restore(path, engines=[lbm, rec, ck])
     print(f"resumed from iter {meta['iter']}", flush=True)
+elif mode == "resume_without_recorder":
+    try:
+        ckpt.restore(ckpt.latest(folder + "/ckpt"), engines=[lbm, ck])
+    except yadelbm.ConfigError as e:
+        print(f"refused: {e}", flush=True)
+        sys.exit(0)
+    sys.exit("restore() accepted a scene whose recorder was not passed to it")
 else:
     sys.exit(f"mode {mode!r}")
 while O.iter < steps:

@@ -10,6 +10,8 @@
    most one checkpoint interval.
 3. A checkpoint folder with a half-written checkpoint (a crash while writing) still resumes from
    the previous complete one.
+4. restore() refuses a saved scene with one of the package's engines (the recorder) not passed
+   to it, naming that engine's label.
 """
 import os
 import shutil
@@ -83,6 +85,10 @@ def main():
               f"rc {rc}, LATEST {latest}")
         check("stale .partial removed by the next save", not os.path.exists(partial),
               "removed" if not os.path.exists(partial) else "still there")
+        rc, _, log = yade("resume_without_recorder", killed)
+        refusal = [line for line in log.splitlines() if line.startswith("refused:")]
+        check("restore() without the recorder: refused, recorder named",
+              rc == 0 and bool(refusal) and "detach" in refusal[0], refusal[0][:150] if refusal else f"rc {rc}")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -199,7 +199,10 @@ def settings_read_back():
         ok = False
     except AttributeError:
         pass
-    print(f"  settings read back: shape {lbm.shape}, label {lbm.label!r}, dead {lbm.dead}  {'PASS' if ok else 'FAIL'}")
+    positional = yadelbm.LBMEngine(((0, 0, 0), (0.01, 0.01, 0.02)), 1e-3, tau=0.8, report_at_exit=False)
+    ok = ok and positional.shape == (10, 10, 20)
+    print(f"  settings read back: shape {lbm.shape}, label {lbm.label!r}, dead {lbm.dead}, by position "
+          f"{positional.shape}  {'PASS' if ok else 'FAIL'}")
     if not ok:
         failures.append("settings read back")
 
