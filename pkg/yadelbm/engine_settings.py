@@ -156,13 +156,6 @@ class EngineSettings:
         self.dx = _positive("dx", dx, "m")
         self.nu = _positive("nu", nu, "m^2/s")
         self.rho = _positive("rho", rho, "kg/m^3")
-        # The nearest whole number of cells (a scene that needs the box covered entirely passes a
-        # box of whole cells).
-        shape = np.rint((hi - lo) / self.dx).astype(int)
-        if (shape < 1).any():
-            raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
-        self.shape = tuple(int(s) for s in shape)
-        self.origin = lo
 
         # -- the time step: the converter of the requested one
         if (dt is None) == (tau is None):
@@ -181,6 +174,13 @@ class EngineSettings:
         self.substeps = None
 
         # -- the lattice
+        # The nearest whole number of cells (a scene that needs the box covered entirely passes a
+        # box of whole cells).
+        shape = np.rint(self.conv.length_to_lattice(hi - lo)).astype(int)
+        if (shape < 1).any():
+            raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
+        self.shape = tuple(int(s) for s in shape)
+        self.origin = lo
         self.collision = _choice("collision", collision, COLLISIONS)
         self.magic = _positive("magic", magic, "(TRT magic parameter)")
         self.precision = _choice("precision", precision, PRECISIONS)

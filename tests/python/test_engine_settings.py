@@ -8,7 +8,6 @@ Run from the repository root after `make build`:
     PYTHONPATH=build/python /usr/bin/python3 -m unittest discover -s tests/python -v
 """
 
-import math
 import os
 import tempfile
 import unittest
