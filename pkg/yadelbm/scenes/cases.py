@@ -1,0 +1,136 @@
+"""Table 1's cases, Table 2's parameters and the scales of the suffusion scenes, as data.
+
+Pure Python: imports outside YADE.
+
+    from yadelbm.scenes import cases
+    c = cases.case(3)                    # Case(number=3, sigma_v=5e5, stress_ratio=1.1, gradient=1.0, direction='x')
+    s = cases.scale("quick")             # Scale(n_coarse=10, d_coarse=0.006, young=5e7, ...)
+    c, s = cases.resolve(3, "quick", gradient=2.0, viscosity_factor=0, tau_excess=0)
+
+A case or scale that Table 1 or SCALES do not hold, or an override out of range, raises
+yadelbm.ConfigError (a ValueError) naming the parameter, its value and what is allowed.
+"""
+from dataclasses import dataclass, replace
+
+from .. import ConfigError
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row of Table 1. sigma_v: vertical stress (Pa); stress_ratio: the paper's eta = q/p after
+    preparation (reference only: the scene measures its own); gradient: hydraulic gradient I
+    (None: no flow); direction: "x" (horizontal) or "z" (vertical, downwards; YADE's y axis), or
+    None."""
+    number: int
+    sigma_v: float
+    stress_ratio: float
+    gradient: object
+    direction: object
+
+    @property
+    def flow(self):
+        return self.direction is not None
+
+
+CASES = {
+    1: Case(1, 0.1e6, 0.7, 1.0, "x"),
+    2: Case(2, 0.5e6, 1.1, 0.1, "x"),
+    3: Case(3, 0.5e6, 1.1, 1.0, "x"),
+    4: Case(4, 0.5e6, 1.1, 1.0, "z"),
+    5: Case(5, 0.1e6, 0.7, None, None),
+    6: Case(6, 0.5e6, 1.1, None, None),
+}
+
+
+@dataclass(frozen=True)
+class Scale:
+    """The size of a scene. n_coarse: coarse grains; d_coarse: coarse diameter (m); young: Young's
+    modulus (Pa); cells_per_fine: lattice cells per fine diameter; duration: default seconds of
+    suffusion; viscosity_factor: fluid viscosity over water's; tau_excess: tau - 1/2 of the stable
+    lattice step (doc/suffusion.md, "Time steps")."""
+    name: str
+    n_coarse: int
+    d_coarse: float
+    young: float
+    cells_per_fine: int
+    duration: float
+    viscosity_factor: float
+    tau_excess: float
+
+
+SCALES = {
+    # 10 coarse (6 mm) and ~4300 fine (0.6 mm) grains in a 14 mm cube; stiffness 500 x lower so
+    # the DEM step is 22 x longer; fines resolved with 3 cells per diameter.
+    "quick": Scale("quick", n_coarse=10, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.04,
+                   viscosity_factor=10.0, tau_excess=0.05),
+    # For the tests: 2 coarse and ~860 fines in a ~9 mm cube, otherwise as "quick".
+    "tiny": Scale("tiny", n_coarse=2, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.004,
+                  viscosity_factor=10.0, tau_excess=0.05),
+    # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (doc/suffusion.md),
+    # with the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, 4.8 M cells).
+    "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
+                   viscosity_factor=1.0, tau_excess=1e-4),
+}
+
+
+@dataclass(frozen=True)
+class Material:
+    """Table 2 (grains, water) and the binary grading of section 2.2."""
+    size_ratio: float = 10.0          # d_coarse / d_fine
+    fines_mass: float = 0.30          # fines content by mass
+    rho_s: float = 2600.0             # grain density, kg/m^3
+    young_paper: float = 25e9         # Pa (the scales set their own)
+    poisson: float = 0.3
+    friction: float = 0.5             # sliding friction coefficient (friction angle atan 0.5)
+    rolling: float = 0.1              # rolling friction (YADE's Mindlin eta)
+    rho_f: float = 1000.0             # water, kg/m^3
+    nu_f: float = 1.01e-6             # water, m^2/s
+    g: float = 9.81                   # m/s^2
+    n_total_paper: int = 26788
+    dt_dem_paper: float = 4.45e-8     # s
+    dt_lbm_paper: float = 4.45e-7     # s
+
+
+TABLE2 = Material()
+TIMESTEPS = ("stable", "paper")
+
+
+def case(number):
+    """Table 1's case `number` (1-6)."""
+    c = CASES.get(number) if isinstance(number, int) and not isinstance(number, bool) else None
+    if c is None:
+        raise ConfigError(f"case = {number!r} is not allowed: Table 1 has cases "
+                          f"{min(CASES)}-{max(CASES)}")
+    return c
+
+
+def scale(name):
+    """The scale `name` ("quick", "paper" or "tiny")."""
+    s = SCALES.get(name) if isinstance(name, str) else None
+    if s is None:
+        raise ConfigError(f"scale = {name!r} is not allowed: choose one of "
+                          + ", ".join(repr(k) for k in SCALES) + " ('tiny' is for the tests)")
+    return s
+
+
+def _number(name, value, lo, hi, what):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+        raise ConfigError(f"{name} = {value!r} is not allowed: {what} in [{lo:g}, {hi:g}]")
+    return value
+
+
+def resolve(number, scale_name, gradient=0.0, viscosity_factor=0.0, tau_excess=0.0):
+    """(Case, Scale) of a run, with the overrides applied: gradient (I in [0, 20]; 0 = Table 1's
+    value, ignored by the cases without flow), viscosity_factor ([0, 100]) and tau_excess
+    ([0, 1]), 0 = the scale's value."""
+    c, s = case(number), scale(scale_name)
+    _number("gradient", gradient, 0, 20, "hydraulic gradient I (0 = Table 1's value)")
+    _number("viscosity_factor", viscosity_factor, 0, 100, "a number (0 = the scale's value)")
+    _number("tau_excess", tau_excess, 0, 1, "a number (0 = the scale's value)")
+    if gradient and c.gradient is not None:
+        c = replace(c, gradient=float(gradient))
+    if viscosity_factor:
+        s = replace(s, viscosity_factor=float(viscosity_factor))
+    if tau_excess:
+        s = replace(s, tau_excess=float(tau_excess))
+    return c, s

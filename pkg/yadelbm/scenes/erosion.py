@@ -1,0 +1,216 @@
+"""The suffusion stage on a prepared sample: permeable walls, the erosion tracker, the release of
+the fines pressed against the walls, the seepage flow (LBMEngine), the detachment analyzers and
+the run with its eroded-mass history. Runs inside YADE.
+
+    triax, newton = sample.load(file)
+    stage = erosion.Stage(triax, newton, direction="x", fine_limit=0.3 * d_coarse)
+    stage.release()                          # damped, no fluid: fines pressed on the walls leave
+    stage.calm()                             # local damping 0.2, servo wall at most 1 cm/s
+    stage.add_fluid(gradient=1.0, d_fine=d_f, cells_per_fine=3, viscosity=1.01e-5, tau_excess=0.05)
+    stage.add_recorder()                     # DetachmentRecorder on the fines of the central cube
+    stage.run(0.04)                          # s; stage.rows: (time, eroded mass fraction, count)
+
+Directions are Table 1's: "x" horizontal, "z" vertical, which is YADE's y (the servo axis), with
+the flow downwards; None: no flow (the stage then only tracks).
+"""
+import time
+
+from . import cases, dem, walls
+from .. import ConfigError, _runner
+from .cli import log as _log
+
+# Table 1's flow directions -> YADE axis; the vertical flow runs along y, downwards.
+FLOW_AXES = {"x": 0, "z": 1}
+FLOW_SIGNS = {"x": 1.0, "z": -1.0}
+
+
+def _yade():
+    return _runner.yade("yadelbm.scenes.erosion")
+
+
+def flow_axis(direction):
+    """YADE axis index of Table 1's direction ("x" -> 0, "z" -> 1), None for None."""
+    if direction is None:
+        return None
+    if direction not in FLOW_AXES:
+        raise ConfigError(f"direction = {direction!r} is not allowed: 'x' (horizontal), 'z' (vertical) or None")
+    return FLOW_AXES[direction]
+
+
+def lattice_substeps(timesteps, d_fine, cells_per_fine, viscosity, tau_excess, dt_dem):
+    """DEM steps per lattice step: 10 for timesteps="paper" (Table 2's ratio); for "stable", the
+    lattice step of tau = 1/2 + tau_excess, dt = tau_excess dx^2 / (3 nu), over dt_dem (s)."""
+    if timesteps not in cases.TIMESTEPS:
+        raise ConfigError(f"timesteps = {timesteps!r} is not allowed: choose 'stable' or 'paper'")
+    if timesteps == "paper":
+        return 10
+    dx = d_fine / cells_per_fine
+    dt_lbm = tau_excess * dx * dx / (3 * viscosity)
+    return max(1, int(round(dt_lbm / dt_dem)))
+
+
+def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, viscosity, substeps, dt_dem,
+                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm"):
+    """The LBMEngine of the seepage flow over the box [lo, hi] (m): cells of d_fine / cells_per_fine,
+    viscosity (m^2/s), the pressure drop dp = rho g h I along Table 1's direction imposed as the
+    equivalent body force, no-slip walls elsewhere, TRT in single precision, the lattice step
+    substeps * dt_dem. The lattice covers the box with whole cells, up to one cell beyond its upper
+    faces, so that no grain inside is left out of the fluid. Returns (engine, dp in Pa, h in m)."""
+    import numpy as np
+    import yadelbm
+    axis = flow_axis(direction)
+    if axis is None:
+        raise ConfigError("direction = None is not allowed for a seepage flow: 'x' or 'z'")
+    dx = d_fine / cells_per_fine
+    h = float(hi[axis] - lo[axis])
+    dp = rho * g * h * gradient  # dp = rho g h I
+    hi_lattice = lo + np.ceil((hi - lo) / dx - 1e-6) * dx
+    lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi_lattice)), dx=dx, nu=viscosity, rho=rho,
+                            dt=substeps * dt_dem, substeps=substeps, collision="trt",
+                            precision="float", boundary=("wall", "wall", "wall"), flow_axis="xyz"[axis],
+                            pressure_drop=FLOW_SIGNS[direction] * dp, drive="body_force", buoyancy=False,
+                            gravity=(0, -g, 0), label=label, report_at_exit=False,
+                            fast_particles="clamp", clamp_speed=0.1)
+    return lbm, dp, h
+
+
+def central(ids, lo, hi, fraction=10.0 / 11.0):
+    """The ids whose centre lies in the central box of edge `fraction` times the box [lo, hi]'s
+    (the paper analyses the central 0.10 m of its 0.11 m sample)."""
+    O = _yade().O
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * fraction
+    return [i for i in ids if all(abs(O.bodies[i].state.pos[k] - centre[k]) <= half[k] for k in range(3))]
+
+
+class Stage:
+    """The suffusion stage on the loaded sample (triax, newton: its TriaxialStressController and
+    NewtonIntegrator). The constructor classifies the grains (fines: radius < fine_limit, m), gives
+    them their masks, makes the two walls normal to the flow permeable (walls.make_permeable), and
+    appends an ErosionTracker (every tracker_period DEM steps) to O.engines.
+
+    Attributes: triax, newton, tracker, direction, axis, lo, hi (the walls' inner faces), fines and
+    coarse (ids at the start), n_fines0, m_fines (kg), permeable (wall ids), released (the
+    tracker's records of the release), lbm, recorder, substeps, dp, h, dt_dem, rows, time0, wall_s."""
+
+    def __init__(self, triax, newton, *, direction, fine_limit, tracker_period=200, label="tracker"):
+        import yadelbm.scenes as scenes
+        O = _yade().O
+        self.triax, self.newton, self.direction = triax, newton, direction
+        self.axis = flow_axis(direction)
+        self.fines, self.coarse = walls.split(fine_limit)
+        walls.set_masks(self.fines, self.coarse)
+        self.lo, self.hi = dem.box_bounds()
+        self.permeable = []
+        if self.axis is not None:
+            self.permeable = walls.make_permeable(dem.wall_ids(triax), self.axis, self.fines)
+        self.m_fines = sum(O.bodies[i].state.mass for i in self.fines)
+        self.n_fines0 = len(self.fines)
+        # A fine has left the sample when its centre crosses a face (the fluid no longer acts on it).
+        self.tracker = scenes.ErosionTracker(fines=self.fines, coarse=self.coarse, lo=self.lo.copy(),
+                                             hi=self.hi.copy(), iterPeriod=tracker_period, label=label)
+        O.engines = O.engines + [self.tracker]
+        self.released, self.lbm, self.recorder = [], None, None
+        self.substeps, self.dp, self.h, self.dt_dem = 1, 0.0, 0.0, O.dt
+        self.rows, self.time0, self.wall_s = [], O.time, 0.0
+
+    def release(self, steps=3000, damping=0.3, log=_log):
+        """Making the walls permeable releases the fines pressed against them: runs `steps` damped
+        DEM steps without fluid, takes the tracker's records so far as `released` (counted apart
+        from the fines eroded by the flow) and sets the remaining fines at rest."""
+        O = _yade().O
+        self.newton.damping = damping
+        O.run(steps, True)
+        self.released = self.tracker.take()
+        dem.at_rest(self.tracker.fines)
+        log(f"permeable walls: {len(self.released)} fines released by the walls and removed before the flow")
+        return self.released
+
+    def calm(self, damping=0.2, servo_speed=0.01):
+        """Cundall's local damping for the run (the soft small-scale grains otherwise keep rattlers
+        bouncing at metres per second, faster than the lattice can follow) and the servo wall's
+        largest speed (m/s), so that it cannot pump energy into the sample."""
+        self.newton.damping = damping
+        self.triax.max_vel = servo_speed
+
+    def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
+                  rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", log=_log):
+        """Adds the seepage flow (seepage_engine) before the integrator; returns the LBMEngine."""
+        O = _yade().O
+        self.dt_dem = O.dt
+        self.substeps = lattice_substeps(timesteps, d_fine, cells_per_fine, viscosity, tau_excess, self.dt_dem)
+        self.lbm, self.dp, self.h = seepage_engine(
+            self.lo, self.hi, direction=self.direction, gradient=gradient, d_fine=d_fine,
+            cells_per_fine=cells_per_fine, viscosity=viscosity, substeps=self.substeps, dt_dem=self.dt_dem,
+            rho=rho, g=g, label=label)
+        dem.insert_before(self.lbm, "NewtonIntegrator")
+        self.gradient = gradient
+        self.timesteps = timesteps
+        return self.lbm
+
+    def add_recorder(self, fraction=10.0 / 11.0, lattice_steps=5, label="detach", log=_log):
+        """Adds a DetachmentRecorder (doc/detachment.md), every lattice_steps lattice steps, on the
+        fines that start in the central box (central()), and tells the tracker to report eroded
+        fines to it. Returns the recorder."""
+        import yadelbm
+        O = _yade().O
+        fines = self.tracker.fines
+        candidates = central(fines, self.lo, self.hi, fraction)
+        self.recorder = yadelbm.DetachmentRecorder(ids=candidates, lbm=self.lbm,
+                                                   iterPeriod=lattice_steps * self.substeps, label=label)
+        log(f"detachment analyzers: {len(candidates)} of {len(fines)} fines start in the central cube "
+            f"(edge 10/11 of the sample's), recorded every {lattice_steps * self.substeps} DEM steps")
+        O.engines = O.engines + [self.recorder]
+        self.tracker.recorder = self.recorder
+        return self.recorder
+
+    def describe_flow(self):
+        """One line: gradient, pressure drop, length and direction, sub-cycling."""
+        if self.lbm is None:
+            return "no flow"
+        return (f"I = {self.gradient}, dp = {self.dp:.4g} Pa over {self.h * 1e3:.2f} mm along "
+                f"{self.direction}{' downwards' if self.direction == 'z' else ''}, {self.substeps} DEM steps per "
+                f"lattice step ({self.timesteps} time steps)")
+
+    def eroded_fraction(self):
+        """Eroded fines mass over the initial fines mass."""
+        return self.tracker.eroded_mass() / self.m_fines
+
+    def run(self, duration, chunks=40, log=_log):
+        """Runs `duration` s in about `chunks` chunks (whole lattice steps, >= 200 DEM steps), appending
+        (time, eroded mass fraction, eroded count) to rows after each and logging progress."""
+        O = _yade().O
+        dt_dem = O.dt if self.lbm is None else self.dt_dem
+        self.dt_dem = dt_dem
+        n_steps = int(round(duration / dt_dem))
+        t0 = time.time()
+        self.time0 = time0 = O.time
+        tr = self.tracker
+        chunk = max(200, n_steps // chunks)
+        if self.lbm is not None:
+            chunk = max(self.substeps, chunk // self.substeps * self.substeps)
+        step0 = O.iter
+        while O.iter - step0 < n_steps:
+            O.run(chunk, True)
+            frac = self.eroded_fraction()
+            sz = dem.stresses(self.triax)[1]
+            self.rows.append((O.time - time0, frac, len(tr.records)))
+            mach = self.lbm.lattice.diagnostics()["max_mach"] if self.lbm is not None else 0.0
+            vmax = max((O.bodies[i].state.vel.norm() for i in tr.fines), default=0.0)
+            log(f"  t = {(O.time - time0) * 1e3:7.2f} ms of {duration * 1e3:.1f}: eroded {frac:.4%} of fines "
+                f"({len(tr.records)} grains), sigma_v {sz / 1e3:.1f} kPa, Mach {mach:.3g}, fastest fine {vmax:.3g} m/s, "
+                f"{time.time() - t0:.0f} s")
+        self.wall_s = time.time() - t0
+        return self.rows
+
+    def summary(self):
+        """The run's entries of summary.json (duration_s ... lbm)."""
+        O = _yade().O
+        tr, lbm = self.tracker, self.lbm
+        return {"duration_s": O.time - self.time0, "eroded_mass_fraction": self.rows[-1][1] if self.rows else 0.0,
+                "eroded_grains": len(tr.records), "fines_initial": self.n_fines0,
+                "fines_released_by_permeable_walls_before_flow": len(self.released),
+                "coarse_grains_outside_sample": tr.coarse_outside,
+                "eroded_faces": tr.faces(), "wall_s": self.wall_s, "dem_dt_s": self.dt_dem,
+                "lbm": None if lbm is None else {"shape": lbm.shape, "dx_m": lbm.dx, "dt_s": lbm.conv.dt,
+                                                 "tau": lbm.conv.tau, "substeps": lbm.substeps,
+                                                 "timing": lbm.timing()}}

@@ -1,0 +1,247 @@
+"""Binary sample preparation (paper section 2.2), as functions with SI keyword arguments.
+
+    from yadelbm.scenes import sample
+    info = sample.prepare("out/samples/s.yade.gz", n_coarse=10, d_coarse=6e-3, young=5e7,
+                          sigma_v=1e5, seed=1)          # or reuses the saved sample
+    triax, newton = sample.load("out/samples/s.yade.gz")
+
+prepare() runs the stages in turn; each is a function of its own for other scenes:
+  insert_cloud   materials, six walls (zero thickness) around a loose box, two random clouds
+                 (SpherePack.makeCloud) of coarse and fine grains at a fraction of their size;
+  grow           radius expansion to the target sizes with the walls fixed (growParticles);
+  consolidate    isotropic consolidation with all six walls servo-controlled;
+  load_vertical  the top wall servo-controlled to sigma_v, lateral and bottom walls rigid;
+  settle         removes grains that escaped through the wall edges, resets the rattlers'
+                 kinetic energy and runs a little more.
+Equilibrium: unbalanced force < `unbalanced` and every controlled stress within `tolerance` of
+its goal. Runs inside YADE.
+"""
+import json
+import math
+import os
+import time
+
+from . import cases, dem
+from .. import ConfigError, _runner
+from .cli import log as _log
+
+
+def _yade():
+    return _runner.yade("yadelbm.scenes.sample")
+
+
+def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None):
+    """The file of a prepared sample: folder/sample2_<scale>_sv<kPa>kPa_seed<seed>.yade.gz, with
+    _r<ratio>_fc<percent> before .yade.gz for a grading other than Table 2's (ratio 10, 30%)."""
+    tag = ""
+    if (size_ratio is not None and size_ratio != cases.TABLE2.size_ratio) or \
+            (fines_mass is not None and fines_mass != cases.TABLE2.fines_mass):
+        r = cases.TABLE2.size_ratio if size_ratio is None else size_ratio
+        fc = cases.TABLE2.fines_mass if fines_mass is None else fines_mass
+        tag = f"_r{r:g}_fc{100 * fc:g}"
+    return os.path.join(folder, f"sample2_{scale}_sv{int(sigma_v / 1e3)}kPa_seed{seed}{tag}.yade.gz")
+
+
+def grain_counts(n_coarse, d_coarse, size_ratio=10.0, fines_mass=0.30):
+    """(n_fine, solid volume in m^3): the number of fines of diameter d_coarse / size_ratio that
+    make `fines_mass` of the solid mass with n_coarse coarse grains of diameter d_coarse (m)."""
+    v_c = math.pi / 6 * d_coarse ** 3
+    v_f = v_c / size_ratio ** 3
+    n_f = int(round(n_coarse * v_c * fines_mass / (1 - fines_mass) / v_f))
+    return n_f, n_coarse * v_c + n_f * v_f
+
+
+def _check(name, value, ok, what):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
+        raise ConfigError(f"{name} = {value!r} is not allowed: {what}")
+
+
+def insert_cloud(*, n_coarse, d_coarse, young, size_ratio=10.0, fines_mass=0.30, seed=1, solid_fraction=0.42,
+                 start_size=0.5, density=2600.0, poisson=0.3, friction=0.5, log=_log):
+    """O.reset(), then materials "grains" (FrictMat, friction angle atan(friction)) and "walls"
+    (frictionless), six walls around a cube sized for `solid_fraction`, and the coarse
+    (diameter d_coarse, m) and fine (d_coarse / size_ratio) grains as two random clouds at
+    start_size times their diameters (seeds seed and seed + 1). young in Pa, density in kg/m^3.
+    Returns the material ids (grains, walls) and the box edge (m)."""
+    _check("n_coarse", n_coarse, lambda v: int(v) == v and v >= 1, "an integer >= 1")
+    _check("d_coarse", d_coarse, lambda v: 0 < v < 10, "a diameter in m, > 0")
+    _check("young", young, lambda v: v > 0, "Young's modulus in Pa, > 0")
+    _check("size_ratio", size_ratio, lambda v: v >= 1.5, "d_coarse / d_fine, >= 1.5")
+    _check("fines_mass", fines_mass, lambda v: 0 < v < 1, "the fines content by mass, in (0, 1)")
+    _check("solid_fraction", solid_fraction, lambda v: 0.05 <= v <= 0.6, "in [0.05, 0.6] (a loose cloud)")
+    _check("start_size", start_size, lambda v: 0.1 <= v <= 1, "in [0.1, 1] (fraction of the final size)")
+    _check("seed", seed, lambda v: int(v) == v and v >= 0, "an integer >= 0")
+    y = _yade()
+    from yade import pack, utils
+    O = y.O
+    O.reset()
+    mat = O.materials.append(y.FrictMat(young=young, poisson=poisson, density=density,
+                                        frictionAngle=math.atan(friction), label="grains"))
+    wmat = O.materials.append(y.FrictMat(young=young, poisson=poisson, density=0,
+                                         frictionAngle=0.0, label="walls"))
+    d_c, n_c = d_coarse, n_coarse
+    d_f = d_c / size_ratio
+    n_f, v_solid = grain_counts(n_c, d_c, size_ratio, fines_mass)
+    L0 = (v_solid / solid_fraction) ** (1.0 / 3.0)
+    O.bodies.append(utils.aabbWalls([(0, 0, 0), (L0, L0, L0)], thickness=0, material=wmat))
+    sp = pack.SpherePack()
+    half = start_size
+    sp.makeCloud((0, 0, 0), (L0, L0, L0), rMean=half * d_c / 2, rRelFuzz=0.0, num=n_c, seed=seed)
+    sp.makeCloud((0, 0, 0), (L0, L0, L0), rMean=half * d_f / 2, rRelFuzz=0.0, num=n_f, seed=seed + 1)
+    sp.toSimulation(material=mat)
+    spheres = dem.spheres()
+    placed_c = sum(1 for b in spheres if b.shape.radius > half * d_c / 4)
+    log(f"preparation: {placed_c} coarse + {len(spheres) - placed_c} fine grains (asked {n_c} + {n_f}), "
+        f"box {L0 * 1e3:.1f} mm")
+    return mat, wmat, L0
+
+
+def set_walls(triax, active):
+    """Activates (servo) the walls named in `active` (of left, right, front, back, top, bottom)
+    and fixes the others."""
+    for a in ("left", "right", "front", "back", "top", "bottom"):
+        setattr(triax, f"wall_{a}_activated", a in active)
+
+
+def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5):
+    """Radius expansion from start_size to the target sizes with the walls fixed: `increments`
+    growth factors (masses updated), each followed by `steps` DEM steps at dt_factor times the
+    P-wave time step."""
+    y = _yade()
+    from yade import utils
+    triax.wall_left_activated = triax.wall_right_activated = False
+    triax.wall_front_activated = triax.wall_back_activated = False
+    triax.wall_top_activated = triax.wall_bottom_activated = False
+    factor = (1.0 / start_size) ** (1.0 / increments)
+    for k in range(increments):
+        utils.growParticles(factor, updateMass=True, dynamicOnly=True)
+        y.O.dt = dt_factor * utils.PWaveTimeStep()
+        y.O.run(steps, True)
+
+
+def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=200000, log=_log):
+    """Isotropic consolidation at `stress` (Pa, compressive) with all six walls servo-controlled,
+    until the unbalanced force < `unbalanced` and every wall stress within `tolerance` (relative) of
+    the goal. Returns True when reached (False after max_steps)."""
+    from yade import utils
+    _check("stress", stress, lambda v: v > 0, "a compressive stress in Pa, > 0")
+    set_walls(triax, ("left", "right", "front", "back", "top", "bottom"))
+    triax.stressMask = 7
+    triax.goal1 = triax.goal2 = triax.goal3 = -stress
+
+    def done():
+        s = dem.stresses(triax)
+        return utils.unbalancedForce() < unbalanced and all(abs(x - stress) < tolerance * stress for x in s)
+
+    ok = dem.run_until(done, chunk, max_steps, "isotropic consolidation", log)
+    log(f"isotropic {stress / 1e3:g} kPa: stresses {tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, "
+        f"porosity {dem.porosity():.3f}, {_yade().O.iter} steps")
+    return ok
+
+
+def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, log=_log):
+    """The top wall servo-controlled to sigma_v (Pa, compressive) along YADE's y; lateral and bottom
+    walls rigid. Runs to equilibrium (as consolidate). Returns True when reached."""
+    from yade import utils
+    _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
+    set_walls(triax, ("top",))
+    triax.stressMask = 2  # y: the vertical axis
+    triax.goal2 = -sigma_v
+
+    def done():
+        return utils.unbalancedForce() < unbalanced and abs(dem.stresses(triax)[1] - sigma_v) < tolerance * sigma_v
+
+    return dem.run_until(done, chunk, max_steps, "vertical loading", log)
+
+
+def settle(steps=2000):
+    """Erases the grains outside the walls' inner faces (escaped through the wall edges during
+    radius expansion), sets every grain at rest (the rattlers keep no kinetic energy) and runs
+    `steps` DEM steps. Returns the number of grains erased."""
+    import numpy as np
+    O = _yade().O
+    lo, hi = dem.box_bounds()
+    escaped = [b.id for b in dem.spheres()
+               if (np.any(np.array(b.state.pos) < lo) or np.any(np.array(b.state.pos) > hi))]
+    for i in escaped:
+        O.bodies.erase(i)
+    dem.at_rest()
+    O.run(steps, True)
+    return len(escaped)
+
+
+def describe(triax, d_coarse, size_ratio=10.0, fine_limit=None):
+    """The sample's state: stresses (x, vertical, z), eta = q/p, K0, porosity, unbalanced force,
+    fines content by mass and the grain counts. Fines: radius < fine_limit (m; default
+    0.3 d_coarse, between the two radii for any size ratio >= 1.7)."""
+    from yade import utils
+    lim = 0.3 * d_coarse if fine_limit is None else fine_limit
+    spheres = dem.spheres()
+    st = dem.stress_state(triax)
+    return {"stresses_pa_x_vertical_z": [st["sx"], st["sv"], st["sz"]],
+            "stress_ratio_eta_q_over_p": st["eta"], "k0_sigma_h_over_sigma_v": st["k0"],
+            "porosity": dem.porosity(), "unbalanced_force": utils.unbalancedForce(),
+            "fines_mass_fraction": sum(b.state.mass for b in spheres if b.shape.radius < lim)
+            / sum(b.state.mass for b in spheres),
+            "n_coarse": sum(1 for b in spheres if b.shape.radius > lim),
+            "n_fine": sum(1 for b in spheres if b.shape.radius < lim),
+            "d_coarse_m": d_coarse, "d_fine_m": d_coarse / size_ratio}
+
+
+def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
+            consolidation=1e5, info=None, reuse=True, log=_log):
+    """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
+    both exist (and reuse), returns the saved state without running anything.
+
+    n_coarse coarse grains of diameter d_coarse (m), fines of d_coarse / size_ratio making
+    fines_mass of the solid mass, Young's modulus young (Pa), Table 2's other parameters; isotropic
+    consolidation at `consolidation` (Pa), then the vertical stress sigma_v (Pa). `info`: entries
+    put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
+    the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
+    info_file = file.replace(".yade.gz", ".json")
+    if reuse and os.path.exists(file) and os.path.exists(info_file):
+        log(f"reusing prepared sample {file}")
+        with open(info_file) as f:
+            return json.load(f)
+    t2 = cases.TABLE2
+    y = _yade()
+    from yade import utils
+    O = y.O
+    t0 = time.time()
+    insert_cloud(n_coarse=n_coarse, d_coarse=d_coarse, young=young, size_ratio=size_ratio, fines_mass=fines_mass,
+                 seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=t2.friction, log=log)
+    d_f = d_coarse / size_ratio
+    O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling)
+    triax = O.engines[3]
+    O.dt = 0.5 * utils.PWaveTimeStep()
+    grow(triax)
+    consolidate(triax, consolidation, log=log)
+    ok = load_vertical(triax, sigma_v, log=log)
+    escaped = settle()
+    out = dict(info or {})
+    out["sigma_v_target_pa"] = sigma_v
+    state = describe(triax, d_coarse, size_ratio)
+    out.update({k: state[k] for k in ("stresses_pa_x_vertical_z", "stress_ratio_eta_q_over_p",
+                                      "k0_sigma_h_over_sigma_v", "porosity", "unbalanced_force")})
+    out.update({"equilibrium_reached": ok, "escaped_and_removed": escaped})
+    out.update({k: state[k] for k in ("fines_mass_fraction", "n_coarse", "n_fine", "d_coarse_m", "d_fine_m")})
+    out.update({"young_pa": young, "dem_dt_s": O.dt, "steps": O.iter, "wall_s": time.time() - t0})
+    if size_ratio != t2.size_ratio or fines_mass != t2.fines_mass:
+        out.update({"size_ratio": size_ratio, "fines_mass_target": fines_mass})
+    sx, sv, sz = out["stresses_pa_x_vertical_z"]
+    log(f"prepared: sigma (x, vertical, z) = {tuple(round(x / 1e3, 1) for x in (sx, sv, sz))} kPa, eta = q/p = "
+        f"{out['stress_ratio_eta_q_over_p']:.3f}, porosity {out['porosity']:.3f} ({out['wall_s']:.0f} s)")
+    os.makedirs(os.path.dirname(os.path.abspath(file)), exist_ok=True)
+    O.save(file)
+    with open(info_file, "w") as f:
+        json.dump(out, f, indent=2)
+    return out
+
+
+def load(file):
+    """O.load(file) of a prepared sample; returns its (TriaxialStressController, NewtonIntegrator)."""
+    y = _yade()
+    if not os.path.exists(file):
+        raise ConfigError(f"file = {file!r} is not allowed: no prepared sample there (sample.prepare writes one)")
+    y.O.load(file)
+    return dem.find("TriaxialStressController"), dem.find("NewtonIntegrator")

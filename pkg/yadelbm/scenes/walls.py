@@ -1,0 +1,78 @@
+"""Permeable walls through YADE's interaction masks: the walls normal to the flow keep holding the
+coarse grains and let the fines pass.
+
+Two bodies can interact when their masks share a bit (Body.mask & Body.mask != 0):
+
+    body            mask   meets a fine  meets a coarse grain
+    fine            0b10        yes           yes
+    coarse grain    0b11        yes           yes
+    wall            0b11        yes           yes
+    permeable wall  0b01        no            yes
+
+This is exact for a size ratio of 10: a real screen with openings between the two sizes would do
+the same. Runs inside YADE.
+
+    fines, coarse = walls.split(0.3 * d_coarse)      # body ids by radius
+    walls.set_masks(fines, coarse)
+    walls.make_permeable(dem.wall_ids(triax), axis=0, fines=fines)
+"""
+from .. import ConfigError, _runner
+
+MASK_FINE, MASK_COARSE, MASK_WALL, MASK_PERMEABLE = 0b10, 0b11, 0b11, 0b01
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _yade():
+    return _runner.yade("yadelbm.scenes.walls")
+
+
+def split(fine_limit):
+    """(fine ids, coarse ids): the spheres with radius < fine_limit (m) and the others."""
+    y = _yade()
+    fines, coarse = [], []
+    for b in y.O.bodies:
+        if isinstance(b.shape, y.Sphere):
+            (fines if b.shape.radius < fine_limit else coarse).append(b.id)
+    return fines, coarse
+
+
+def set_masks(fines, coarse):
+    """Gives the fines MASK_FINE, the coarse grains MASK_COARSE and every non-spherical body
+    MASK_WALL."""
+    y = _yade()
+    fine_set = set(fines)
+    coarse_set = set(coarse)
+    for b in y.O.bodies:
+        if b.id in fine_set:
+            b.mask = MASK_FINE
+        elif b.id in coarse_set:
+            b.mask = MASK_COARSE
+        elif not isinstance(b.shape, y.Sphere):
+            b.mask = MASK_WALL
+
+
+def axis_index(axis):
+    """0, 1 or 2 for "x", "y", "z" (or the index itself)."""
+    k = AXES.get(axis, axis)
+    if k not in (0, 1, 2) or isinstance(k, bool):
+        raise ConfigError(f"axis = {axis!r} is not allowed: 'x', 'y', 'z' or 0, 1, 2")
+    return k
+
+
+def make_permeable(wall_ids, axis, fines):
+    """Makes the walls among wall_ids that are normal to `axis` (boxes of zero extent along it)
+    permeable (MASK_PERMEABLE) and erases the existing interactions between them and the fines.
+    Returns the ids of the walls made permeable."""
+    y = _yade()
+    O = y.O
+    k = axis_index(axis)
+    permeable = []
+    for i in wall_ids:
+        if O.bodies[i].shape.extents[k] == 0:
+            O.bodies[i].mask = MASK_PERMEABLE
+            permeable.append(i)
+    fine_set = set(fines)
+    for it in list(O.interactions):
+        if (it.id1 in permeable and it.id2 in fine_set) or (it.id2 in permeable and it.id1 in fine_set):
+            O.interactions.erase(it.id1, it.id2)
+    return permeable
