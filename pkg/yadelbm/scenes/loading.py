@@ -67,18 +67,18 @@ def make_cyclic_class():
             tr.goal2 = -self.goal(t + O.dt)
 
         def cycles(self):
-            """Per completed cycle: {"cycle", "sigma_max_pa", "sigma_min_pa", "strain_range",
-            "secant_modulus_pa", "strain_at_end"}; strains are the top wall's displacement over the
-            sample height at the start (compression positive)."""
+            """Per completed cycle: {"cycle", "sigma_max_pa", "sigma_min_pa" (measured), "strain_range"
+            (between the two), "secant_modulus_pa" (their ratio), "strain_at_peak",
+            "strain_at_trough"}; strains are the top wall's displacement since the start over the
+            sample's height then (compression positive)."""
             if not self.history:
                 return []
             h = np.array(self.history)
             y0 = h[0, 3]
-            bottom = O.bodies[self.triax.wall_bottom_id].state.pos[1]
-            height = y0 - bottom
+            height = y0 - O.bodies[self.triax.wall_bottom_id].state.pos[1]
             strain = (y0 - h[:, 3]) / height
             out = []
-            n = int(h[-1, 0] // self.period)
+            n = int((h[-1, 0] + O.dt) / self.period + 1e-9)  # records at t = 0, dt, ...
             for c in range(n):
                 sel = (h[:, 0] >= c * self.period) & (h[:, 0] < (c + 1) * self.period)
                 if not np.any(sel):
@@ -89,7 +89,7 @@ def make_cyclic_class():
                 out.append({"cycle": c + 1, "sigma_max_pa": float(s[k_hi]), "sigma_min_pa": float(s[k_lo]),
                             "strain_range": float(de),
                             "secant_modulus_pa": float((s[k_hi] - s[k_lo]) / de) if de > 0 else None,
-                            "strain_at_end": float(e[-1])})
+                            "strain_at_peak": float(e[k_hi]), "strain_at_trough": float(e[k_lo])})
             return out
 
     return CyclicLoad

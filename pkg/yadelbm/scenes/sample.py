@@ -66,7 +66,7 @@ def insert_cloud(*, n_coarse, d_coarse, young, size_ratio=10.0, fines_mass=0.30,
     _check("n_coarse", n_coarse, lambda v: int(v) == v and v >= 1, "an integer >= 1")
     _check("d_coarse", d_coarse, lambda v: 0 < v < 10, "a diameter in m, > 0")
     _check("young", young, lambda v: v > 0, "Young's modulus in Pa, > 0")
-    _check("size_ratio", size_ratio, lambda v: v >= 1.5, "d_coarse / d_fine, >= 1.5")
+    _check("size_ratio", size_ratio, lambda v: v >= 2, "d_coarse / d_fine, >= 2 (fines: radius < 0.3 d_coarse)")
     _check("fines_mass", fines_mass, lambda v: 0 < v < 1, "the fines content by mass, in (0, 1)")
     _check("solid_fraction", solid_fraction, lambda v: 0.05 <= v <= 0.6, "in [0.05, 0.6] (a loose cloud)")
     _check("start_size", start_size, lambda v: 0.1 <= v <= 1, "in [0.1, 1] (fraction of the final size)")

@@ -58,8 +58,14 @@ def make_tracker_class():
                 raise ConfigError(f"iterPeriod = {iterPeriod!r} is not allowed: an integer >= 1 "
                                   "(DEM steps between checks)")
             for name, ids in (("fines", fines), ("coarse", coarse)):
+                try:
+                    ok = [int(i) == i for i in ids]
+                except (TypeError, ValueError):
+                    ok = [False]
+                if not all(ok):
+                    raise ConfigError(f"{name} = {ids!r} is not allowed: a list of integer body ids")
                 for i in ids:
-                    if int(i) != i or i < 0 or i >= len(O.bodies) or O.bodies[int(i)] is None \
+                    if i < 0 or i >= len(O.bodies) or O.bodies[int(i)] is None \
                             or not isinstance(O.bodies[int(i)].shape, yade.Sphere):
                         raise ConfigError(f"{name}: id {i!r} is not allowed: ids of existing spheres")
             self.lo, self.hi = box

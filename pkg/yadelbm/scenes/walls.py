@@ -12,6 +12,14 @@ Two bodies can interact when their masks share a bit (Body.mask & Body.mask != 0
 This is exact for a size ratio of 10: a real screen with openings between the two sizes would do
 the same. Runs inside YADE.
 
+Known limitation: the masks only act when the collider creates a potential interaction. The
+contacts between the fines and a wall at the moment it is made permeable are erased
+(O.interactions.erase), but YADE keeps each as a potential interaction while the two bounds
+overlap, and InteractionLoop, which does not look at the masks, makes it real again at the next
+step: those fines stay held by the wall as long as they stay near it. On the tiny 0.1 MPa sample,
+119 fines touch the two x walls at the switch; 119 of those contacts are real again one step
+later and 111 after 3000 steps (tests/yade/test_scenes.py checks the single-contact case).
+
     fines, coarse = walls.split(0.3 * d_coarse)      # body ids by radius
     walls.set_masks(fines, coarse)
     walls.make_permeable(dem.wall_ids(triax), axis=0, fines=fines)
@@ -61,8 +69,9 @@ def axis_index(axis):
 
 def make_permeable(wall_ids, axis, fines):
     """Makes the walls among wall_ids that are normal to `axis` (boxes of zero extent along it)
-    permeable (MASK_PERMEABLE) and erases the existing interactions between them and the fines.
-    Returns the ids of the walls made permeable."""
+    permeable (MASK_PERMEABLE) and erases the existing interactions between them and the fines
+    (which YADE makes again while they touch: see the module's known limitation). Returns the ids
+    of the walls made permeable."""
     y = _yade()
     O = y.O
     k = axis_index(axis)

@@ -1,0 +1,243 @@
+"""The scene components of yadelbm.scenes inside YADE: Table 1's lookup refuses bad input, the
+permeable walls let a fine through and stop a coarse grain (an ordinary wall stops the fine), the
+erosion tracker erases and records a fine beyond the outlet (and its state survives a checkpoint),
+a small binary sample is prepared to its vertical stress and reused, and the engines refuse bad
+input. Run headless: yade -n -x tests/yade/test_scenes.py (exit code 0 when all pass).
+"""
+import math
+import os
+import shutil
+import sys
+import tempfile
+
+from yade import (O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Box_Aabb, InteractionLoop,
+                  Ig2_Sphere_Sphere_ScGeom, Ig2_Box_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinPhys,
+                  Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, FrictMat)
+import yadelbm
+import yadelbm.checkpoint
+import yadelbm.scenes as scenes
+from yadelbm.scenes import cases, dem, erosion, sample, walls
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_checks, next to this script
+from yade_checks import run_all  # noqa: E402
+
+failures = []
+L = 0.01  # box edge (m)
+
+
+def check(name, ok, detail):
+    print(f"  {name:62s} {detail}  {'PASS' if ok else 'FAIL'}", flush=True)
+    if not ok:
+        failures.append(name)
+
+
+def refused(name, call, words):
+    """call() must raise ConfigError whose message holds every string of words."""
+    try:
+        call()
+    except yadelbm.ConfigError as e:
+        msg = str(e)
+        check(name, all(w in msg for w in words), f"refused: {msg}")
+        return
+    check(name, False, "accepted")
+
+
+def box_scene():
+    """Six walls of zero thickness around [0, L]^3 and the DEM engines (no gravity, no damping)."""
+    O.reset()
+    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=0.5))
+    wall_ids = O.bodies.append(utils.aabbWalls([(0, 0, 0), (L, L, L)], thickness=0, material=mat))
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Box_Aabb()]),
+                 InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()],
+                                 [Ip2_FrictMat_FrictMat_MindlinPhys()], [Law2_ScGeom_MindlinPhys_Mindlin()]),
+                 NewtonIntegrator(damping=0.0)]
+    return mat, wall_ids
+
+
+def sphere(mat, pos, r, vel=(0, 0, 0)):
+    i = O.bodies.append(utils.sphere(pos, r, material=mat))
+    O.bodies[i].state.vel = vel
+    return i
+
+
+def cases_lookup():
+    c = cases.case(4)
+    check("case 4 is Table 1's", (c.sigma_v, c.gradient, c.direction) == (0.5e6, 1.0, "z"),
+          f"sigma_v {c.sigma_v:g} Pa, I {c.gradient}, direction {c.direction}")
+    refused("case 0 refused", lambda: cases.case(0), ["case = 0", "1-6"])
+    refused("case 7 refused", lambda: cases.case(7), ["case = 7", "1-6"])
+    refused("case '1' (a string) refused", lambda: cases.case("1"), ["case = '1'"])
+    refused("case True refused", lambda: cases.case(True), ["case = True"])
+    refused("scale 'Quick' refused", lambda: cases.scale("Quick"), ["scale = 'Quick'", "'quick'", "'tiny'", "'paper'"])
+    refused("gradient 30 refused", lambda: cases.resolve(1, "tiny", gradient=30), ["gradient = 30", "[0, 20]"])
+    refused("viscosity_factor -1 refused", lambda: cases.resolve(1, "tiny", viscosity_factor=-1),
+            ["viscosity_factor = -1", "[0, 100]"])
+    refused("tau_excess 2 refused", lambda: cases.resolve(1, "tiny", tau_excess=2), ["tau_excess = 2", "[0, 1]"])
+    c, s = cases.resolve(3, "quick", gradient=2.5, viscosity_factor=4, tau_excess=0.02)
+    check("overrides applied", (c.gradient, s.viscosity_factor, s.tau_excess) == (2.5, 4.0, 0.02),
+          f"I {c.gradient}, viscosity factor {s.viscosity_factor}, tau_excess {s.tau_excess}")
+    c, s = cases.resolve(5, "quick", gradient=2.5)
+    check("no-flow case keeps no gradient", c.gradient is None and not c.flow and s == cases.SCALES["quick"],
+          f"I {c.gradient}")
+    refused("timesteps 'fast' refused", lambda: erosion.lattice_substeps("fast", 6e-4, 3, 1e-5, 0.05, 1e-6),
+            ["timesteps = 'fast'", "'stable'", "'paper'"])
+    dx = 6e-4 / 3
+    n = erosion.lattice_substeps("stable", 6e-4, 3, 1.01e-5, 0.05, 1.082e-6)
+    check("stable lattice step: round(tau_excess dx^2 / (3 nu) / dt_dem)",
+          n == round(0.05 * dx * dx / (3 * 1.01e-5) / 1.082e-6) and erosion.lattice_substeps("paper", 1, 1, 1, 1, 1) == 10,
+          f"{n} DEM steps per lattice step (paper: 10)")
+    k1 = dem.rolling_stiffness(5e7, 0.3, 6e-4)
+    k8 = dem.rolling_stiffness(8 * 5e7, 0.3, 6e-4)
+    check("rolling stiffness ks r^2 grows as E^(2/3) (Hertz-Mindlin)", abs(k8 / k1 - 4) < 1e-12,
+          f"ratio for 8 x E: {k8 / k1:.15f}, reference 4")
+    p0 = sample.path("s", "tiny", 1e5, 1)
+    p1 = sample.path("s", "tiny", 1e5, 1, size_ratio=5, fines_mass=0.2)
+    check("sample file names", p0 == os.path.join("s", "sample2_tiny_sv100kPa_seed1.yade.gz")
+          and p1 == os.path.join("s", "sample2_tiny_sv100kPa_seed1_r5_fc20.yade.gz"), f"{p0}, {p1}")
+
+
+def permeable_walls():
+    mat, wall_ids = box_scene()
+    r_f, r_c = 3e-4, 2e-3
+    fine = sphere(mat, (2e-3, 2e-3, 2e-3), r_f, vel=(-1.0, 0, 0))        # towards the permeable x = 0 wall
+    coarse = sphere(mat, (4e-3, 6.5e-3, 6.5e-3), r_c, vel=(-0.5, 0, 0))  # towards the same wall
+    fine_z = sphere(mat, (6e-3, 2e-3, 2e-3), r_f, vel=(0, 0, -1.0))      # towards the ordinary z = 0 wall
+    pressed = sphere(mat, (L - 0.9 * r_f, 8e-3, 2e-3), r_f)              # overlapping the x = L wall
+    O.dt = 0.5 * utils.PWaveTimeStep()
+    O.run(1, True)
+    wall_xhi = [i for i in wall_ids if O.bodies[i].shape.extents[0] == 0 and O.bodies[i].state.pos[0] > L / 2][0]
+    had = O.interactions.has(wall_xhi, pressed) and O.interactions[wall_xhi, pressed].isReal
+    fines, coarse_ids = walls.split(0.3 * 2 * r_c)
+    check("split by radius", fines == [fine, fine_z, pressed] and coarse_ids == [coarse], f"fines {fines}, coarse {coarse_ids}")
+    walls.set_masks(fines, coarse_ids)
+    permeable = walls.make_permeable(wall_ids, "x", fines)
+    check("the two x walls become permeable", len(permeable) == 2
+          and all(O.bodies[i].mask == walls.MASK_PERMEABLE for i in permeable), f"walls {permeable}")
+    def real():
+        return O.interactions.has(wall_xhi, pressed) and O.interactions[wall_xhi, pressed].isReal
+
+    check("a fine's contact with a wall made permeable is erased", had and not real(),
+          f"real before: {had}, after: {real()}")
+    # Known limitation (doc/suffusion.md, "Permeable walls"): YADE keeps the erased contact as a
+    # potential interaction (the bounds still overlap) and InteractionLoop, which does not look at
+    # the masks, makes it real again at the next step. Checked here so that a fix shows up.
+    O.run(1, True)
+    check("known: a fine touching the wall at the switch is touched again", real(),
+          f"contact real one step later: {real()}")
+    x_min_coarse, z_min_fine = 1.0, 1.0
+    for _ in range(250):
+        O.run(20, True)
+        x_min_coarse = min(x_min_coarse, O.bodies[coarse].state.pos[0])
+        z_min_fine = min(z_min_fine, O.bodies[fine_z].state.pos[2])
+    xf = O.bodies[fine].state.pos[0]
+    check("a fine passes the permeable wall", xf < -r_f, f"fine centre at x = {xf * 1e3:.2f} mm (wall at 0)")
+    vc = O.bodies[coarse].state.vel[0]
+    check("a coarse grain is stopped by it (bounces back)", x_min_coarse > 0.9 * r_c and vc > 0,
+          f"closest centre {x_min_coarse * 1e3:.3f} mm (radius {r_c * 1e3} mm), vx now {vc:.3f} m/s")
+    vz = O.bodies[fine_z].state.vel[2]
+    check("a fine is stopped by an ordinary wall", z_min_fine > 0.9 * r_f and vz > 0,
+          f"closest centre {z_min_fine * 1e3:.3f} mm, vz now {vz:.3f} m/s")
+    refused("axis 'w' refused", lambda: walls.make_permeable(wall_ids, "w", fines), ["axis = 'w'"])
+
+
+class Recorder:
+    def __init__(self):
+        self.calls = []
+
+    def eroded(self, i, face):
+        self.calls.append((i, face))
+
+
+def tracker():
+    mat, wall_ids = box_scene()
+    out_x = sphere(mat, (L + 1e-3, 5e-3, 5e-3), 3e-4)   # beyond the outlet
+    inside = sphere(mat, (5e-3, 5e-3, 5e-3), 3e-4)
+    out_z = sphere(mat, (2e-3, 2e-3, -1e-3), 3e-4)      # back through the bottom
+    coarse = sphere(mat, (5e-3, L + 3e-3, 5e-3), 2e-3)  # a coarse grain beyond +y
+    O.dt = 1e-6
+    rec = Recorder()
+    tr = scenes.ErosionTracker(fines=[out_x, inside, out_z], coarse=[coarse], lo=(0, 0, 0), hi=(L, L, L),
+                               iterPeriod=10, recorder=rec, label="tracker")
+    check("the command goes through the engine registry", "yadelbm._runner" in tr.command and "__main__" not in tr.command,
+          tr.command)
+    O.engines = O.engines + [tr]
+    O.run(20, True)
+    erased = [O.bodies[i] is None for i in (out_x, inside, out_z, coarse)]
+    check("fines beyond the faces erased, the others kept", erased == [True, False, True, False], f"erased {erased}")
+    got = [(i, face) for i, t, m, face in tr.records]
+    check("records (id, face)", got == [(out_x, "+x"), (out_z, "-z")], f"{got}")
+    m = 4 / 3 * math.pi * 3e-4 ** 3 * 2600
+    check("records hold time and mass", all(0 < t <= O.time and abs(mm - m) < 1e-9 * m for _, t, mm, _ in tr.records),
+          f"times {[f'{r[1]:.1e}' for r in tr.records]} s, mass {tr.records[0][2]:.4e} kg (reference {m:.4e})")
+    check("the recorder is told before the erasure", rec.calls == got, f"{rec.calls}")
+    check("a coarse grain outside is counted, not erased", tr.coarse_outside == 1 and tr.fines == [inside],
+          f"coarse outside {tr.coarse_outside}, fines tracked {tr.fines}")
+    check("faces and eroded mass", tr.faces() == {"+x": 1, "-z": 1} and abs(tr.eroded_mass() - 2 * m) < 1e-9 * m,
+          f"{tr.faces()}, {tr.eroded_mass():.4e} kg")
+
+    # The state goes with a checkpoint and the restored tracker goes on.
+    folder = tempfile.mkdtemp(prefix="yadelbm_scenes_")
+    try:
+        records, fines = list(tr.records), list(tr.fines)
+        path = yadelbm.checkpoint.save(folder, engines=[tr])
+        tr2 = scenes.ErosionTracker(fines=[inside], coarse=[coarse], lo=(0, 0, 0), hi=(L, L, L), iterPeriod=10,
+                                    label="tracker")
+        yadelbm.checkpoint.restore(path, engines=[tr2])
+        same = tr2.records == records and tr2.fines == fines and tr2.coarse_passed == {coarse}
+        check("tracker state restored from a checkpoint", same, f"{len(tr2.records)} records, fines {tr2.fines}")
+        check("restored tracker in O.engines", any(e is tr2 or getattr(e, "_key", None) == tr2._key for e in O.engines),
+              f"labels {[e.label for e in O.engines if e.label]}")
+        O.bodies[inside].state.pos = (5e-3, 5e-3, L + 1e-3)
+        O.run(20, True)
+        check("the restored tracker records the next fine", [r[3] for r in tr2.records] == ["+x", "-z", "+z"]
+              and O.bodies[inside] is None, f"faces {[r[3] for r in tr2.records]}")
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    taken = tr2.take()
+    check("take() returns the records and starts anew", len(taken) == 3 and tr2.records == [], f"{len(taken)} taken")
+
+    mat, wall_ids = box_scene()
+    f = sphere(mat, (5e-3, 5e-3, 5e-3), 3e-4)
+    refused("tracker: iterPeriod 0 refused", lambda: scenes.ErosionTracker(fines=[f], lo=(0, 0, 0), hi=(L, L, L),
+                                                                          iterPeriod=0), ["iterPeriod = 0"])
+    refused("tracker: hi <= lo refused", lambda: scenes.ErosionTracker(fines=[f], lo=(0, 0, 0), hi=(L, 0, L)),
+            ["lo, hi", "hi > lo"])
+    refused("tracker: a wall's id refused", lambda: scenes.ErosionTracker(fines=[wall_ids[0]], lo=(0, 0, 0), hi=(L, L, L)),
+            ["fines", "spheres"])
+    refused("tracker: ids 'abc' refused", lambda: scenes.ErosionTracker(fines="abc", lo=(0, 0, 0), hi=(L, L, L)),
+            ["fines = 'abc'"])
+
+
+def prepared_sample():
+    """One coarse grain and ~430 fines, consolidated at 100 kPa then loaded to 150 kPa; reused."""
+    folder = tempfile.mkdtemp(prefix="yadelbm_sample_")
+    try:
+        f = sample.path(folder, "unit", 1.5e5, 3)
+        info = sample.prepare(f, n_coarse=1, d_coarse=6e-3, young=5e7, sigma_v=1.5e5, seed=3, info={"scale": "unit"})
+        sv = info["stresses_pa_x_vertical_z"][1]
+        check("prepared: sigma_v within 2% of 150 kPa", abs(sv - 1.5e5) <= 0.02 * 1.5e5 and info["equilibrium_reached"],
+              f"{sv / 1e3:.2f} kPa, equilibrium {info['equilibrium_reached']}")
+        check("prepared: fines content 0.30 +- 0.01", abs(info["fines_mass_fraction"] - 0.30) <= 0.01,
+              f"{info['fines_mass_fraction']:.4f} ({info['n_coarse']} coarse, {info['n_fine']} fines)")
+        check("prepared: info starts with the caller's entries", list(info)[:2] == ["scale", "sigma_v_target_pa"],
+              f"{list(info)[:3]}")
+        it = O.iter
+        again = sample.prepare(f, n_coarse=1, d_coarse=6e-3, young=5e7, sigma_v=1.5e5, seed=3)
+        check("a saved sample is reused", again == info and O.iter == it, f"same state, O.iter {O.iter}")
+        triax, newton = sample.load(f)
+        O.run(1, True)  # the controller measures the wall stresses when it runs
+        s = dem.stresses(triax)[1]
+        check("loaded sample at its stress (one step later)", abs(s - sv) <= 0.02 * sv, f"{s / 1e3:.2f} kPa")
+        refused("CyclicLoad: amplitude >= mean refused",
+                lambda: scenes.CyclicLoad(triax=triax, mean=1e5, amplitude=1e5, period=1e-3), ["amplitude = 100000"])
+        refused("CyclicLoad: period 0 refused",
+                lambda: scenes.CyclicLoad(triax=triax, mean=1e5, amplitude=1e4, period=0), ["period = 0"])
+        refused("load of a missing sample refused", lambda: sample.load(os.path.join(folder, "none.yade.gz")),
+                ["file = ", "none.yade.gz"])
+        refused("insert_cloud: fines_mass 1.2 refused",
+                lambda: sample.insert_cloud(n_coarse=1, d_coarse=6e-3, young=5e7, fines_mass=1.2), ["fines_mass = 1.2"])
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+run_all((cases_lookup, permeable_walls, tracker, prepared_sample), failures, "scene component checks")
