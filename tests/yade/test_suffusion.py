@@ -8,6 +8,7 @@ Checks, each printed with its measured value and tolerance:
   - a short case-1 run erodes fines through the permeable walls (x faces only), lets no coarse
     grain pass, and the detachment recorder records every eroded grain, with a critical time
     for those that had a contact;
+  - a bad case or scale is refused naming it, --help prints the parameters;
   - the yade-batch table of the repository parses, and a batch of two tiny cases completes.
 """
 import json
@@ -84,6 +85,10 @@ def main():
         # A bad parameter is refused with a message naming it.
         rc, log = yade(["case=9", "scale='tiny'", f"out='{out}'"], work, timeout=120)
         check("bad case refused", rc != 0 and "case = 9" in log, f"rc {rc}")
+        rc, log = yade(["scale='huge'"], work, timeout=120)
+        check("bad scale refused naming the scales", rc != 0 and "scale = 'huge'" in log and "'tiny'" in log, f"rc {rc}")
+        rc, log = yade(["--help"], work, timeout=120)
+        check("--help prints the parameters", rc == 0 and "readParamsFromTable" in log and "tau_excess" in log, f"rc {rc}")
 
         print("yade-batch: the repository table parses; two tiny cases complete", flush=True)
         table_src = os.path.join(ROOT, "scripts", "suffusion_cases.table")
