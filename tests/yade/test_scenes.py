@@ -1,8 +1,9 @@
-"""The scene components of yadelbm.scenes inside YADE: Table 1's lookup refuses bad input, the
-permeable walls let a fine through and stop a coarse grain (an ordinary wall stops the fine), the
-erosion tracker erases and records a fine beyond the outlet (and its state survives a checkpoint),
-a small binary sample is prepared to its vertical stress and reused, and the engines refuse bad
-input. Run headless: yade -n -x tests/yade/test_scenes.py (exit code 0 when all pass).
+"""The scene components of yadelbm.scenes inside YADE: Table 1's lookup refuses bad input (and
+imports without YADE), the permeable walls let a fine through and stop a coarse grain (an
+ordinary wall stops the fine), the erosion tracker erases and records a fine beyond the outlet
+(and its state survives a checkpoint), a small binary sample is prepared to its vertical stress
+and reused, and the engines refuse bad input.
+Run headless: yade -n -x tests/yade/test_scenes.py (exit code 0 when all pass).
 """
 import math
 import os
@@ -94,6 +95,30 @@ def cases_lookup():
     p1 = sample.path("s", "tiny", 1e5, 1, size_ratio=5, fines_mass=0.2)
     check("sample file names", p0 == os.path.join("s", "sample2_tiny_sv100kPa_seed1.yade.gz")
           and p1 == os.path.join("s", "sample2_tiny_sv100kPa_seed1_r5_fc20.yade.gz"), f"{p0}, {p1}")
+
+
+def outside_yade():
+    """cases (and the package's modules) import in a plain Python without YADE; the engines say
+    they need YADE."""
+    import subprocess
+    code = ("import sys\n"
+            "class NoYade:\n"  # no YADE in this interpreter
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name.split('.')[0] == 'yade':\n"
+            "            raise ImportError('no YADE here')\n"
+            "sys.meta_path.insert(0, NoYade())\n"
+            "import yadelbm.scenes as s\n"
+            "from yadelbm.scenes import cases, dem, sample, walls, erosion, outputs, tracker, loading\n"
+            "print(cases.case(2).sigma_v, cases.scale('paper').n_coarse)\n"
+            "try:\n    s.ErosionTracker\nexcept ImportError as e:\n    print('ImportError:', e)\n")
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(yadelbm.__file__))))
+    py = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+    r = subprocess.run([py, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                       timeout=120)
+    out = r.stdout.strip().splitlines()
+    check("yadelbm.scenes imports without YADE", r.returncode == 0 and out[:1] == ["500000.0 62"],
+          f"rc {r.returncode}, {out[:1]}")
+    check("... and ErosionTracker says it needs YADE", len(out) > 1 and "yade -n -x" in out[-1], out[-1] if out else "")
 
 
 def permeable_walls():
@@ -240,4 +265,4 @@ def prepared_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-run_all((cases_lookup, permeable_walls, tracker, prepared_sample), failures, "scene component checks")
+run_all((cases_lookup, outside_yade, permeable_walls, tracker, prepared_sample), failures, "scene component checks")

@@ -21,7 +21,7 @@ from . import cases, cli  # noqa: F401
 _ENGINES = {"ErosionTracker": "tracker", "CyclicLoad": "loading"}
 _MODULES = ("dem", "sample", "walls", "erosion", "outputs", "tracker", "loading")
 
-__all__ = ["cases", "cli", *_MODULES, *_ENGINES]
+__all__ = ["cases", "cli", *_MODULES]  # the engines (inside YADE only) are left out of import *
 
 
 def __getattr__(name):
