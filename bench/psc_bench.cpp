@@ -14,9 +14,6 @@
 // Also timed: set_particles for the whole packing after moving every sphere by < 0.1 cell.
 //
 // Usage: psc_bench [N] [steps]   (defaults 120 and 15; N >= 40, steps >= 1)
-// The default step count is 15 rather than 20 so that a default run stays under about 3 minutes
-// on 2 cores (with 20 steps it took about 3 minutes, mostly in the packed sweeps and the
-// geometry updates).
 // Writes a table to stdout and out/bench/psc.json (relative to the working directory).
 #include <algorithm>
 #include <array>

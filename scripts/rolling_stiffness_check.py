@@ -3,8 +3,8 @@
     yade -n -x scripts/rolling_stiffness_check.py [SAMPLE.yade.gz]
 
 Loads a prepared sample (default: the quick 0.1 MPa sample that `make demo` saves), and for the
-contacts of fines reports kr / (ks r_f^2) with the script's krot and with krot = 1 (the value
-used before), and the DEM step over the fines' critical step for both; then runs 5 ms with local damping 0.2 at the
+contacts of fines reports kr / (ks r_f^2) with the script's krot and with krot = 1 (an absolute
+1 N m/rad, for comparison), and the DEM step over the fines' critical step for both; then runs 5 ms with local damping 0.2 at the
 sample's DEM step and at a 5x smaller one and prints the largest surface speed omega r of a fine.
 """
 import math

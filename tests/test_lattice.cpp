@@ -238,9 +238,9 @@ TEST(Streaming, GeneralRulesMatchInteriorSweep) {
 
 // Flagged solid cells next to both ends of a periodic x axis: the cells between them and the
 // wrap have closed neighbours and links that wrap around x at once. The SIMD sweep gives the
-// same flow as the general rules (before this was covered, the SIMD gather of such a cell read
-// the neighbouring row instead of wrapping: |du| ~ 1e-3), with rows that start on a SIMD block
-// (32, 16) and rows that do not (29), in both precisions.
+// same flow as the general rules (a gather that reads the neighbouring row instead of wrapping
+// shows as |du| ~ 1e-3), with rows that start on a SIMD block (32, 16) and rows that do not (29),
+// in both precisions.
 TEST(Boundary, SolidCellsNextToThePeriodicWrap) {
     for (int nx : {32, 29, 16})
         for (Precision prec : {Precision::Double, Precision::Float}) {

@@ -1,7 +1,6 @@
-// Validation cases of the fluid core against analytic references (see ../shared/VALIDATION.md
-// in the project history and doc/validation.md). Each case runs in a quick mode (seconds, for
-// ctest) or a full mode (make validate) and returns the measured value next to its reference
-// and tolerance.
+// Validation cases of the fluid core against analytic references (doc/validation.md). Each case
+// runs in a quick mode (seconds, for ctest) or a full mode (make validate) and returns the
+// measured value next to its reference and tolerance.
 #pragma once
 
 #include <string>
@@ -36,8 +35,8 @@ CaseResult poiseuille_bgk_convergence(bool full, Precision p = Precision::Double
 // relative to the centre velocity against the exact parabola (tolerance 1e-10).
 std::vector<CaseResult> poiseuille_trt_exact(bool full);
 
-// Pressure-driven plane channel (anti-bounce-back pressure faces, bounce-back walls) with 32
-// cells across: mass flow rate against H^3 dp / (12 nu L); also inflow = outflow.
+// Pressure-driven plane channel (pressure faces by non-equilibrium extrapolation, bounce-back
+// walls) with 32 cells across: mass flow rate against H^3 dp / (12 nu L); also inflow = outflow.
 CaseResult pressure_channel(bool full, Collision collision);
 
 // Taylor-Green vortex decay in a periodic 64^2 box: viscosity from the kinetic energy decay
@@ -54,7 +53,7 @@ std::vector<CaseResult> all_cases(bool full, void (*progress)(const CaseResult&)
 
 namespace lbm::validation {
 
-// Sangani-Acrivos reference K(chi) for a simple cubic array (VALIDATION table), interpolated
+// Sangani-Acrivos reference K(chi) for a simple cubic array (tabulated values), interpolated
 // by a cubic through the tabulated points; chi in [0.2, 0.7].
 double stokes_array_reference(double chi);
 
