@@ -5,7 +5,7 @@
     out/bench/speed_vs_error.json   bench/speed_vs_error.py (with out/bench/speed_vs_error.png)
     out/bench/coupled_step.json     bench/coupled_step.py: the paper-scale coupled step
 
-    /usr/bin/python3 bench/performance_report.py [doc/performance.md]
+    /usr/bin/python3 bench/performance_report.py [doc/performance.md]    (from the repository root)
 
 Every file and key is required: if one is missing, the script names it and exits with an error
 without writing anything, so that the page is never half a run.
