@@ -6,7 +6,7 @@ PY := /usr/bin/python3
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) $(EXTRA_CMAKE_FLAGS)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: all deps configure build test demo suffusion channel validate bench sanitize clean
+.PHONY: all deps configure build test demo suffusion channel validate bench sanitize noomp clean
 
 all: build
 
@@ -67,5 +67,14 @@ sanitize: deps
 	cmake --build $(SAN_BUILD) -j$(JOBS)
 	cd $(SAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j1
 
+# The build without OpenMP (one thread; the parallel loops' pragmas are ignored), with the Python
+# module, in its own build folder; its C++ and Python tests (CI runs it after make sanitize).
+NOOMP_BUILD ?= build-noomp
+noomp: deps
+	cmake -S . -B $(NOOMP_BUILD) -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) -DYADELBM_OPENMP=OFF \
+	  -DYADELBM_BENCH=OFF -DYADELBM_WERROR=ON
+	cmake --build $(NOOMP_BUILD) -j$(JOBS)
+	cd $(NOOMP_BUILD) && ctest --output-on-failure -j1 -R "^(units|vtk|lattice|psc|validation|analysis|python)\\."
+
 clean:
-	rm -rf $(BUILD) $(SAN_BUILD) out
+	rm -rf $(BUILD) $(SAN_BUILD) $(NOOMP_BUILD) out

@@ -22,13 +22,17 @@ mkdir -p "$work/B/bench"
 cp -r "$top/lbm" "$work/B/"
 cp "$top/bench/packing.hpp" "$work/B/bench/"
 flags="-O3 -march=native -fopenmp -std=c++17 -DNDEBUG"
+pids=()
 for v in A B; do
-  for f in "$work/$v"/lbm/src/*.cpp "$top/bench/side_by_side.cpp"; do
-    g++ $flags -I"$work/$v/lbm/include" -I"$work/$v/bench" -Dlbm=lbm$v -Dyadelbm_bench=yb$v -DSIDE_IMPL=impl$v \
-      -c "$f" -o "$work/$v/$(basename "$f" .cpp).o" &
+  # every source of the core, in subfolders too; the private headers are found from lbm/src
+  for f in $(find "$work/$v/lbm/src" -name '*.cpp') "$top/bench/side_by_side.cpp"; do
+    o="$work/$v/$(echo "${f#$work/$v/}" | tr / _).o"
+    g++ $flags -I"$work/$v/lbm/include" -I"$work/$v/lbm/src" -I"$work/$v/bench" -Dlbm=lbm$v -Dyadelbm_bench=yb$v \
+      -DSIDE_IMPL=impl$v -c "$f" -o "$o" &
+    pids+=($!)
   done
 done
-wait
+for p in "${pids[@]}"; do wait "$p"; done
 g++ $flags -DSIDE_MAIN "$top/bench/side_by_side.cpp" "$work"/A/*.o "$work"/B/*.o -o "$work/side_by_side"
 echo "A = $(git -C "$top" log -1 --format='%h %s' "$commit")"
 echo "B = the working tree of $(git -C "$top" log -1 --format='%h' HEAD)"
