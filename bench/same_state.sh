@@ -12,26 +12,6 @@ if [ $# -lt 1 ]; then
   echo "usage: bash bench/same_state.sh COMMIT [THREADS=2]" >&2
   exit 2
 fi
-top=$(git rev-parse --show-toplevel)
-commit=$(git -C "$top" rev-parse --verify "$1^{commit}")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-mkdir -p "$work/A" "$work/B/bench"
-git -C "$top" archive "$commit" lbm bench/packing.hpp | tar -x -C "$work/A"
-cp -r "$top/lbm" "$work/B/"
-cp "$top/bench/packing.hpp" "$work/B/bench/"
-flags="-O3 -march=native -fopenmp -std=c++17 -DNDEBUG -ffp-contract=off"
-pids=()
-for v in A B; do
-  for f in $(find "$work/$v/lbm/src" -name '*.cpp') "$top/bench/same_state.cpp"; do
-    o="$work/$v/$(echo "${f#$work/$v/}" | tr / _).o"
-    g++ $flags -I"$work/$v/lbm/include" -I"$work/$v/lbm/src" -I"$work/$v/bench" -Dlbm=lbm$v -Dyadelbm_bench=yb$v \
-      -DSIDE_IMPL=impl$v -c "$f" -o "$o" &
-    pids+=($!)
-  done
-done
-for p in "${pids[@]}"; do wait "$p"; done
-g++ $flags -DSIDE_MAIN "$top/bench/same_state.cpp" "$work"/A/*.o "$work"/B/*.o -o "$work/same_state"
-echo "A = $(git -C "$top" log -1 --format='%h %s' "$commit")"
-echo "B = the working tree of $(git -C "$top" log -1 --format='%h' HEAD)"
+source "$(dirname "$0")/two_versions.sh"
+build_two_versions "$1" same_state "-ffp-contract=off"
 "$work/same_state" "${2:-2}"
