@@ -2,9 +2,13 @@
 // float/double equivalence, equivalence of the interior (fast) and general link paths,
 // solid-cell bounce-back against wall faces, instability detection and bad input.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <string>
@@ -428,6 +432,115 @@ TEST(BadInput, ConfigErrorsNameTheParameter) {
     expect_config_error([&]() { lat->initialize({}, u); }, "u = ");
     expect_config_error([&]() { lat->step(-1); }, "step");
     expect_config_error([&]() { lat->set_body_force({0.5, 0, 0}); }, "body_force");
+}
+
+// A number from /proc: the value after `key` in `file` (kB), in bytes; -1 if not there.
+double proc_bytes(const char* file, const char* key) {
+    std::FILE* f = std::fopen(file, "r");
+    if (!f) return -1.0;
+    char line[256];
+    double v = -1.0;
+    const size_t len = std::strlen(key);
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, key, len) == 0) {
+            v = 1024.0 * std::atof(line + len);
+            break;
+        }
+    std::fclose(f);
+    return v;
+}
+
+// Caps the address space of this process at its current size plus `extra` bytes while it
+// lives: a check that fails to refuse a lattice too large for the memory then meets bad_alloc
+// instead of the out-of-memory killer.
+struct AddressSpaceCap {
+    rlimit old{};
+    bool set = false;
+    explicit AddressSpaceCap(double extra) {
+        const double now = proc_bytes("/proc/self/status", "VmSize:");
+        if (now < 0 || getrlimit(RLIMIT_AS, &old) != 0) return;
+        const double cap = now + extra;
+        if (old.rlim_cur != RLIM_INFINITY && double(old.rlim_cur) <= cap) return;
+        rlimit r = old;
+        r.rlim_cur = static_cast<rlim_t>(cap);
+        set = setrlimit(RLIMIT_AS, &r) == 0;
+    }
+    ~AddressSpaceCap() {
+        if (set) setrlimit(RLIMIT_AS, &old);
+    }
+};
+
+// Two population arrays that fit the memory one at a time but not together are refused before
+// anything is allocated, with a message naming the shape, the bytes needed and the bytes
+// available; before, the first was allocated and filled and the second met the OOM killer.
+TEST(BadInput, LatticeLargerThanMemoryIsRefused) {
+    const double avail = proc_bytes("/proc/meminfo", "MemAvailable:");
+    if (avail <= 0) GTEST_SKIP() << "MemAvailable cannot be read";
+    // 1.5 x the available memory in two arrays of 19 doubles per cell: each array is 0.75 x
+    const double cells = 1.5 * avail / (2.0 * 19 * 8);
+    const int nz = int(std::ceil(cells / 1e6));
+    LatticeConfig c;
+    c.shape = {1000, 1000, nz};
+    std::printf("  MemAvailable %.3g GB; shape (1000, 1000, %d), %.3g GB of double populations\n",
+                avail / 1e9, nz, 2.0 * 19 * 8 * 1e6 * nz / 1e9);
+    AddressSpaceCap cap(2e9);
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+        lbm::make_lattice(c);
+        ADD_FAILURE() << "a lattice larger than the memory must be refused";
+    } catch (const lbm::ConfigError& e) {
+        const std::string m = e.what();
+        std::printf("  message: %s\n", m.c_str());
+        EXPECT_NE(m.find("shape = (1000, 1000, " + std::to_string(nz) + ")"), std::string::npos) << m;
+        EXPECT_NE(m.find(" bytes"), std::string::npos) << m;
+        EXPECT_NE(m.find("; this machine has "), std::string::npos) << "refused before allocating: " << m;
+        EXPECT_NE(m.find("available (MemAvailable in /proc/meminfo)"), std::string::npos) << m;
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("  refused in %.3f s\n", s);
+    EXPECT_LT(s, 1.0);
+    // a lattice that fits is still made
+    c.shape = {8, 8, 8};
+    EXPECT_NO_THROW(lbm::make_lattice(c));
+}
+
+// set_num_threads takes 1 to 4 x the hardware threads; an absurd count used to be accepted and
+// the next step crashed.
+TEST(BadInput, ThreadCountIsLimited) {
+    const int before = lbm::num_threads();
+    const int limit = lbm::max_num_threads();
+    std::printf("  hardware threads %d, limit %d\n", lbm::hardware_threads(), limit);
+    EXPECT_EQ(limit, 4 * lbm::hardware_threads());
+    for (int n : {0, -1, limit + 1, 1 << 30}) {
+        try {
+            lbm::set_num_threads(n);
+            ADD_FAILURE() << "set_num_threads(" << n << ") must be refused";
+        } catch (const lbm::ConfigError& e) {
+            const std::string m = e.what();
+            std::printf("  set_num_threads(%d): %s\n", n, m.c_str());
+            EXPECT_NE(m.find("threads = " + std::to_string(n)), std::string::npos) << m;
+            EXPECT_NE(m.find("[1, " + std::to_string(limit) + "]"), std::string::npos) << m;
+        }
+    }
+    EXPECT_EQ(lbm::num_threads(), before);  // a refused call changes nothing
+    EXPECT_NO_THROW(lbm::set_num_threads(limit));
+    lbm::set_num_threads(before);
+}
+
+// A file name is taken whole or refused: the system would stop at a NUL and write elsewhere.
+TEST(BadInput, VtiPathWithNulIsRefused) {
+    LatticeConfig c;
+    c.shape = {3, 3, 3};
+    auto lat = lbm::make_lattice(c);
+    const std::string dir = ::testing::TempDir();
+    const std::string cut = dir + "yadelbm_nul";
+    std::remove(cut.c_str());
+    std::string path = cut + std::string(1, '\0') + "tail.vti";
+    expect_config_error([&]() { lat->write_vti(path); }, "NUL");
+    expect_config_error([&]() { lat->write_vti(""); }, "empty");
+    std::ifstream in(cut);
+    EXPECT_FALSE(in.good()) << "nothing may be written under the cut name " << cut;
+    std::printf("  a path with a NUL and an empty path are refused; nothing written at %s\n", cut.c_str());
 }
 
 TEST(Output, WritesVti) {

@@ -1,9 +1,12 @@
 // Partially saturated cells: solid fractions, coupled-cell table, hard cases, and the quick
 // versions of the sphere validation cases (full versions: make validate).
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 
@@ -172,6 +175,142 @@ TEST(HardCases, FastOrBadParticlesAreRefused) {
     p.radius = {2.0};
     p.pos = {1.0, 2.0};
     EXPECT_THROW(lat->set_particles(p), lbm::ConfigError);
+}
+
+// A sphere far larger than a lattice with walls covers it whole, in a time bounded by the
+// lattice, not by the cube of its radius (the sphere's box is clipped to the lattice).
+TEST(HardCases, HugeSphereOnWallsIsClippedToTheLattice) {
+    using lbm::Boundary;
+    for (const double r : {1e3, 1e300}) {
+        auto lat = box(16, {Boundary::Wall, Boundary::Wall, Boundary::Wall});
+        lat->set_particles(spheres({{8.0, 8.0, 8.0, r}}));
+        const auto st = lat->coupling_stats();
+        std::printf("  radius %.3g on a 16^3 box with walls: %ld coupled cells, %ld fully covered, %.4f s\n", r,
+                    st.coupled_cells, st.covered_cells, st.update_seconds);
+        EXPECT_EQ(st.coupled_cells, 16 * 16 * 16);
+        EXPECT_EQ(st.covered_cells, 16 * 16 * 16);
+        EXPECT_LT(st.update_seconds, 1.0);
+        lat->step(2);
+        EXPECT_TRUE(std::isfinite(lat->diagnostics().mass));
+    }
+    // clipped on x only (walls), wrapped on y and z: radius 7.5 fits the 16 periodic cells
+    auto lat = box(16, {Boundary::Wall, Boundary::Periodic, Boundary::Periodic});
+    lat->set_particles(spheres({{-1e9, 8.0, 8.0, 7.5}}));  // far outside the walls: no cell
+    EXPECT_EQ(lat->coupling_stats().coupled_cells, 0);
+}
+
+// On a periodic axis a sphere may be at most half the lattice in radius: a larger one overlaps
+// its own periodic image. Refused naming the particle, its radius and the limit, with the
+// lattice left as it was.
+TEST(HardCases, SphereLargerThanHalfAPeriodicAxisIsRefused) {
+    using lbm::Boundary;
+    lbm::LatticeConfig cfg;
+    cfg.shape = {16, 10, 16};
+    cfg.tau = 0.8;
+    cfg.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Wall};
+    auto lat = lbm::make_lattice(cfg);
+    lat->set_particles(spheres({{8, 5, 8, 3}}));
+    const auto before = lat->coupling_stats();
+    EXPECT_NO_THROW(lat->set_particles(spheres({{8, 5, 8, 3}, {8, 5, 8, 5.0}})));  // exactly half: taken
+    lat->set_particles(spheres({{8, 5, 8, 3}}));
+    try {
+        lat->set_particles(spheres({{8, 5, 8, 3}, {8, 5, 8, 5.5}}));
+        ADD_FAILURE() << "a radius over half the periodic y axis must be refused";
+    } catch (const lbm::ConfigError& e) {
+        const std::string m = e.what();
+        std::printf("  message: %s\n", m.c_str());
+        EXPECT_NE(m.find("particle 1"), std::string::npos) << m;
+        EXPECT_NE(m.find("radius = 5.5"), std::string::npos) << m;
+        EXPECT_NE(m.find("periodic axis y"), std::string::npos) << m;
+        EXPECT_NE(m.find("limit is 5 cells"), std::string::npos) << m;
+    }
+    EXPECT_EQ(lat->coupling_stats().coupled_cells, before.coupled_cells);
+    EXPECT_EQ(lat->coupling_stats().particles, 1);
+    // a centre too far away on a periodic axis
+    try {
+        lat->set_particles(spheres({{8, 1e13, 8, 2}}));
+        ADD_FAILURE() << "a centre 1e13 cells away on a periodic axis must be refused";
+    } catch (const lbm::ConfigError& e) {
+        std::printf("  message: %s\n", e.what());
+        EXPECT_NE(std::string(e.what()).find("position component y"), std::string::npos);
+    }
+    // build_coupled_cells refuses it too
+    std::vector<int> slot(16 * 10 * 16, -1);
+    std::vector<lbm::CoupledCell> cells;
+    std::vector<lbm::Share> shares;
+    lbm::CouplingWorkspace work;
+    lbm::CouplingStats st;
+    EXPECT_THROW(lbm::build_coupled_cells(cfg.shape, {false, true, false}, spheres({{8, 5, 8, 6}}),
+                                          lbm::Weighting::NobleTorczynski, 0.8, slot, cells, shares, work, st),
+                 lbm::ConfigError);
+}
+
+// A number from /proc: the value after `key` in `file` (kB), in bytes; -1 if not there.
+double proc_bytes(const char* file, const char* key) {
+    std::FILE* f = std::fopen(file, "r");
+    if (!f) return -1.0;
+    char line[256];
+    double v = -1.0;
+    const size_t len = std::strlen(key);
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, key, len) == 0) {
+            v = 1024.0 * std::atof(line + len);
+            break;
+        }
+    std::fclose(f);
+    return v;
+}
+
+// Caps the address space of this process at its current size plus `extra` bytes while it
+// lives: a check that fails to refuse tables too large for the memory then meets bad_alloc
+// instead of the out-of-memory killer.
+struct AddressSpaceCap {
+    rlimit old{};
+    bool set = false;
+    explicit AddressSpaceCap(double extra) {
+        const double now = proc_bytes("/proc/self/status", "VmSize:");
+        if (now < 0 || getrlimit(RLIMIT_AS, &old) != 0) return;
+        const double cap = now + extra;
+        if (old.rlim_cur != RLIM_INFINITY && double(old.rlim_cur) <= cap) return;
+        rlimit r = old;
+        r.rlim_cur = static_cast<rlim_t>(cap);
+        set = setrlimit(RLIMIT_AS, &r) == 0;
+    }
+    ~AddressSpaceCap() {
+        if (set) setrlimit(RLIMIT_AS, &old);
+    }
+};
+
+// Spheres whose coupling tables, estimated from the radii, need more memory than the machine
+// has are refused before anything is built, naming the particle count and the bytes; the
+// lattice keeps its spheres.
+TEST(HardCases, CouplingTablesLargerThanMemoryAreRefused) {
+    using lbm::Boundary;
+    const double avail = proc_bytes("/proc/meminfo", "MemAvailable:");
+    if (avail <= 0) GTEST_SKIP() << "MemAvailable cannot be read";
+    auto lat = box(64, {Boundary::Wall, Boundary::Wall, Boundary::Wall});
+    lat->set_particles(spheres({{32, 32, 32, 4}}));
+    const auto before = lat->coupling_stats();
+    // each sphere covers the whole lattice: n x 64^3 sphere-cell entries of about 100 bytes
+    const long n = long(std::ceil(4.0 * avail / (64.0 * 64 * 64 * 100)));
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> X(0.0, 64.0);
+    std::vector<std::array<double, 4>> s;
+    for (long k = 0; k < n; ++k) s.push_back({X(rng), X(rng), X(rng), 60.0});
+    std::printf("  MemAvailable %.3g GB; %ld spheres of radius 60 on a 64^3 box with walls\n", avail / 1e9, n);
+    AddressSpaceCap cap(2e9);
+    try {
+        lat->set_particles(spheres(s));
+        ADD_FAILURE() << "coupling tables larger than the memory must be refused";
+    } catch (const lbm::ConfigError& e) {
+        const std::string m = e.what();
+        std::printf("  message: %s\n", m.c_str());
+        EXPECT_NE(m.find("set_particles: " + std::to_string(n) + " particles"), std::string::npos) << m;
+        EXPECT_NE(m.find(" bytes"), std::string::npos) << m;
+        EXPECT_NE(m.find("available (MemAvailable in /proc/meminfo)"), std::string::npos) << m;
+    }
+    EXPECT_EQ(lat->coupling_stats().particles, 1);
+    EXPECT_EQ(lat->coupling_stats().coupled_cells, before.coupled_cells);
 }
 
 TEST(HardCases, TauNearHalfWithTrtStaysFinite) {

@@ -16,8 +16,10 @@
 #include <iterator>
 #include <new>
 #include <sstream>
+#include <thread>
 
 #include "boundary/links.hpp"
+#include "detail/memory.hpp"
 #include "detail/simd.hpp"
 #include "grid.hpp"
 #include "lbm/errors.hpp"
@@ -48,19 +50,32 @@ public:
     explicit LatticeImpl(const LatticeConfig& cfg) : cfg_(cfg) {
         validate(cfg_);
         g_ = Grid(cfg_.shape);
+        // The two population arrays, the cell flags and the link masks, checked against the
+        // memory the system has before any of them is allocated: filling the first array of
+        // a lattice that fits only once would otherwise leave the second to the out-of-memory
+        // killer.
+        const double need = 2.0 * Q * double(Populations<T>::padded_stride(g_.n)) * sizeof(T) +
+                            double(g_.n) + 2.0 * sizeof(std::uint32_t) * double(g_.n + kLanes);
+        const double avail = detail::available_memory_bytes();
+        if (avail >= 0.0 && need > avail)
+            throw ConfigError(lattice_memory_message(need) + "; this machine has " +
+                              detail::bytes_text(avail) + " available (" +
+                              detail::available_memory_source() + "): " + memory_remedy());
         try {
             pop_.allocate(g_.n, cfg_.sweep.streaming_stores);
             lk_.flags.assign(static_cast<size_t>(g_.n), 0);
+            // wall faces bounce their links back by the link masks (classify_cell)
+            for (int k = 0; k < 3; ++k)
+                if (cfg_.boundary[k] == Boundary::Wall) lk_.link_masks(g_.n, kLanes);
         } catch (const std::bad_alloc&) {
-            throw ConfigError("shape = (" + std::to_string(g_.nx) + ", " + std::to_string(g_.ny) +
-                              ", " + std::to_string(g_.nz) + ") needs " +
-                              fmt(2.0 * Q * sizeof(T) * double(g_.n) / 1e9) +
-                              " GB of populations, more than this machine can allocate");
+            throw ConfigError(lattice_memory_message(need) + ", more than this machine could allocate (" +
+                              (avail >= 0.0 ? detail::bytes_text(avail) + " available, " +
+                                                  detail::available_memory_source()
+                                            : std::string(detail::available_memory_source()) +
+                                                  " could not be read") +
+                              "): " + memory_remedy());
         }
         update_rates();
-        // wall faces bounce their links back by the link masks (classify_cell)
-        for (int k = 0; k < 3; ++k)
-            if (cfg_.boundary[k] == Boundary::Wall) lk_.link_masks(g_.n, kLanes);
         lk_.classify(g_, cfg_);
         initialize({}, {});
     }
@@ -260,6 +275,8 @@ public:
         const std::array<bool, 3> periodic{cfg_.boundary[0] == Boundary::Periodic,
                                            cfg_.boundary[1] == Boundary::Periodic,
                                            cfg_.boundary[2] == Boundary::Periodic};
+        check_particles_fit(cfg_.shape, periodic, p);
+        check_coupling_memory(p);
         if (cp_.slot.empty()) cp_.slot.assign(static_cast<size_t>(g_.n), -1);
         // Undo the previous table; remember which cells were skipped interior cells.
         for (const auto& c : cp_.coupled) {
@@ -356,6 +373,61 @@ public:
     }
 
 private:
+    // "shape = (nx, ny, nz) (n cells, double precision) needs B bytes (X GB) ...", the start of
+    // the message that refuses a lattice too large for the memory.
+    std::string lattice_memory_message(double need) const {
+        return "shape = (" + std::to_string(g_.nx) + ", " + std::to_string(g_.ny) + ", " +
+               std::to_string(g_.nz) + ") (" + std::to_string(g_.n) + " cells, " +
+               (sizeof(T) == sizeof(double) ? "double" : "float") + " precision) needs " +
+               detail::bytes_text(need) +
+               " for its two population arrays (2 x 19 values per cell), cell flags and link masks";
+    }
+    // The coupling tables of the spheres p, estimated from the radii before anything is built:
+    // at most (2R + 3)^3 cells per sphere (its box with the margin of the build), and at most
+    // the lattice's cells, each with a sphere's workspace entry, share and force entry, and per
+    // covered cell its record, solid sums and moments. Refused where that exceeds the memory
+    // available plus what the current tables hold (they are reused).
+    void check_coupling_memory(const ParticleSet& p) const {
+        const double ncells = double(g_.n);
+        double pairs = 0.0, rmax = 0.0;
+        for (long q = 0; q < p.size(); ++q) {
+            const double b = 2.0 * p.radius[q] + 3.0;
+            pairs += std::min(b * b * b, ncells);
+            rmax = std::max(rmax, p.radius[q]);
+        }
+        using Cp = Coupling<T>;
+        const double per_pair = double(sizeof(CouplingWorkspace::Entry) + sizeof(Share) +
+                                       sizeof(typename Cp::ForceShare));
+        const double per_cell = double(sizeof(CoupledCell) + Cp::kSolidFields * sizeof(float) +
+                                       Cp::kMomentFields * sizeof(T));
+        const double need = pairs * per_pair + std::min(pairs, ncells) * per_cell +
+                            (cp_.slot.empty() ? sizeof(int) * ncells : 0.0);
+        if (need < double(std::size_t(256) << 20)) return;  // no need to ask the system
+        const double avail = detail::available_memory_bytes();
+        if (avail < 0.0) return;  // left to the allocation
+        double held = 0.0;
+        for (const auto& v : cp_.work.local) held += double(v.capacity() * sizeof(CouplingWorkspace::Entry));
+        held += double(cp_.coupled.capacity() * sizeof(CoupledCell) + cp_.shares.capacity() * sizeof(Share) +
+                       cp_.force_shares.capacity() * sizeof(typename Cp::ForceShare) +
+                       cp_.solid.capacity() * sizeof(float) + cp_.moments.capacity() * sizeof(T));
+        if (need <= avail + held) return;
+        throw ConfigError("set_particles: " + std::to_string(p.size()) + " particles (largest radius " +
+                          fmt(rmax) + " cells) would need up to " + detail::bytes_text(need) +
+                          " for the coupling tables (estimated from the radii: the sum over the "
+                          "spheres of (2R + 3)^3 cells, each capped by the lattice's " +
+                          std::to_string(g_.n) + " cells, is " + fmt(pairs) +
+                          " sphere-cell entries); this machine has " + detail::bytes_text(avail) +
+                          " available (" + detail::available_memory_source() + ")" +
+                          (held > 0.0 ? " and the current tables hold " + detail::bytes_text(held) : std::string()) +
+                          ": use fewer or smaller spheres, or a smaller lattice");
+    }
+
+    static std::string memory_remedy() {
+        return sizeof(T) == sizeof(double)
+                   ? "use fewer cells, or float precision (half the population bytes)"
+                   : "use fewer cells";
+    }
+
     void update_rates() {
         om_p_ = T(1.0 / cfg_.tau);
         if (cfg_.collision == Collision::TRT) {
@@ -453,8 +525,24 @@ std::unique_ptr<LatticeBase> make_lattice(const LatticeConfig& config, Precision
     return std::make_unique<LatticeImpl<double>>(config);
 }
 
+int hardware_threads() {
+#ifdef _OPENMP
+    const int n = omp_get_num_procs();
+#else
+    const int n = static_cast<int>(std::thread::hardware_concurrency());
+#endif
+    return std::max(1, n);
+}
+
+int max_num_threads() { return 4 * hardware_threads(); }
+
 void set_num_threads(int n) {
-    if (n < 1) throw ConfigError("threads = " + std::to_string(n) + " must be >= 1");
+    const int limit = max_num_threads();
+    if (n < 1 || n > limit)
+        throw ConfigError("threads = " + std::to_string(n) +
+                          " is not allowed: the number of OpenMP threads must be in [1, " +
+                          std::to_string(limit) + "] (at most 4 x the " +
+                          std::to_string(hardware_threads()) + " hardware threads of this machine)");
 #ifdef _OPENMP
     omp_set_num_threads(n);
 #endif

@@ -51,6 +51,10 @@ namespace {
 
 using Entry = CouplingWorkspace::Entry;
 
+// The largest |coordinate| of a sphere centre on a periodic axis (cells): far beyond any run,
+// and small enough that the centre keeps its fraction of a cell in a double.
+constexpr double kMaxPeriodicCoordinate = 1e12;
+
 // The one order of a cell's shares, whatever order the threads found them in (it varies from
 // run to run): by fraction, largest first, then by sphere index, then by position (a sphere
 // that covers the cell through two periodic images). A cell covered by more spheres than
@@ -98,6 +102,27 @@ void check_particles(const ParticleSet& p) {
     }
 }
 
+void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
+                         const ParticleSet& p) {
+    for (long i = 0; i < p.size(); ++i)
+        for (int k = 0; k < 3; ++k) {
+            if (!periodic[k]) continue;
+            const double R = p.radius[i], limit = 0.5 * double(shape[k]);
+            if (R > limit)
+                throw ConfigError("particle " + std::to_string(i) + ": radius = " + fmt(R) +
+                                  " cells is larger than half the lattice along the periodic axis " +
+                                  axis_name(k) + " (" + std::to_string(shape[k]) + " cells): the limit is " +
+                                  fmt(limit) + " cells, beyond which a sphere overlaps its own "
+                                  "periodic image; use a larger lattice or a wall on that axis");
+            const double x = p.pos[3 * i + k];
+            if (std::abs(x) > kMaxPeriodicCoordinate)
+                throw ConfigError("particle " + std::to_string(i) + ": position component " + axis_name(k) +
+                                  " = " + fmt(x) + " cells is too far from the lattice on the periodic axis " +
+                                  axis_name(k) + ": |" + axis_name(k) + "| must be at most " +
+                                  fmt(kMaxPeriodicCoordinate) + " cells");
+        }
+}
+
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting wfun, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
@@ -107,6 +132,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
         throw ConfigError("build_coupled_cells: slot map must have one entry per lattice cell");
     const auto t0 = std::chrono::steady_clock::now();
     check_particles(particles);
+    check_particles_fit(shape, periodic, particles);
     const long np = particles.size();
     const long nx = shape[0], ny = shape[1], nz = shape[2];
 
@@ -142,11 +168,26 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
         for (long p = 0; p < np; ++p) {
             const double R = particles.radius[p];
             const double* xp = &particles.pos[3 * p];
+            // The sphere's box of cells, clipped to the lattice on the axes that do not wrap
+            // (the cells outside are left out below anyway), so that the work stays within the
+            // lattice whatever the radius. Spheres under one cell in radius keep a margin of
+            // their box's width around the lattice: their fractions are scaled by the sum over
+            // all the cells they cover, inside the lattice or not (below). Periodic axes need
+            // no clipping: a radius there is at most half the lattice (check_particles_fit).
             long lo[3], hi[3];
+            bool empty = false;
             for (int k = 0; k < 3; ++k) {
-                lo[k] = static_cast<long>(std::floor(xp[k] - R - 1.0));
-                hi[k] = static_cast<long>(std::ceil(xp[k] + R + 1.0));
+                double l = std::floor(xp[k] - R - 1.0), h = std::ceil(xp[k] + R + 1.0);
+                if (!periodic[k]) {
+                    const double margin = R >= 1.0 ? 0.0 : 4.0, n = double(shape[k]);
+                    l = std::max(l, -margin);
+                    h = std::min(h, n + margin);
+                    if (!(l < h)) empty = true;
+                }
+                lo[k] = empty ? 0 : static_cast<long>(l);
+                hi[k] = empty ? 0 : static_cast<long>(h);
             }
+            if (empty) continue;
             if (R < 1.0)  // for the scaling below
                 for (int u = 0; u < nr; ++u) first[u] = out[u].size();
             double sum = 0.0;
@@ -160,8 +201,9 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                         near_yz += d > 0.5 ? (d - 0.5) * (d - 0.5) : 0.0;
                     if (near_yz >= R * R) continue;
                     const double half = 0.5 + std::sqrt(R * R - near_yz);
-                    const long i0 = std::max(lo[0], static_cast<long>(std::floor(xp[0] - 0.5 - half)));
-                    const long i1 = std::min(hi[0], static_cast<long>(std::ceil(xp[0] - 0.5 + half)) + 1);
+                    // in doubles, then cast: within [lo, hi], whatever the radius
+                    const long i0 = static_cast<long>(std::max(double(lo[0]), std::floor(xp[0] - 0.5 - half)));
+                    const long i1 = static_cast<long>(std::min(double(hi[0]), std::ceil(xp[0] - 0.5 + half) + 1.0));
                     for (long i = i0; i < i1; ++i) {
                         const double r[3] = {double(i) + 0.5 - xp[0], double(j) + 0.5 - xp[1],
                                              double(k) + 0.5 - xp[2]};

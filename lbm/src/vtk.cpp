@@ -119,6 +119,19 @@ void write_vti(const std::string& path, int nx, int ny, int nz, double spacing,
                std::array<double, 3> origin, const std::vector<VtiField>& fields,
                bool single_precision) {
     validate(nx, ny, nz, spacing, origin, fields);
+    // The system takes a file name up to its first NUL: the file would be written under a
+    // cut name.
+    const std::string rule = " is not allowed: a file name must be non-empty, without NUL characters";
+    if (path.empty()) throw ConfigError("write_vti: path = ''" + rule);
+    const size_t nul = path.find('\0');
+    if (nul != std::string::npos) {
+        std::string shown;  // the NULs written as \0
+        for (const char ch : path) shown += ch == '\0' ? std::string("\\0") : std::string(1, ch);
+        throw ConfigError("write_vti: path = '" + shown + "' (a NUL character at position " +
+                          std::to_string(nul) + " of " + std::to_string(path.size()) +
+                          "; the system would write to '" +
+                          path.substr(0, nul) + "')" + rule);
+    }
 
     const std::uint64_t value_size = single_precision ? 4u : 8u;
     const char* type_name = single_precision ? "Float32" : "Float64";

@@ -218,8 +218,11 @@ void set_lattice_state(Lattice& L, const py::object& s_obj) {
     L.impl().set_state(s);
 }
 
-void write_vti(Lattice& L, const py::object& path, double spacing, const py::object& origin) {
-    const std::string p = py::module_::import("os").attr("fspath")(path).cast<std::string>();
+void write_vti(Lattice& L, const py::object& path, const py::object& spacing_obj,
+               const py::object& origin) {
+    const std::string p = parse_path(path, "path");
+    const double spacing =
+        parse_number(spacing_obj, "spacing", "the distance between cell centres, > 0");
     const std::array<double, 3> o = parse_vec3(origin, "origin");
     auto lk = L.lock();
     try {
@@ -288,7 +291,8 @@ void bind_fields(py::class_<Lattice>& lattice) {
                 "distance between cell centres and origin the position of the centre of cell (0, "
                 "0, 0), both in the unit you want the file to use (e.g. UnitConverter.dx and m). "
                 "The file is written to path + '.tmp' and renamed. Raises ConfigError for a bad "
-                "spacing or origin and OSError when the file cannot be written.");
+                "path (not a str, bytes or os.PathLike, empty, or with a NUL character), spacing or "
+                "origin and OSError when the file cannot be written.");
 }
 
 }  // namespace yadelbm::binding

@@ -2,6 +2,7 @@
 // (relaxation, boundaries, body force, instability range), stepping and repr. Its fields are
 // bound in bind_fields.cpp and its spheres in bind_particles.cpp.
 #include <chrono>
+#include <climits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -13,18 +14,21 @@ namespace yadelbm::binding {
 
 namespace {
 
-std::unique_ptr<Lattice> make_lattice(const py::object& shape, double tau,
-                                      const py::object& collision, double magic,
+// Every argument is taken as a Python object and parsed here (convert.hpp), so that a value of
+// the wrong kind is a ConfigError naming the parameter, not pybind11's bare TypeError.
+std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object& tau,
+                                      const py::object& collision, const py::object& magic,
                                       const py::object& precision, const py::object& boundary,
-                                      double rho_low, double rho_high, const py::object& body_force,
-                                      double rho_min, double rho_max,
-                                      const py::object& weighting, bool link_velocity,
-                                      bool skip_interior) {
+                                      const py::object& rho_low, const py::object& rho_high,
+                                      const py::object& body_force, const py::object& rho_min,
+                                      const py::object& rho_max, const py::object& weighting,
+                                      const py::object& link_velocity,
+                                      const py::object& skip_interior) {
     lbm::LatticeConfig cfg;
     cfg.shape = parse_shape(shape);
-    cfg.tau = tau;
+    cfg.tau = parse_number(tau, "tau", "the relaxation time, > 1/2");
     cfg.collision = parse_choice(collision, "collision", kCollisions);
-    cfg.magic = magic;
+    cfg.magic = parse_number(magic, "magic", "the TRT magic parameter, > 0");
     const lbm::Precision prec = parse_choice(precision, "precision", kPrecisions);
     if (py::isinstance<py::str>(boundary)) {
         // One string applies to all three axes.
@@ -49,22 +53,24 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, double tau,
                                  lbm::axis_name(static_cast<int>(k)) + ")",
                              kBoundaries);
     }
-    cfg.rho_low = rho_low;
-    cfg.rho_high = rho_high;
+    cfg.rho_low = parse_number(rho_low, "rho_low", "a density in (rho_min, rho_max)");
+    cfg.rho_high = parse_number(rho_high, "rho_high", "a density in (rho_min, rho_max)");
     cfg.body_force = parse_vec3(body_force, "body_force");
-    cfg.rho_min = rho_min;
-    cfg.rho_max = rho_max;
+    cfg.rho_min = parse_number(rho_min, "rho_min", "0 <= rho_min < 1");
+    cfg.rho_max = parse_number(rho_max, "rho_max", "rho_max > 1");
     cfg.weighting = parse_choice(weighting, "weighting", kWeightings);
-    cfg.link_velocity = link_velocity;
-    cfg.skip_interior_cells = skip_interior;
+    cfg.link_velocity = parse_flag(link_velocity, "link_velocity",
+                                   "solid velocity at the link midpoints or at the cell centres");
+    cfg.skip_interior_cells =
+        parse_flag(skip_interior, "skip_interior", "skip the cells deep inside spheres or not");
     lbm::validate(cfg);  // ConfigError naming the parameter, before anything is allocated
     return std::make_unique<Lattice>(cfg, prec);
 }
 
-void step(Lattice& L, long n) {
-    if (n < 0)
-        throw ConfigError("n = " + std::to_string(n) +
-                          " is not allowed: the number of steps must be >= 0");
+// At most INT_MAX steps per call (the core's step count per call; call step again for more).
+void step(Lattice& L, const py::object& n_obj) {
+    const long n = static_cast<long>(
+        parse_integer(n_obj, "n", 0, INT_MAX, "the number of steps", " (call step again for more)"));
     auto lk = L.lock();
     // Steps run without the GIL, in slices of about 0.1 s so that Ctrl-C (KeyboardInterrupt) and
     // other signals are served during long runs; an interrupted run keeps the steps it completed.
@@ -160,7 +166,9 @@ torque on each of them after every step are in particle_forces() and particle_to
 Raises
 ------
 ConfigError
-    For any parameter outside its allowed range; the message names the parameter.
+    For any parameter of the wrong kind or outside its allowed range, and for a lattice whose
+    arrays need more memory than the machine has available; the message names the parameter,
+    the value and what is allowed.
 
 The lattice starts at rest with density 1 everywhere and no solid cells.
 )doc");
@@ -192,9 +200,11 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
         "takes effect from the next step.");
     lattice.def(
         "set_pressure",
-        [](Lattice& L, double rho_low, double rho_high) {
+        [](Lattice& L, const py::object& rho_low, const py::object& rho_high) {
+            const double lo = parse_number(rho_low, "rho_low", "a density in (rho_min, rho_max)");
+            const double hi = parse_number(rho_high, "rho_high", "a density in (rho_min, rho_max)");
             auto lk = L.lock();
-            L.impl().set_pressure(rho_low, rho_high);
+            L.impl().set_pressure(lo, hi);
         },
         py::arg("rho_low"), py::arg("rho_high"),
         "Sets the densities (lattice units) imposed on the low and the high face of the pressure "
@@ -231,7 +241,8 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
         "The upper end of the density range (lattice units) that the instability detector "
         "allows.");
     lattice.def("step", &step, py::arg("n") = 1,
-                "Advances the lattice by n >= 0 time steps (one step is one lattice time unit). "
+                "Advances the lattice by n time steps, an integer in [0, 2147483647] (one step is "
+                "one lattice time unit). "
                 "The GIL is released while the C++ core runs, and signals such as Ctrl-C are "
                 "served about every 0.1 s (an interrupted run keeps the steps it completed). "
                 "Other threads that use this lattice meanwhile wait until the run ends. "

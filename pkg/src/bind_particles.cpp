@@ -143,8 +143,11 @@ void bind_particles(py::class_<Lattice>& lattice) {
                 "with angular velocities in radians per time step. Spheres wrap around periodic "
                 "axes. n = 0 (e.g. pos of shape (0, 3) and an empty radius) removes all spheres. "
                 "Any dtype and memory layout are accepted. The forces and torques are reset to "
-                "zero until the next step. A wrong shape, a non-finite value, a radius <= 0 or a "
-                "speed >= 1 raises ConfigError naming the argument and leaves the lattice "
+                "zero until the next step. A wrong shape, a non-finite value, a radius <= 0, a "
+                "speed >= 1, a radius larger than half the lattice along a periodic axis (the "
+                "sphere would overlap its own image) or spheres whose coupling tables, estimated "
+                "from the radii, need more memory than the machine has available raise "
+                "ConfigError naming the argument or the particle and leave the lattice "
                 "unchanged. The GIL is released while the coupled cells are computed.");
     lattice.def(
         "particle_forces", [](Lattice& L) { return per_particle(L, false); },

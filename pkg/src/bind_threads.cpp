@@ -8,14 +8,17 @@ namespace yadelbm::binding {
 void bind_threads(py::module_& m) {
     m.def(
         "set_num_threads",
-        [](int n) {
-            if (n < 1)
-                throw ConfigError("n = " + std::to_string(n) +
-                                  " is not allowed: the number of OpenMP threads must be >= 1");
-            lbm::set_num_threads(n);
+        [](const py::object& n) {
+            const int limit = lbm::max_num_threads();
+            const long long v = parse_integer(
+                n, "n", 1, limit, "the number of OpenMP threads",
+                " (at most 4 x the " + std::to_string(lbm::hardware_threads()) +
+                    " hardware threads of this machine)");
+            lbm::set_num_threads(static_cast<int>(v));
         },
         py::arg("n"),
-        "Sets the number of OpenMP threads the lattice sweeps use, n >= 1. It has no effect in a "
+        "Sets the number of OpenMP threads the lattice sweeps use, an integer from 1 to 4 times "
+        "the hardware threads of the machine (ConfigError otherwise). It has no effect in a "
         "build without OpenMP. OpenMP keeps this setting per calling thread, so call it from the "
         "thread that steps the lattice.");
     m.def("num_threads", &lbm::num_threads,

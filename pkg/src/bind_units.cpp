@@ -1,5 +1,6 @@
 // yadelbm._core: the UnitConverter class, between SI units and lattice units.
 #include <string>
+#include <utility>
 
 #include "bindings.hpp"
 
@@ -48,6 +49,32 @@ std::string conversion_note(const std::string& quantity) {
     return "";
 }
 
+using Member = double (lbm::UnitConverter::*)(double) const;
+
+// One conversion applied to a number (a float back) or to an array-like of numbers (a new
+// float64 array of its shape back), as pybind11's vectorize would, but with the argument parsed
+// here: anything that is not a number or an array of numbers is a ConfigError naming it.
+py::object convert_each(const lbm::UnitConverter& self, Member f, const py::object& x, const std::string& arg) {
+    const std::string expected = "a number or an array of numbers";
+    if (!py::isinstance<py::array>(x) && !py::isinstance<py::sequence>(x))
+        return py::float_((self.*f)(parse_number(x, arg, expected)));
+    const DArray a = as_double_array(x, arg, expected);
+    if (a.ndim() == 0) return py::float_((self.*f)(*a.data()));
+    using CArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+    const CArray in = CArray::ensure(a);
+    CArray out(shape_of(in));
+    const double* src = in.data();
+    double* dst = out.mutable_data();
+    for (Index k = 0; k < in.size(); ++k) dst[k] = (self.*f)(src[k]);
+    py::object result = std::move(out);
+    return result;
+}
+
+// The SI scales of the factory functions.
+double scale(const py::object& v, const char* name, const char* meaning) {
+    return parse_number(v, name, meaning);
+}
+
 std::string with_spaces(std::string s) {
     for (auto& ch : s)
         if (ch == '_') ch = ' ';
@@ -66,13 +93,31 @@ nu (m^2/s): nu_lat = nu dt / dx^2 and tau = 1/2 + 3 nu_lat. Build a converter wi
 UnitConverter.from_dt or UnitConverter.from_tau. Every conversion accepts a number or a NumPy
 array and returns the same kind.
 )doc");
-    uc.def_static("from_dt", &lbm::UnitConverter::from_dt, py::arg("dx"), py::arg("nu"),
+    uc.def_static("from_dt",
+                  [](const py::object& dx, const py::object& nu, const py::object& rho,
+                     const py::object& dt) {
+                      return lbm::UnitConverter::from_dt(
+                          scale(dx, "dx", "the lattice spacing in m, > 0"),
+                          scale(nu, "nu", "the kinematic viscosity in m^2/s, > 0"),
+                          scale(rho, "rho", "the fluid density in kg/m^3, > 0"),
+                          scale(dt, "dt", "the time step in s, > 0"));
+                  },
+                  py::arg("dx"), py::arg("nu"),
                   py::arg("rho"), py::arg("dt"),
                   "Builds the converter from the lattice spacing dx (m), the kinematic viscosity "
                   "nu (m^2/s), the fluid density rho (kg/m^3) and the time step dt (s). Every "
                   "argument must be finite and > 0 and the resulting tau must exceed 1/2; "
                   "otherwise ConfigError is raised naming the argument.");
-    uc.def_static("from_tau", &lbm::UnitConverter::from_tau, py::arg("dx"), py::arg("nu"),
+    uc.def_static("from_tau",
+                  [](const py::object& dx, const py::object& nu, const py::object& rho,
+                     const py::object& tau) {
+                      return lbm::UnitConverter::from_tau(
+                          scale(dx, "dx", "the lattice spacing in m, > 0"),
+                          scale(nu, "nu", "the kinematic viscosity in m^2/s, > 0"),
+                          scale(rho, "rho", "the fluid density in kg/m^3, > 0"),
+                          scale(tau, "tau", "the relaxation time, > 1/2"));
+                  },
+                  py::arg("dx"), py::arg("nu"),
                   py::arg("rho"), py::arg("tau"),
                   "Builds the converter from the lattice spacing dx (m), the kinematic viscosity "
                   "nu (m^2/s), the fluid density rho (kg/m^3) and the relaxation time tau "
@@ -104,12 +149,24 @@ array and returns the same kind.
                                   " from lattice units to SI units (" + c.unit + ")" + tail;
         const std::string arg_lat = std::string(c.arg) + "_lat";
         // pybind11 copies names and docstrings, so temporaries are fine here.
-        uc.def((q + "_to_lattice").c_str(), py::vectorize(c.to_lattice), py::arg(c.arg),
-               to_lat.c_str());
-        uc.def((q + "_to_si").c_str(), py::vectorize(c.to_si), py::arg(arg_lat.c_str()),
-               to_si.c_str());
+        const Member to_lattice = c.to_lattice, to_si_f = c.to_si;
+        const std::string arg = c.arg;
+        uc.def((q + "_to_lattice").c_str(),
+               [to_lattice, arg](const lbm::UnitConverter& self, const py::object& x) {
+                   return convert_each(self, to_lattice, x, arg);
+               },
+               py::arg(c.arg), to_lat.c_str());
+        uc.def((q + "_to_si").c_str(),
+               [to_si_f, arg_lat](const lbm::UnitConverter& self, const py::object& x) {
+                   return convert_each(self, to_si_f, x, arg_lat);
+               },
+               py::arg(arg_lat.c_str()), to_si.c_str());
     }
-    uc.def("mach", py::vectorize(&lbm::UnitConverter::mach), py::arg("u"),
+    uc.def("mach",
+           [](const lbm::UnitConverter& self, const py::object& u) {
+               return convert_each(self, &lbm::UnitConverter::mach, u, "u");
+           },
+           py::arg("u"),
            "Returns the lattice Mach number |u_lat| / cs (dimensionless, cs = sqrt(1/3)) of an SI "
            "velocity u in m/s. Takes a number or an array and returns the same kind.");
     uc.def(
@@ -120,7 +177,11 @@ array and returns the same kind.
         py::arg("collision") = "bgk",
         "Returns advice about the relaxation time for the collision operator 'bgk' or 'trt' as a "
         "list of str; the list is empty when tau is comfortable.");
-    uc.def("velocity_warnings", &lbm::UnitConverter::velocity_warnings, py::arg("u"),
+    uc.def("velocity_warnings",
+           [](const lbm::UnitConverter& self, const py::object& u) {
+               return self.velocity_warnings(parse_number(u, "u", "a velocity in m/s"));
+           },
+           py::arg("u"),
            "Returns advice about a characteristic SI velocity u (m/s) as a list of str: a warning "
            "about compressibility above Mach 0.1 and about invalidity above Mach 0.3; the list is "
            "empty below Mach 0.1.");

@@ -106,13 +106,39 @@ const char* choice_name(E value, const std::array<Choice<E>, N>& choices) {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Numbers and arrays in.
+// Numbers and arrays in. The scalar arguments of the module are parsed here rather than by
+// pybind11's casters, whose refusal is a bare "incompatible function arguments" TypeError and
+// which take True for 1, None for False or 2 for True. Each helper refuses with a ConfigError
+// that names the parameter, the value given and what is allowed.
+
+// One real number: a Python int or float, a NumPy integer or floating-point scalar, a 0-d array
+// of one, or any object with __float__ (Decimal, Fraction). Refused: bools, strings, bytes,
+// complex numbers, None, sequences and arrays of more than zero dimensions. Ranges are left to
+// the core, which names the parameter (allowed: what the message says is expected).
+double parse_number(py::handle obj, const std::string& param, const std::string& allowed);
+
+// One integer in [lo, hi]: a Python int, a NumPy integer scalar, a 0-d integer array or any
+// object with __index__. Refused: bools, floats (even 5.0), strings and values outside the
+// range; the message reads "<param> = <value> is not allowed: <meaning> must be an integer in
+// [lo, hi]<note>".
+long long parse_integer(py::handle obj, const std::string& param, long long lo, long long hi,
+                        const std::string& meaning, const std::string& note = "");
+
+// True or False: a Python or NumPy bool, or the integers 0 and 1. Anything else (None, 2, 0.5,
+// 'yes') is refused.
+bool parse_flag(py::handle obj, const std::string& param, const std::string& meaning);
+
+// A file name: str, bytes or os.PathLike, encoded as the file system does (os.fsencode), not
+// empty and without NUL characters (the system would take the name only up to the first one).
+std::string parse_path(py::handle obj, const std::string& param);
 
 // A sequence of exactly three integers (nx, ny, nz). Sizes < 1 are left to lbm::validate, which
 // names the offending dimension.
 std::array<int, 3> parse_shape(py::handle obj);
 
-// Any array-like of numbers; a value NumPy cannot turn into float64 is a ConfigError.
+// Any array-like of numbers; a value NumPy cannot turn into float64 is a ConfigError, and so are
+// strings (NumPy would read '1.5' as 1.5), arrays of strings, bytes or complex numbers (NumPy
+// would drop the imaginary part) and object arrays holding any of them.
 DArray as_double_array(py::handle obj, const std::string& param, const std::string& expected);
 
 std::vector<Index> shape_of(const py::array& a);

@@ -107,8 +107,13 @@ public:
 std::unique_ptr<LatticeBase> make_lattice(const LatticeConfig& config,
                                           Precision precision = Precision::Double);
 
-// Sets the number of OpenMP threads used by the sweeps (no-op without OpenMP).
+// Sets the number of OpenMP threads used by the sweeps (no-op without OpenMP). Throws
+// ConfigError naming the value and the range unless 1 <= n <= max_num_threads().
 void set_num_threads(int n);
 int num_threads();
+// The processors this process may run on (OpenMP's count; at least 1), and the most threads
+// set_num_threads takes: 4 per hardware thread.
+int hardware_threads();
+int max_num_threads();
 
 }  // namespace lbm

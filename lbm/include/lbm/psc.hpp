@@ -79,11 +79,20 @@ struct CouplingStats {
 // every value is finite, every radius > 0 and every speed below one cell per step.
 void check_particles(const ParticleSet& particles);
 
+// Throws ConfigError naming the particle, the value and the limit unless every sphere fits the
+// lattice of the given shape: on a periodic axis a radius of at most half the lattice's size
+// along it (a larger sphere overlaps its own periodic image) and a centre within 1e12 cells
+// of the origin. Non-periodic axes take any radius and position (the cells outside are left out).
+void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
+                         const ParticleSet& particles);
+
 // Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
 // periodic wrap spheres around; on other axes the cells outside the domain are left out.
 // `slot` has one entry per lattice cell, all -1 on entry; on return slot[cell] is the index of
 // the cell's record in `cells` (-1 if the cell is not covered). Throws ConfigError for
-// non-finite or negative input, naming the particle and the value.
+// non-finite or negative input and for spheres that do not fit (check_particles_fit), naming
+// the particle and the value. The work per sphere is bounded by the lattice's cells whatever
+// its radius: its box is clipped to the lattice on the axes that do not wrap.
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting weighting, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,

@@ -25,7 +25,8 @@ struct VtiField {
 // single_precision is true. The file is written to path + ".tmp" first and then renamed, so a
 // reader never sees a partial file. Throws ConfigError for bad input (non-positive sizes or
 // spacing, non-finite origin, data size not matching, empty or duplicate names, components other
-// than 1 or 3) and std::runtime_error naming the path when the file cannot be written.
+// than 1 or 3, an empty path or one with a NUL character) and std::runtime_error naming the path
+// when the file cannot be written.
 void write_vti(const std::string& path, int nx, int ny, int nz, double spacing,
                std::array<double, 3> origin, const std::vector<VtiField>& fields,
                bool single_precision = false);

@@ -1,7 +1,11 @@
-// The last-level cache size, from sysfs.
+// The last-level cache size, from sysfs, and the memory available, from /proc/meminfo.
 #include "detail/memory.hpp"
 
+#include "lbm/format.hpp"
+
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <unistd.h>
 
@@ -46,6 +50,35 @@ long read_last_level_cache_bytes() {
 long last_level_cache_bytes() {
     static const long bytes = read_last_level_cache_bytes();
     return bytes;
+}
+
+double available_memory_bytes() {
+    std::FILE* f = std::fopen("/proc/meminfo", "r");
+    if (!f) return -1.0;
+    char line[256];
+    double bytes = -1.0;
+    while (std::fgets(line, sizeof line, f)) {
+        unsigned long long kb = 0;
+        char unit[8] = {0};
+        if (std::strncmp(line, "MemAvailable:", 13) == 0) {
+            if (std::sscanf(line + 13, "%llu %7s", &kb, unit) >= 1)
+                bytes = double(kb) * (unit[0] == '\0' || unit[0] == 'k' || unit[0] == 'K' ? 1024.0 : 1.0);
+            break;
+        }
+    }
+    std::fclose(f);
+    return bytes;
+}
+
+const char* available_memory_source() { return "MemAvailable in /proc/meminfo"; }
+
+std::string bytes_text(double bytes) {
+    std::string exact;
+    if (std::isfinite(bytes) && bytes >= 0.0 && bytes < 9e18)
+        exact = std::to_string(static_cast<long long>(std::ceil(bytes)));
+    else
+        exact = fmt(bytes);
+    return exact + " bytes (" + fmt(bytes / 1e9) + " GB)";
 }
 
 }  // namespace lbm::detail

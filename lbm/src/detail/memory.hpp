@@ -1,11 +1,13 @@
 // Memory of the lattice's large arrays: 64-byte aligned allocation (huge pages for large
-// arrays) and the size of the last-level cache, which decides whether the sweep writes with
-// streaming stores.
+// arrays), the size of the last-level cache, which decides whether the sweep writes with
+// streaming stores, and the memory the system has available, which large arrays are checked
+// against before they are allocated.
 #pragma once
 
 #include <atomic>
 #include <cstddef>
 #include <new>
+#include <string>
 #include <sys/mman.h>
 
 namespace lbm::detail {
@@ -54,5 +56,15 @@ struct LineAligned {
 // Size in bytes of the largest cache that the first CPU shares with others (the last-level
 // cache the lattice's threads have), read once; 32 MiB if the system does not say.
 long last_level_cache_bytes();
+
+// Bytes the system can give new allocations without swapping: MemAvailable of /proc/meminfo,
+// read on every call (it changes as other programs run); -1 where it cannot be read.
+double available_memory_bytes();
+
+// Where available_memory_bytes() comes from, for messages: "MemAvailable in /proc/meminfo".
+const char* available_memory_source();
+
+// A byte count for messages: "30500000000 bytes (30.5 GB)".
+std::string bytes_text(double bytes);
 
 }  // namespace lbm::detail
