@@ -41,8 +41,8 @@ def mem_available():
 
 
 def run_capped(script, extra_bytes=2 * 10**9, timeout=120):
-    """Runs script in a fresh interpreter whose address space is capped at its size after
-    importing yadelbm plus extra_bytes; returns (returncode, stdout, stderr)."""
+    """Runs script in a fresh interpreter, in a temporary folder, whose address space is capped
+    at its size after importing yadelbm plus extra_bytes; returns (returncode, stdout, stderr)."""
     prologue = textwrap.dedent(
         f"""
         import resource
@@ -57,9 +57,10 @@ def run_capped(script, extra_bytes=2 * 10**9, timeout=120):
         """
     )
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-    proc = subprocess.run([sys.executable, "-c", prologue + textwrap.dedent(script)],
-                          capture_output=True, text=True, env=env, timeout=timeout)
+    env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) for p in sys.path if p)
+    with tempfile.TemporaryDirectory() as tmp:  # where a file written by mistake lands
+        proc = subprocess.run([sys.executable, "-c", prologue + textwrap.dedent(script)],
+                              capture_output=True, text=True, env=env, timeout=timeout, cwd=tmp)
     return proc.returncode, proc.stdout, proc.stderr
 
 
