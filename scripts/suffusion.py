@@ -7,7 +7,13 @@ Parameters come from readParamsFromTable (or key=value arguments): case (1-6), s
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
 viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
-step), both 0 = the scale's value.
+step), both 0 = the scale's value, and overwrite (0 or 1). Every parameter is checked before
+anything runs: a boolean, NaN or an infinite value where a number is expected, or one out of its
+range, stops the script with "suffusion: NAME = VALUE is not allowed: ..." (exit status 2).
+Results are never replaced without a word: a run folder out/case<N>_<scale> that already holds
+files (an earlier run's) is refused, naming it and what it holds; give another out, or
+overwrite=1 to remove its contents first. Under yade-batch each line of the table writes its own
+run folder (case<N>_<scale>), and the prepared samples (out/samples) are shared and reused.
 
 Stages (built from yadelbm.scenes, doc/suffusion.md):
  1. Sample preparation (saved and reused, one per scale and vertical stress): a binary mixture,
@@ -29,27 +35,33 @@ from yadelbm.scenes import cases, cli
 
 PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
-                    gradient=0.0, viscosity_factor=0.0, tau_excess=0.0), doc=__doc__, prog=PROG)
+                    gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, overwrite=0), doc=__doc__, prog=PROG)
 
 from yadelbm.scenes import erosion, outputs, sample  # noqa: E402
 
+# Every parameter is checked here, before anything is prepared or written.
 try:
-    case, S = cases.resolve(P.case, P.scale, P.gradient, P.viscosity_factor, P.tau_excess)
+    case, S = cases.resolve(P.case, P.scale, P.gradient, P.viscosity_factor, P.tau_excess, P.duration)
 except ValueError as e:
     cli.fail(PROG, str(e))
 cli.check(PROG, "timesteps", P.timesteps, lambda v: v in cases.TIMESTEPS,
           "choose 'stable' (tau = 0.51, more DEM steps per lattice step) or 'paper' (10)")
-cli.check(PROG, "duration", P.duration, lambda v: isinstance(v, (int, float)) and v >= 0,
-          "seconds of suffusion, >= 0 (0 = the scale's default)")
-cli.check(PROG, "seed", P.seed, lambda v: isinstance(v, int) and v >= 0,
-          "an integer >= 0 (the random insertion of the grains)")
+cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
 cli.check(PROG, "out", P.out, lambda v: isinstance(v, str) and v,
           "a folder name (quote it in a batch table: 'out/suffusion')")
+cli.check(PROG, "overwrite", P.overwrite, lambda v: v in (0, 1),
+          "0 (refuse an output folder that holds an earlier run's results) or 1 (replace them)", allow_bool=True)
 T2, log = cases.TABLE2, cli.log
 d_c = S.d_coarse
 d_f = d_c / T2.size_ratio
-run_dir = outputs.run_folder(P.out, f"case{P.case}_{P.scale}")
-sample_file = sample.path(outputs.run_folder(P.out, "samples"), P.scale, case.sigma_v, P.seed)
+try:
+    run_dir, removed = outputs.results_folder(P.out, f"case{P.case}_{P.scale}", overwrite=bool(P.overwrite))
+    samples_dir = outputs.run_folder(P.out, "samples")
+except ValueError as e:
+    cli.fail(PROG, str(e))
+if removed:
+    log(f"overwrite=1: removed the earlier results in {run_dir} ({len(removed)} entries)")
+sample_file = sample.path(samples_dir, P.scale, case.sigma_v, P.seed)
 
 # 1. Preparation (or the saved sample).
 info = sample.prepare(sample_file, n_coarse=S.n_coarse, d_coarse=d_c, young=S.young, sigma_v=case.sigma_v,
@@ -70,7 +82,7 @@ if case.flow:
 else:
     lbm = None
     log(f"case {P.case}: no flow (reference case), servo at {case.sigma_v / 1e3:.0f} kPa")
-stage.run(P.duration or S.duration)
+stage.run(S.duration)
 
 # Outputs.
 tracker = stage.tracker

@@ -331,10 +331,12 @@ class TestRegistry(unittest.TestCase):
             os.makedirs(ck)
             with open(os.path.join(folder, "LATEST"), "w") as f:
                 f.write("ckpt-000000000150\n")
-            self.assertIsNone(checkpoint.latest(folder))  # no meta.json: incomplete
+            with self.assertRaisesRegex(checkpoint.CheckpointError, "ckpt-000000000150.*meta.json is missing"):
+                checkpoint.latest(folder)  # no meta.json: incomplete, and no other checkpoint
             with open(os.path.join(ck, "meta.json"), "w") as f:
                 f.write("{}")
-            self.assertEqual(checkpoint.latest(folder), ck)
+            with self.assertRaisesRegex(checkpoint.CheckpointError, "lacks iter and engines"):
+                checkpoint.latest(folder)  # the full checks are in tests/yade/test_checkpoint.py
 
 
 if __name__ == "__main__":

@@ -2,12 +2,15 @@
 TRT) with a detachment recorder and a checkpoint every 150 DEM steps.
 
     yade -n -x tests/yade/checkpoint_scene.py MODE FOLDER STEPS
-MODE: "run" (from the start; checkpoints in FOLDER/ckpt), "resume" (from FOLDER/ckpt's latest) or
+MODE: "run" (from the start; checkpoints in FOLDER/ckpt), "resume" (from FOLDER/ckpt's latest),
 "resume_without_recorder" (restore() given the fluid engine and the checkpoint engine only: it
-must refuse, since the saved recorder's command would run nothing; prints "refused: ...").
-At the end writes FOLDER/final_<MODE>.npz (positions, velocities, angular velocities, the lattice
-state and the recorder's history). Prints "iter N" after every 50 steps.
+must refuse, since the saved recorder's command would run nothing; prints "refused: ...") or
+"faults" (the bad inputs and faults of checkpoint_faults.py; prints "check|NAME|0 or 1|DETAIL"
+per check and "faults done" at the end; STEPS unused).
+At the end of "run" and "resume" writes FOLDER/final_<MODE>.npz (positions, velocities, angular
+velocities, the lattice state and the recorder's history). Prints "iter N" after every 50 steps.
 """
+import os
 import sys
 
 import numpy as np
@@ -59,6 +62,12 @@ elif mode == "resume":
         sys.exit("no checkpoint to resume from")
     meta = ckpt.restore(path, engines=[lbm, rec, ck])
     print(f"resumed from iter {meta['iter']}", flush=True)
+elif mode == "faults":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+    import checkpoint_faults
+    checkpoint_faults.main(folder, ids, lbm, rec, ck, eng)
+    print("faults done", flush=True)
+    sys.exit(0)
 elif mode == "resume_without_recorder":
     try:
         ckpt.restore(ckpt.latest(folder + "/ckpt"), engines=[lbm, ck])

@@ -12,6 +12,11 @@
    the previous complete one.
 4. restore() refuses a saved scene with one of the package's engines (the recorder) not passed
    to it, naming that engine's label.
+5. Faults and bad inputs (tests/yade/checkpoint_faults.py, in one YADE process): a 0-byte or cut
+   scene file refused at save; a folder with other results or another run's checkpoints refused
+   unless overwrite=True; a cut, missing or changed file refused by restore() before the scene
+   changes (O.iter, bodies, lattice, engines compared); latest() falls back to the newest
+   complete checkpoint with a warning; strings of any length come back whole.
 """
 import os
 import shutil
@@ -89,6 +94,26 @@ def main():
         refusal = [line for line in log.splitlines() if line.startswith("refused:")]
         check("restore() without the recorder: refused, recorder named",
               rc == 0 and bool(refusal) and "detach" in refusal[0], refusal[0][:150] if refusal else f"rc {rc}")
+        faults()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+FAULT_CHECKS = 30  # the "check|" lines checkpoint_faults.py prints
+
+
+def faults():
+    work = tempfile.mkdtemp(prefix="yadelbm_ckpt_faults_")
+    try:
+        rc, _, log = yade("faults", work)
+        lines = [line.split("|", 3) for line in log.splitlines() if line.startswith("check|")]
+        for _, name, ok, detail in lines:
+            check(name, ok == "1", detail)
+        done = "faults done" in log
+        check("faults: every check ran", rc == 0 and done and len(lines) == FAULT_CHECKS,
+              f"rc {rc}, {len(lines)} checks of {FAULT_CHECKS}, finished {done}")
+        if not done:
+            print(log[-3000:])
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

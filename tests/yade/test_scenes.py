@@ -1,5 +1,6 @@
 """The scene components of yadelbm.scenes inside YADE: Table 1's lookup refuses bad input (and
-imports without YADE), the permeable walls let a fine through and stop a coarse grain (an
+imports without YADE), the suffusion script refuses bad parameters (booleans, NaN, inf, out of
+range, an output path that is a file, a run folder holding results) before it prepares anything, the permeable walls let a fine through and stop a coarse grain (an
 ordinary wall stops the fine), the erosion tracker erases and records a fine beyond the outlet
 (and its state survives a checkpoint), a small binary sample is prepared to its vertical stress
 and reused, and the engines refuse bad input.
@@ -74,9 +75,20 @@ def cases_lookup():
     refused("viscosity_factor -1 refused", lambda: cases.resolve(1, "tiny", viscosity_factor=-1),
             ["viscosity_factor = -1", "[0, 100]"])
     refused("tau_excess 2 refused", lambda: cases.resolve(1, "tiny", tau_excess=2), ["tau_excess = 2", "[0, 1]"])
-    c, s = cases.resolve(3, "quick", gradient=2.5, viscosity_factor=4, tau_excess=0.02)
-    check("overrides applied", (c.gradient, s.viscosity_factor, s.tau_excess) == (2.5, 4.0, 0.02),
-          f"I {c.gradient}, viscosity factor {s.viscosity_factor}, tau_excess {s.tau_excess}")
+    for name, value, words in (("gradient", True, ["gradient = True", "[0, 20]"]),
+                               ("gradient", math.inf, ["gradient = inf"]),
+                               ("gradient", math.nan, ["gradient = nan"]),
+                               ("viscosity_factor", False, ["viscosity_factor = False"]),
+                               ("tau_excess", math.inf, ["tau_excess = inf"]),
+                               ("duration", True, ["duration = True", "[0, 10]"]),
+                               ("duration", math.inf, ["duration = inf"]),
+                               ("duration", math.nan, ["duration = nan"]),
+                               ("duration", -0.01, ["duration = -0.01", "seconds"]),
+                               ("duration", "0.1", ["duration = '0.1'"])):
+        refused(f"resolve: {name} = {value!r} refused", lambda: cases.resolve(1, "tiny", **{name: value}), words)
+    c, s = cases.resolve(3, "quick", gradient=2.5, viscosity_factor=4, tau_excess=0.02, duration=0.5)
+    check("overrides applied", (c.gradient, s.viscosity_factor, s.tau_excess, s.duration) == (2.5, 4.0, 0.02, 0.5),
+          f"I {c.gradient}, viscosity factor {s.viscosity_factor}, tau_excess {s.tau_excess}, duration {s.duration}")
     c, s = cases.resolve(5, "quick", gradient=2.5)
     check("no-flow case keeps no gradient", c.gradient is None and not c.flow and s == cases.SCALES["quick"],
           f"I {c.gradient}")
@@ -95,6 +107,121 @@ def cases_lookup():
     p1 = sample.path("s", "tiny", 1e5, 1, size_ratio=5, fines_mass=0.2)
     check("sample file names", p0 == os.path.join("s", "sample2_tiny_sv100kPa_seed1.yade.gz")
           and p1 == os.path.join("s", "sample2_tiny_sv100kPa_seed1_r5_fc20.yade.gz"), f"{p0}, {p1}")
+
+
+def stops(call):
+    """(exit status, stderr) of call(), which must end in cli.fail (SystemExit); (None, '') if it returns."""
+    import contextlib
+    import io
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            call()
+    except SystemExit as e:
+        return e.code, err.getvalue()
+    return None, err.getvalue()
+
+
+def cli_checks():
+    """cli.check and cli.number refuse booleans, NaN and inf where a number is expected."""
+    from yadelbm.scenes import cli
+    for value in (True, math.inf, -math.inf, math.nan, "3", 1.5, -1, 11):
+        code, msg = stops(lambda: cli.number("prog", "seed", value, 0, 10, "a seed", integer=True))
+        check(f"cli.number: seed = {value!r} refused", code == 2 and f"prog: seed = {value!r} is not allowed" in msg
+              and "[0, 10]" in msg, f"exit {code}: {msg.strip()}")
+    code, msg = stops(lambda: cli.check("prog", "d", math.inf, lambda v: v >= 0, "a number >= 0"))
+    check("cli.check: inf refused although inf >= 0", code == 2 and "d = inf" in msg, f"exit {code}: {msg.strip()}")
+    code, msg = stops(lambda: cli.check("prog", "d", True, lambda v: v >= 0, "a number >= 0"))
+    check("cli.check: True refused although True >= 0", code == 2 and "d = True" in msg, f"exit {code}: {msg.strip()}")
+    ok = cli.number("prog", "seed", 7, 0, 10, "a seed", integer=True) == 7 and \
+        cli.check("prog", "o", True, lambda v: v in (0, 1), "0 or 1", allow_bool=True) is True
+    check("cli: good values pass", ok, "seed 7, o True with allow_bool")
+
+
+def result_folders():
+    """outputs.results_folder refuses a run folder holding results (overwrite empties it) and a
+    path that is a file."""
+    from yadelbm.scenes import outputs
+    work = tempfile.mkdtemp(prefix="yadelbm_out_")
+    try:
+        out = os.path.join(work, "out")
+        folder, removed = outputs.results_folder(out, "case1_tiny")
+        check("results folder: created", os.path.isdir(folder) and removed == [], folder)
+        folder2, removed = outputs.results_folder(out, "case1_tiny")
+        check("results folder: an empty one is taken", folder2 == folder and removed == [], folder2)
+        for name in ("summary.json", "eroded.csv"):
+            with open(os.path.join(folder, name), "w") as f:
+                f.write("old\n")
+        os.makedirs(os.path.join(folder, "particles_before"))
+        refused("results folder holding results refused", lambda: outputs.results_folder(out, "case1_tiny"),
+                [folder, "summary.json", "eroded.csv", "overwrite=1"])
+        check("... and left as it was", sorted(os.listdir(folder)) == ["eroded.csv", "particles_before", "summary.json"],
+              f"{sorted(os.listdir(folder))}")
+        _, removed = outputs.results_folder(out, "case1_tiny", overwrite=True)
+        check("overwrite: emptied, the entries returned", os.listdir(folder) == [] and len(removed) == 3, f"{removed}")
+        a_file = os.path.join(work, "a_file")
+        with open(a_file, "w") as f:
+            f.write("x\n")
+        refused("out is a file refused", lambda: outputs.results_folder(a_file, "case1_tiny"),
+                ["out = ", "a_file", "is a file"])
+        refused("run_folder: out is a file refused", lambda: outputs.run_folder(a_file, "samples"), ["a_file", "is a file"])
+        refused("run_folder: under a file refused", lambda: outputs.run_folder(os.path.join(a_file, "sub"), "samples"),
+                ["a_file", "cannot create"])
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def script_parameters():
+    """scripts/suffusion.py stops with "suffusion: NAME = VALUE is not allowed: ..." (exit 2) on a bad
+    parameter, before it prepares or writes anything; run in this process (runpy)."""
+    import runpy
+    script = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0])))),
+                          "scripts", "suffusion.py")
+    work = tempfile.mkdtemp(prefix="yadelbm_script_")
+    try:
+        out = os.path.join(work, "out")
+        a_file = os.path.join(work, "a_file")
+        with open(a_file, "w") as f:
+            f.write("x\n")
+        held = os.path.join(out, "case1_tiny")
+        os.makedirs(held)
+        with open(os.path.join(held, "summary.json"), "w") as f:
+            f.write("{}\n")
+        fresh = os.path.join(work, "fresh")
+
+        def run(args):
+            argv = sys.argv
+            sys.argv = [script] + args
+            try:
+                return stops(lambda: runpy.run_path(script, run_name="suffusion_check"))
+            finally:
+                sys.argv = argv
+
+        base = ["scale='tiny'", f"out='{fresh}'"]
+        for args, words in ((["duration=True"], ["duration = True", "[0, 10]"]),
+                            (["duration=1e999"], ["duration = inf"]),
+                            (["duration=-1"], ["duration = -1"]),
+                            (["duration='nan'"], ["duration = 'nan'"]),
+                            (["gradient=True"], ["gradient = True"]),
+                            (["gradient=1e999"], ["gradient = inf"]),
+                            (["viscosity_factor=-1e999"], ["viscosity_factor = -inf"]),
+                            (["seed=True"], ["seed = True", "integer"]),
+                            (["seed=2.5"], ["seed = 2.5"]),
+                            (["seed=-1"], ["seed = -1"]),
+                            (["case=True"], ["case = True"]),
+                            (["overwrite=2"], ["overwrite = 2", "0", "1"]),
+                            (["timesteps=True"], ["timesteps = True"])):
+            code, msg = run(base + args)
+            check(f"suffusion.py {args[0]} refused", code == 2 and msg.startswith("suffusion: ")
+                  and all(w in msg for w in words) and not os.path.exists(fresh), f"exit {code}: {msg.strip()}")
+        code, msg = run(["scale='tiny'", f"out='{a_file}'"])
+        check("suffusion.py out = a file: a clear error", code == 2 and "is a file" in msg and "a_file" in msg
+              and "Traceback" not in msg, f"exit {code}: {msg.strip()}")
+        code, msg = run(["scale='tiny'", f"out='{out}'"])
+        check("suffusion.py: a run folder holding results refused", code == 2 and held in msg and "summary.json" in msg
+              and "overwrite=1" in msg and os.listdir(held) == ["summary.json"], f"exit {code}: {msg.strip()}")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def outside_yade():
@@ -265,4 +392,5 @@ def prepared_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-run_all((cases_lookup, outside_yade, permeable_walls, tracker, prepared_sample), failures, "scene component checks")
+run_all((cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
+         prepared_sample), failures, "scene component checks")

@@ -9,7 +9,10 @@ Checks, each printed with its measured value and tolerance:
     grain pass, and the detachment recorder records every eroded grain, with a critical time
     for those that had a contact;
   - a bad case or scale is refused naming it, --help prints the parameters;
-  - the yade-batch table of the repository parses, and a batch of two tiny cases completes.
+  - the yade-batch table of the repository parses, and a batch of two tiny cases completes;
+  - a second run into a run folder that holds results is refused naming it (the results kept),
+    and overwrite=1 replaces them (no stale file of the earlier run left).
+(The other bad parameters of the script are refused in tests/yade/test_scenes.py.)
 """
 import json
 import os
@@ -117,6 +120,30 @@ def main():
               f"rc {r.returncode}, summaries {done}")
         if r.returncode != 0:
             print(r.stdout[-3000:])
+            return
+
+        print("results are not replaced without a word", flush=True)
+        run5 = os.path.join(out_b, "case5_tiny")
+        summary5 = os.path.join(run5, "summary.json")
+        with open(summary5) as f:
+            old = f.read()
+        args = ["case=5", "scale='tiny'", f"out='{out_b}'", "duration=0.001"]
+        rc, log = yade(args, work, timeout=120)
+        with open(summary5) as f:
+            kept = f.read() == old
+        check("a second run into a run folder with results refused", rc == 2 and run5 in log and "summary.json" in log
+              and "overwrite=1" in log and "Traceback" not in log and kept,
+              f"rc {rc}, results kept {kept}: {log.strip().splitlines()[-1][:200] if log.strip() else ''}")
+        stale = os.path.join(run5, "stale_from_an_earlier_run.txt")
+        with open(stale, "w") as f:
+            f.write("old\n")
+        rc, log = yade(args + ["overwrite=1"], work, timeout=300)
+        with open(summary5) as f:
+            new = json.load(f)
+        check("overwrite=1 replaces them (no stale file left)", rc == 0 and not os.path.exists(stale)
+              and new["duration_s"] < 0.75 * json.loads(old)["duration_s"] and "overwrite=1: removed the earlier results" in log,
+              f"rc {rc}, stale file left {os.path.exists(stale)}, duration {new['duration_s']:.4g} s "
+              f"(earlier run {json.loads(old)['duration_s']:.4g} s)")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

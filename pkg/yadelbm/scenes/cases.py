@@ -5,11 +5,12 @@ Pure Python: imports outside YADE.
     from yadelbm.scenes import cases
     c = cases.case(3)                    # Case(number=3, sigma_v=5e5, stress_ratio=1.1, gradient=1.0, direction='x')
     s = cases.scale("quick")             # Scale(n_coarse=10, d_coarse=0.006, young=5e7, ...)
-    c, s = cases.resolve(3, "quick", gradient=2.0, viscosity_factor=0, tau_excess=0)
+    c, s = cases.resolve(3, "quick", gradient=2.0, viscosity_factor=0, tau_excess=0, duration=0)
 
 A case or scale that Table 1 or SCALES do not hold, or an override out of range, raises
 yadelbm.ConfigError (a ValueError) naming the parameter, its value and what is allowed.
 """
+import math
 from dataclasses import dataclass, replace
 
 from .. import ConfigError
@@ -114,23 +115,34 @@ def scale(name):
 
 
 def _number(name, value, lo, hi, what):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+    """value when a finite number (not a boolean: True == 1 in Python; not NaN or inf) in [lo, hi]."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, float))
+    if ok and isinstance(value, float):
+        ok = math.isfinite(value)
+    if not ok or not lo <= value <= hi:
         raise ConfigError(f"{name} = {value!r} is not allowed: {what} in [{lo:g}, {hi:g}]")
     return value
 
 
-def resolve(number, scale_name, gradient=0.0, viscosity_factor=0.0, tau_excess=0.0):
+MAX_DURATION = 10.0  # s of suffusion: 250 times the quick scale's default
+
+
+def resolve(number, scale_name, gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, duration=0.0):
     """(Case, Scale) of a run, with the overrides applied: gradient (I in [0, 20]; 0 = Table 1's
-    value, ignored by the cases without flow), viscosity_factor ([0, 100]) and tau_excess
-    ([0, 1]), 0 = the scale's value."""
+    value, ignored by the cases without flow), viscosity_factor ([0, 100]), tau_excess ([0, 1])
+    and duration (s of suffusion, [0, MAX_DURATION]), 0 = the scale's value. A boolean, NaN or an
+    infinite value is refused like one out of range (ConfigError naming it and the range)."""
     c, s = case(number), scale(scale_name)
     _number("gradient", gradient, 0, 20, "hydraulic gradient I (0 = Table 1's value)")
     _number("viscosity_factor", viscosity_factor, 0, 100, "a number (0 = the scale's value)")
     _number("tau_excess", tau_excess, 0, 1, "a number (0 = the scale's value)")
+    _number("duration", duration, 0, MAX_DURATION, "seconds of suffusion (0 = the scale's default)")
     if gradient and c.gradient is not None:
         c = replace(c, gradient=float(gradient))
     if viscosity_factor:
         s = replace(s, viscosity_factor=float(viscosity_factor))
     if tau_excess:
         s = replace(s, tau_excess=float(tau_excess))
+    if duration:
+        s = replace(s, duration=float(duration))
     return c, s

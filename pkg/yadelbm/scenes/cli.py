@@ -5,9 +5,11 @@ readParamsFromTable under yade-batch.
     P.case, P.scale, ...
 
 A bad parameter stops the script: cli.fail(prog, message) prints "prog: message" on stderr and
-exits with status 2.
+exits with status 2. cli.check and cli.number refuse a boolean, NaN or an infinite value where a
+number is expected (Python's comparisons let them pass: True >= 0, inf >= 0).
 """
 import ast
+import math
 import sys
 import time
 
@@ -45,12 +47,31 @@ def params(defaults, doc="", prog="scene", argv=None):
     return table
 
 
-def check(prog, name, value, ok, what):
-    """fail() with "name = value: what" unless ok(value) (a TypeError or ValueError counts as not ok)."""
+def _finite_number(value):
+    """A number that is not a boolean (True == 1 in Python), NaN or infinite."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return isinstance(value, int) or math.isfinite(value)
+
+
+def check(prog, name, value, ok, what, allow_bool=False):
+    """fail() with "name = value is not allowed: what" unless ok(value) (a TypeError or ValueError
+    counts as not ok). A boolean (unless allow_bool), NaN or an infinite number is never ok: each
+    passes for a number in Python's comparisons (True >= 0, inf >= 0)."""
     try:
-        good = bool(ok(value))
-    except (TypeError, ValueError):
+        good = (allow_bool or not isinstance(value, bool)) and \
+            not (isinstance(value, float) and not math.isfinite(value)) and bool(ok(value))
+    except (TypeError, ValueError, OverflowError):
         good = False
     if not good:
         fail(prog, f"{name} = {value!r} is not allowed: {what}")
     return value
+
+
+def number(prog, name, value, lo, hi, what, integer=False):
+    """value when it is a finite number (not a boolean) in [lo, hi], an integer when integer;
+    otherwise fail() naming the parameter, the value and the range."""
+    kind = "an integer" if integer else "a number"
+    return check(prog, name, value,
+                 lambda v: _finite_number(v) and (isinstance(v, int) or not integer) and lo <= v <= hi,
+                 f"{what}: {kind} in [{lo:g}, {hi:g}]")

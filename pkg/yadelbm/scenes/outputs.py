@@ -3,8 +3,9 @@
 import csv
 import json
 import os
+import shutil
 
-from .. import _runner
+from .. import ConfigError, _runner
 
 
 def write_history(path, rows):
@@ -52,8 +53,51 @@ def write_json(path, data):
         json.dump(data, f, indent=2, default=str)
 
 
+def _folder_problem(out, folder):
+    """What stops folder (under out) from being a folder, or None."""
+    if os.path.exists(out) and not os.path.isdir(out):
+        return f"out = {out!r} is a file, not a folder: give a folder for the outputs"
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        return f"{folder} is a file, not a folder: give another out"
+    return None
+
+
 def run_folder(out, name):
-    """Creates out/name (and out) and returns it."""
+    """Creates out/name (and out) and returns it; ConfigError (naming the path and the cause)
+    when out or out/name is a file or cannot be created."""
     folder = os.path.join(out, name)
-    os.makedirs(folder, exist_ok=True)
+    problem = _folder_problem(out, folder)
+    if problem:
+        raise ConfigError(problem)
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"out = {out!r}: cannot create {folder} ({e.strerror or e})") from e
     return folder
+
+
+def results_folder(out, name, overwrite=False):
+    """out/name for the results of one run, created; (folder, entries removed). A folder that
+    already holds something (an earlier run's results) is refused with a ConfigError naming it and
+    what it holds, unless overwrite: then its contents are removed first (the entries are
+    returned, for the log), so that no stale file of the earlier run is left among the new ones."""
+    folder = os.path.join(out, name)
+    problem = _folder_problem(out, folder)
+    if problem:
+        raise ConfigError(problem)
+    held = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+    if held and not overwrite:
+        shown = ", ".join(held[:6]) + (f", ... ({len(held)} in all)" if len(held) > 6 else "")
+        raise ConfigError(f"{folder} holds the results of an earlier run ({shown}): give another out (a new "
+                          "folder) or overwrite=1 to replace them")
+    try:
+        for e in held:
+            p = os.path.join(folder, e)
+            if os.path.isdir(p) and not os.path.islink(p):
+                shutil.rmtree(p)
+            else:
+                os.remove(p)
+        os.makedirs(folder, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"out = {out!r}: cannot prepare {folder} ({e.strerror or e})") from e
+    return folder, held

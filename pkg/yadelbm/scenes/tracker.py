@@ -130,7 +130,7 @@ def make_tracker_class():
                     "record_ids": np.array([x[0] for x in r], dtype=np.int64),
                     "record_times": np.array([x[1] for x in r], dtype=float),
                     "record_masses": np.array([x[2] for x in r], dtype=float),
-                    "record_faces": np.array([x[3] for x in r], dtype="U2"),
+                    "record_faces": [str(x[3]) for x in r],  # strings: stored whole by yadelbm.checkpoint
                     "box": np.array([self.lo, self.hi])}
 
         def restore_state(self, st):
