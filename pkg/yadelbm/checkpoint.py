@@ -216,9 +216,10 @@ def _decode(z, strings):
 
 
 # ---------------------------------------------------------------------- verification
-def _scene_problem(path):
-    """None when path is YADE's scene file read back whole (a gzip stream to its end, CRC and length
-    checked, opening with a boost archive header); otherwise what is wrong."""
+def scene_problem(path):
+    """None when path is a YADE scene file (O.save to .yade.gz) read back whole: a gzip stream to its
+    end (CRC and length checked) opening with a boost archive header; otherwise what is wrong
+    ("empty (0 bytes)...", "not a whole gzip file...", ...). Also used for the prepared samples."""
     if not os.path.isfile(path):
         return "missing"
     size = os.path.getsize(path)
@@ -285,7 +286,7 @@ def _verify(path):
         return meta, problem
     files = meta.get("files")
     if files is None:  # written before the checksums (format 1)
-        problem = _scene_problem(os.path.join(path, SCENE))
+        problem = scene_problem(os.path.join(path, SCENE))
         if problem:
             return meta, f"{SCENE}: {problem}"
         for label in meta["engines"]:
@@ -355,11 +356,14 @@ def save(folder, engines=(), keep=2, overwrite=False):
         raise _core.ConfigError(f"overwrite = {overwrite!r} is not allowed: True or False")
     _check_folder(folder, overwrite)
     encoded = [_encode(label, e.checkpoint_state()) for e, label in zip(engines, labels)]
-    os.makedirs(folder, exist_ok=True)
     final = os.path.join(folder, f"ckpt-{O.iter:012d}")
     tmp = final + ".partial"
-    shutil.rmtree(tmp, ignore_errors=True)
-    os.makedirs(tmp)
+    try:
+        os.makedirs(folder, exist_ok=True)
+        shutil.rmtree(tmp, ignore_errors=True)
+        os.makedirs(tmp)
+    except OSError as e:
+        raise CheckpointError(f"checkpoint {final}: cannot create {tmp} ({e.strerror or e}); not saved") from e
 
     def fail(what):
         shutil.rmtree(tmp, ignore_errors=True)
@@ -372,7 +376,7 @@ def save(folder, engines=(), keep=2, overwrite=False):
         _save_scene(scene)
     except Exception as e:
         fail(f"YADE's O.save of {SCENE} failed ({type(e).__name__}: {e})")
-    problem = _scene_problem(scene)
+    problem = scene_problem(scene)
     if problem:
         fail(f"{SCENE} read back: {problem}")
     names = [SCENE]

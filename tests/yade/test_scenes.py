@@ -386,6 +386,13 @@ def prepared_sample():
                 lambda: scenes.CyclicLoad(triax=triax, mean=1e5, amplitude=1e4, period=0), ["period = 0"])
         refused("load of a missing sample refused", lambda: sample.load(os.path.join(folder, "none.yade.gz")),
                 ["file = ", "none.yade.gz"])
+        # What O.save leaves on a full disk: a 0-byte file (here with a whole state file next to it).
+        f0 = sample.path(folder, "zero", 1.5e5, 3)
+        open(f0, "wb").close()
+        shutil.copy(f.replace(".yade.gz", ".json"), f0.replace(".yade.gz", ".json"))
+        refused("a 0-byte saved sample is not reused", lambda: sample.prepare(
+            f0, n_coarse=1, d_coarse=6e-3, young=5e7, sigma_v=1.5e5, seed=3), [f0, "0 bytes", "remove it"])
+        refused("a 0-byte sample is not loaded", lambda: sample.load(f0), [f0, "0 bytes"])
         refused("insert_cloud: fines_mass 1.2 refused",
                 lambda: sample.insert_cloud(n_coarse=1, d_coarse=6e-3, young=5e7, fines_mass=1.2), ["fines_mass = 1.2"])
     finally:

@@ -22,7 +22,7 @@ import os
 import time
 
 from . import cases, dem
-from .. import ConfigError, _runner
+from .. import ConfigError, _runner, checkpoint
 from .cli import log as _log
 
 
@@ -191,7 +191,9 @@ def describe(triax, d_coarse, size_ratio=10.0, fine_limit=None):
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
             consolidation=1e5, info=None, reuse=True, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
-    both exist (and reuse), returns the saved state without running anything.
+    both exist (and reuse), returns the saved state without running anything. The saved file is
+    read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
+    at once, and refused when found at reuse (ConfigError naming the file and what is wrong).
 
     n_coarse coarse grains of diameter d_coarse (m), fines of d_coarse / size_ratio making
     fines_mass of the solid mass, Young's modulus young (Pa), Table 2's other parameters; isotropic
@@ -200,9 +202,17 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
     if reuse and os.path.exists(file) and os.path.exists(info_file):
+        problem = checkpoint.scene_problem(file)
+        try:
+            with open(info_file) as f:
+                saved = json.load(f)
+        except ValueError as e:
+            problem = problem or f"its state {info_file} is not readable JSON ({e})"
+        if problem:
+            raise ConfigError(f"prepared sample {file}: {problem}; remove it and {os.path.basename(info_file)} "
+                              "to prepare it again")
         log(f"reusing prepared sample {file}")
-        with open(info_file) as f:
-            return json.load(f)
+        return saved
     t2 = cases.TABLE2
     y = _yade()
     from yade import utils
@@ -233,8 +243,14 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
         f"{out['stress_ratio_eta_q_over_p']:.3f}, porosity {out['porosity']:.3f} ({out['wall_s']:.0f} s)")
     os.makedirs(os.path.dirname(os.path.abspath(file)), exist_ok=True)
     O.save(file)
-    with open(info_file, "w") as f:
+    problem = checkpoint.scene_problem(file)  # read back: O.save on a full disk leaves a 0-byte file
+    if problem:
+        os.remove(file)
+        raise ConfigError(f"prepared sample {file}: O.save wrote a bad file ({problem}); removed, nothing reused")
+    tmp = info_file + ".tmp"
+    with open(tmp, "w") as f:
         json.dump(out, f, indent=2)
+    os.replace(tmp, info_file)  # the state file appears whole or not at all
     return out
 
 
@@ -243,5 +259,8 @@ def load(file):
     y = _yade()
     if not os.path.exists(file):
         raise ConfigError(f"file = {file!r} is not allowed: no prepared sample there (sample.prepare writes one)")
+    problem = checkpoint.scene_problem(file)
+    if problem:
+        raise ConfigError(f"file = {file!r} is not allowed: {problem}")
     y.O.load(file)
     return dem.find("TriaxialStressController"), dem.find("NewtonIntegrator")
