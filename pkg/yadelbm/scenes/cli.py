@@ -71,7 +71,7 @@ def check(prog, name, value, ok, what, allow_bool=False):
 def number(prog, name, value, lo, hi, what, integer=False):
     """value when it is a finite number (not a boolean) in [lo, hi], an integer when integer;
     otherwise fail() naming the parameter, the value and the range."""
-    kind = "an integer" if integer else "a number"
+    span = f"an integer in [{lo}, {hi}]" if integer else f"a number in [{lo:g}, {hi:g}]"
     return check(prog, name, value,
                  lambda v: _finite_number(v) and (isinstance(v, int) or not integer) and lo <= v <= hi,
-                 f"{what}: {kind} in [{lo:g}, {hi:g}]")
+                 f"{what}: {span}")
