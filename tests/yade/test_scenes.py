@@ -212,6 +212,8 @@ def script_parameters():
                             (["overwrite=2"], ["overwrite = 2", "0", "1"]),
                             (["timesteps=True"], ["timesteps = True"])):
             code, msg = run(base + args)
+            # (YADE warns on stderr that yade.params.table is set again: only the last line is the script's)
+            msg = msg.strip().splitlines()[-1] if msg.strip() else ""
             check(f"suffusion.py {args[0]} refused", code == 2 and msg.startswith("suffusion: ")
                   and all(w in msg for w in words) and not os.path.exists(fresh), f"exit {code}: {msg.strip()}")
         code, msg = run(["scale='tiny'", f"out='{a_file}'"])
