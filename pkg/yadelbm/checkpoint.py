@@ -537,7 +537,11 @@ def restore(path, engines=()):
             except Exception as err:
                 raise CheckpointError(f"checkpoint {path}: {label}.npz is not readable ({type(err).__name__}: "
                                       f"{err}). Nothing restored") from err
-    O.load(os.path.join(path, SCENE))
+    try:
+        O.load(os.path.join(path, SCENE))
+    except Exception as err:  # not seen once the checksums match; said plainly if it happens
+        raise CheckpointError(f"checkpoint {path}: YADE's O.load of {SCENE} failed ({type(err).__name__}: {err}) "
+                              "although the file is as written: the scene may be partly replaced, rebuild it") from err
     eng = list(O.engines)
     saved_at = {getattr(e, "label", ""): k for k, e in enumerate(eng)}
     replaced = set()
