@@ -8,7 +8,8 @@ tests/yade/test_checkpoint.py turns the lines into PASS / FAIL.
             construction) unless overwrite=True, which leaves the other files as they are;
   restore   a cut file, a missing file, a changed byte (same size), a missing or cut meta.json and
             a checkpoint without the fluid's state are refused naming the checkpoint and the file,
-            with O.iter, the bodies, the lattice and O.engines unchanged; the good one restores;
+            with O.iter, the bodies, the lattice and O.engines unchanged; the good one restores, and
+            so does one written before the checksums (unless a file of it is cut);
   latest    LATEST empty, missing, or naming a checkpoint with a cut file or no meta.json: the
             newest complete one, with a CheckpointWarning naming what was skipped; none complete:
             CheckpointError;
@@ -168,6 +169,23 @@ def main(folder, ids, lbm, rec, ck, eng):
             [only_rec, "no state for engine 'lbm'"])
     refused("restore: a package engine left out refused before O.load",
             lambda: ckpt.restore(good, engines=[lbm, ck]), [good, "detach", "not in engines"])
+    # A checkpoint written before the checksums (meta.json with iter, time, engines only).
+    import json
+
+    def legacy(p):
+        with open(os.path.join(p, "meta.json")) as f:
+            m = json.load(f)
+        with open(os.path.join(p, "meta.json"), "w") as f:
+            json.dump({k: m[k] for k in ("iter", "time", "engines")}, f)
+
+    old = damaged("legacy_cut", lambda p: (legacy(p), truncate("lbm.npz")(p)))
+    refused("restore: an older checkpoint (no checksums) with a cut file refused", lambda: ckpt.restore(old, engines=full),
+            [old, "lbm.npz", "not a readable .npz"])
+    old = damaged("legacy", legacy)
+    meta = ckpt.restore(old, engines=full)
+    report("restore: an older checkpoint (no checksums) still restores", O.iter == 100 == meta["iter"]
+           and lbm.lattice_steps == steps_at_good, f"O.iter {O.iter}, lattice steps {lbm.lattice_steps}")
+    O.run(60, True)
     meta = ckpt.restore(good, engines=full)
     report("restore: the good checkpoint restores", O.iter == 100 == meta["iter"] and lbm.lattice_steps == steps_at_good
            and O.engines[0] is ck, f"O.iter {O.iter}, lattice steps {lbm.lattice_steps} (saved {steps_at_good})")

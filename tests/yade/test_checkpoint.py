@@ -99,7 +99,7 @@ def main():
         shutil.rmtree(work, ignore_errors=True)
 
 
-FAULT_CHECKS = 26  # the "check|" lines checkpoint_faults.py prints
+FAULT_CHECKS = 28  # the "check|" lines checkpoint_faults.py prints
 
 
 def faults():
