@@ -23,16 +23,36 @@ contact in any record has no critical time (it was free from the start of the re
 """
 import csv
 import math
+import numbers
 import os
 import time
+import warnings
 
 import numpy as np
 
 from . import _analysis, _core, _lazy, _runner
+from .engine_settings import refuse_unknown
+
+# The recorder's own keywords.
+KEYWORDS = ("ids", "lbm", "iterPeriod", "fn_min", "max_records", "verbose")
 
 
 def _bad(name, value, allowed):
     raise _core.ConfigError(f"{name} = {value!r} is not allowed: {allowed}")
+
+
+def _whole(value):
+    """value as an int if it is a whole number (not a bool), else None."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    try:
+        return int(value) if int(value) == value else None
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
+def _listed(ids):
+    return ", ".join(str(i) for i in ids[:10]) + (", ..." if len(ids) > 10 else "")
 
 
 def make_recorder_class():
@@ -49,36 +69,72 @@ def make_recorder_class():
           iterPeriod: DEM steps between records (integer >= 1; default 500).
           fn_min: contacts with a normal force <= fn_min (N) are unloaded (default 0).
           max_records: refuse to grow the history beyond this many records (default 100000).
-          label: YADE label.
+          verbose: print warnings (default True).
+          label and YADE's other PyRunner attributes (not command); any other keyword is refused
+          with the nearest valid name.
+
+        Each candidate must be an existing sphere, once, and coupled by lbm when it is an
+        LBMEngine with ids or mask (ConfigError at construction otherwise). A candidate erased
+        without eroded() or forget() is dropped from the candidates at the next record, with a
+        warning naming it (rec.dropped: (id, time)); it is recorded as absent from then on and is
+        not counted as eroded.
         """
 
         def __init__(self, ids=None, lbm=None, iterPeriod=500, fn_min=0.0, max_records=100000,
                      verbose=True, **kw):
             PyRunner.__init__(self)
-            for k, v in kw.items():
-                setattr(self, k, v)
+            yade_attributes = tuple(a for a in dir(PyRunner) if not a.startswith("_") and a != "command")
+            refuse_unknown("DetachmentRecorder", kw, KEYWORDS, yade_attributes,
+                           "and YADE's PyRunner attributes (label, dead, ...; command is the recorder's own)")
             if ids is None:
                 _bad("ids", ids, "give the body ids of the candidate grains (a non-empty list)")
-            try:
-                ids = [int(i) for i in ids]
-            except (TypeError, ValueError):
+            if isinstance(ids, (str, bytes)) or not hasattr(ids, "__iter__"):
                 _bad("ids", ids, "a list of integer body ids")
+            ids = list(ids)
+            for i in ids:
+                if _whole(i) is None:
+                    _bad("ids", ids if len(ids) <= 10 else "[...]", f"a list of integer body ids ({i!r} is not one)")
+            ids = [int(i) for i in ids]
             if not ids:
                 _bad("ids", ids, "a non-empty list of body ids")
-            if len(set(ids)) != len(ids):
-                _bad("ids", "(list with repeated ids)", "each body id once")
-            Sphere = yade.Sphere
+            negative = [i for i in ids if i < 0]
+            if negative:
+                raise _core.ConfigError(f"ids: body {negative[0]} is not allowed: body ids are >= 0")
+            seen, repeated = set(), []
             for i in ids:
-                if i < 0 or i >= len(O.bodies) or O.bodies[i] is None or not isinstance(O.bodies[i].shape, Sphere):
-                    _bad("ids", i, "ids of existing spherical bodies")
+                if i in seen and i not in repeated:
+                    repeated.append(i)
+                seen.add(i)
+            if repeated:
+                raise _core.ConfigError(f"ids: bodies {_listed(repeated)} given more than once; each body id once")
+            Sphere = yade.Sphere
+            nb = len(O.bodies)
+            for i in ids:
+                b = O.bodies[i] if i < nb else None
+                if b is None:
+                    held = f"ids 0 to {nb - 1}" if nb else "no body"
+                    raise _core.ConfigError(f"ids: body {i} is not allowed: no body has id {i} (O.bodies holds "
+                                            f"{held}, erased ones excepted); ids of existing spherical bodies")
+                if not isinstance(b.shape, Sphere):
+                    raise _core.ConfigError(f"ids: body {i} is not allowed: it is a {type(b.shape).__name__}, not a "
+                                            "sphere; ids of existing spherical bodies")
             if lbm is None or not hasattr(lbm, "fluid_forces_by_id"):
                 _bad("lbm", lbm, "the yadelbm.LBMEngine of the scene (it gives the fluid forces)")
-            if int(iterPeriod) != iterPeriod or int(iterPeriod) < 1:
+            self._check_coupled(ids, lbm)
+            period = _whole(iterPeriod)
+            if period is None or period < 1:
                 _bad("iterPeriod", iterPeriod, "an integer >= 1 (DEM steps between records)")
-            if not (isinstance(fn_min, (int, float)) and math.isfinite(fn_min) and fn_min >= 0):
+            if isinstance(fn_min, (bool, np.bool_)) or not (isinstance(fn_min, numbers.Real) and math.isfinite(fn_min)
+                                                            and fn_min >= 0):
                 _bad("fn_min", fn_min, "a finite force >= 0 in N")
-            if int(max_records) != max_records or int(max_records) < 1:
+            records = _whole(max_records)
+            if records is None or records < 1:
                 _bad("max_records", max_records, "an integer >= 1")
+            if not isinstance(verbose, (bool, np.bool_)):
+                _bad("verbose", verbose, "True or False")
+            for k, v in kw.items():
+                setattr(self, k, v)  # label and the other PyRunner attributes
+            iterPeriod, max_records = period, records
             self.ids = np.array(ids, dtype=np.int64)
             self.n = len(ids)
             self.row = {int(i): k for k, i in enumerate(ids)}
@@ -92,10 +148,56 @@ def make_recorder_class():
             self.pos, self.ffluid, self.cr, self.delta, self.cn = [], [], [], [], []
             self.p_neg, self.p_pos, self.sliding = [], [], []
             self.eroded_rows = []  # (row, time, face, record index at erosion)
+            self.dropped = []  # (id, time): candidates found erased without eroded() or forget()
             self.record_s = 0.0
             self._t0 = None
             self._subdomain = yade.Subdomain()
             _runner.register(self)
+
+        @staticmethod
+        def _check_coupled(ids, lbm):
+            """With an LBMEngine that couples only some spheres (ids or mask), every candidate must
+            be one of them: a candidate the fluid does not couple would be recorded without its
+            fluid force."""
+            s = getattr(lbm, "settings", None)
+            if s is None:
+                return
+            if s.ids is not None:
+                coupled = set(s.ids)
+                out = [i for i in ids if i not in coupled]
+                why = "not in its ids"
+            elif s.mask is not None:
+                out = [i for i in ids if not (O.bodies[i].mask & s.mask)]
+                why = f"Body.mask & {s.mask} == 0"
+            else:
+                return
+            if out:
+                raise _core.ConfigError(
+                    f"ids: bodies {_listed(out)} are not allowed: the LBMEngine {getattr(lbm, 'label', '')!r} does "
+                    f"not couple them ({why}), so they would be recorded without their fluid force; give "
+                    "candidates the fluid couples")
+
+        def _drop_erased(self, rows):
+            """Candidates of rows whose body is gone (erased without eroded() or forget()) are
+            dropped from the candidates, with a warning naming them; returns the rows left."""
+            nb = len(O.bodies)
+            bodies = O.bodies
+            ids = self.ids[rows]
+            gone = [k for k, i in zip(rows.tolist(), ids.tolist()) if i >= nb or bodies[i] is None]
+            if not gone:
+                return rows
+            t = float(O.time)
+            gone_ids = [int(self.ids[k]) for k in gone]
+            self.alive[gone] = False
+            self.dropped.extend((i, t) for i in gone_ids)
+            msg = (f"DetachmentRecorder {getattr(self, 'label', '')!r}: candidate bodies {_listed(gone_ids)} were erased "
+                   f"without eroded() or forget() (found at DEM step O.iter = {O.iter}); they are dropped from the "
+                   "candidates (not counted as eroded; rec.dropped lists them). Call rec.eroded(id, face) or "
+                   "rec.forget(id) before O.bodies.erase(id)")
+            warnings.warn(msg, stacklevel=2)
+            if self.verbose:
+                print("DetachmentRecorder warning:", msg)
+            return np.flatnonzero(self.alive)
 
         # ------------------------------------------------------------------ recording
         def eroded(self, body_id, face):
@@ -164,7 +266,7 @@ def make_recorder_class():
             if len(self.times) >= self.max_records:
                 raise RuntimeError(f"DetachmentRecorder: max_records = {self.max_records} reached; raise it "
                                    "or the iterPeriod")
-            rows = np.flatnonzero(self.alive)
+            rows = self._drop_erased(np.flatnonzero(self.alive))
             ids = self.ids[rows]
             n = self.n
             pos = np.full((n, 3), np.nan, dtype=np.float32)

@@ -11,10 +11,20 @@ before ``NewtonIntegrator``::
                  NewtonIntegrator(gravity=(0, 0, -9.81))]
 
 Every parameter is in SI units; ``yadelbm.engine_settings`` parses and checks them and holds the
-unit converter. The engine runs one lattice step every ``substeps`` DEM steps (derived from the
-lattice and DEM time steps when not given); the hydrodynamic force and torque of the last lattice
-step are held on the bodies in between as YADE permanent forces (they survive
-``ForceResetter``). The velocity the fluid sees at a lattice step is the body's current one.
+unit converter. The lattice time step is fixed at the first run: ``substeps`` DEM steps of the
+O.dt of that moment (``substeps`` derived from the lattice and DEM time steps when not given).
+The engine runs at every DEM step and steps the lattice when the DEM clock (O.time) reaches the
+next lattice time (within half a DEM step), so it follows a changing O.dt; with a constant O.dt
+that is every ``substeps`` DEM steps. The hydrodynamic force and torque of the last lattice step
+are held on the bodies in between as YADE permanent forces (they survive ``ForceResetter``). The
+velocity the fluid sees at a lattice step is the body's current one.
+
+Checked where it enters: every keyword (unknown ones with the nearest valid name), the bodies
+(ids that name no sphere, a mask that matches none) at construction when O.bodies holds spheres,
+else at the first run with the same message; at the first run, another LBMEngine of O.engines
+that couples some of the same bodies. At every lattice step: non-finite positions, velocities or
+spins of the coupled bodies, and non-finite fluid forces, before anything is passed on; at every
+run, an O.dt longer than the lattice step.
 """
 import atexit
 import gc
@@ -26,7 +36,7 @@ import warnings
 import numpy as np
 
 from . import _core, _lazy, _runner
-from .engine_settings import KEYWORDS, PARAMETERS_DOC, EngineSettings
+from .engine_settings import KEYWORDS, PARAMETERS_DOC, EngineSettings, refuse_unknown
 
 # The particle an error of the lattice's set_particles is about: "particle i: ..." from the
 # core, "vel[i] = ..." (and the like) from the binding's own checks.
@@ -37,6 +47,59 @@ _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magi
                         "weighting", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
                         "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed",
                         "skip_interior", "gradient_force", "substeps", "conv")
+
+# YADE's scheduling attributes of a PyRunner, which the engine sets itself, with its values: a
+# keyword that asks for another value is refused (it would be overwritten).
+_SCHEDULE = {"command": None, "iterPeriod": 1, "initRun": True, "virtPeriod": 0, "realPeriod": 0,
+             "nDo": -1, "firstIterRun": 0}
+
+# The quantities of the 13 state values per body that the engine checks (pos, vel, angVel).
+_QUANTITIES = (("position", "m", 0), ("velocity", "m/s", 3), ("angular velocity", "rad/s", 6))
+
+
+def _label(engine):
+    return repr(getattr(engine, "label", "") or "(no label)")
+
+
+def state_error(body_ids, state, radius, iteration, time_s, label):
+    """The InstabilityError for the first coupled body with a non-finite position, velocity,
+    angular velocity (state: (n, 13) of pos, vel, angVel, ...) or radius, or None when all are
+    finite."""
+    bad_rows = ~np.isfinite(state[:, :9]).all(axis=1) | ~np.isfinite(radius)
+    if not bad_rows.any():
+        return None
+    k = int(np.flatnonzero(bad_rows)[0])
+    bid = int(body_ids[k])
+    what = None
+    for name, unit, c in _QUANTITIES:
+        v = state[k, c:c + 3]
+        if not np.isfinite(v).all():
+            what = f"{name} ({v[0]:.6g}, {v[1]:.6g}, {v[2]:.6g}) {unit}"
+            break
+    if what is None:
+        what = f"radius {radius[k]!r} m"
+    others = int(bad_rows.sum()) - 1
+    more = f" ({others} other coupled bodies too)" if others else ""
+    return _core.InstabilityError(
+        f"body {bid}: {what} is not finite at DEM step O.iter = {iteration} (O.time = {time_s:.6g} s){more}; "
+        f"LBMEngine {label} stopped before passing it to the fluid. The DEM state diverged: check O.dt "
+        "against the critical time step (utils.PWaveTimeStep()), the contact stiffnesses and what set this "
+        "body's state")
+
+
+def force_error(body_ids, forces, torques, lattice_step, iteration, label):
+    """The InstabilityError for the first body whose fluid force or torque (N, N m) is not
+    finite, or None when all are finite."""
+    bad = ~np.isfinite(forces).all(axis=1) | ~np.isfinite(torques).all(axis=1)
+    if not bad.any():
+        return None
+    k = int(np.flatnonzero(bad)[0])
+    f, t = forces[k], torques[k]
+    return _core.InstabilityError(
+        f"body {int(body_ids[k])}: the fluid force ({f[0]:.6g}, {f[1]:.6g}, {f[2]:.6g}) N and torque "
+        f"({t[0]:.6g}, {t[1]:.6g}, {t[2]:.6g}) N m of lattice step {lattice_step} (DEM step O.iter = {iteration}) "
+        f"are not finite ({int(bad.sum())} bodies); LBMEngine {label} did not apply them: the bodies keep the "
+        "fluid forces of the previous lattice step")
 
 
 def clamp(v_lat, w_lat, r_lat, cap):
@@ -105,23 +168,38 @@ def make_engine_class():
                 if name in kw:
                     raise _core.ConfigError(f"LBMEngine: {name} given twice, by position and as a keyword")
                 kw[name] = value
-            unknown = [k for k in kw if k not in KEYWORDS and not hasattr(PyRunner, k)]
-            if unknown:
-                raise _core.ConfigError(
-                    f"LBMEngine: unknown keyword {unknown[0]} = {kw[unknown[0]]!r}; the keywords are "
-                    f"{', '.join(KEYWORDS)} and YADE's PyRunner attributes (label, dead, ...)")
+            yade_attributes = tuple(a for a in dir(PyRunner) if not a.startswith("_"))
+            refuse_unknown("LBMEngine", kw, KEYWORDS, yade_attributes,
+                           "and YADE's PyRunner attributes (label, dead, ...)")
+            for k, own in _SCHEDULE.items():
+                if k in kw and not (own is not None and kw[k] == own and type(kw[k]) is type(own)):
+                    raise _core.ConfigError(
+                        f"LBMEngine: {k} = {kw[k]!r} is not allowed: the engine sets {k} itself (it runs at "
+                        "every DEM step and steps the lattice when O.time reaches the next lattice time); "
+                        "choose the lattice time step with dt, tau or substeps")
             for k, v in kw.items():
-                if k not in KEYWORDS:
-                    setattr(self, k, v)  # label and any PyRunner attribute
+                if k not in KEYWORDS and k not in _SCHEDULE:
+                    setattr(self, k, v)  # label and the other PyRunner attributes
             self.settings = EngineSettings(**{k: v for k, v in kw.items() if k in KEYWORDS})
             self.verbose = self.settings.verbose
             self.lattice = None
             self.clamped_particles = 0
             self.timing_s = {"lattice": 0.0, "geometry": 0.0, "exchange": 0.0}
             self.lattice_steps = 0
+            self.erased_bodies = []  # coupled bodies found erased, in the order found
             self._held = set()  # bodies that currently hold a permanent fluid force
             self._t_start = None
             self._iter_start = None
+            self._t_last = None  # O.time of the last lattice step
+            self._late = 0.0  # how far that step was past its lattice time (s, within half a DEM step)
+            self._dem_dt = None  # O.dt at the last run (for the one message when it changes)
+            self._siblings = []  # other LBMEngines of O.engines (disjoint bodies)
+            self._erased_set = set()
+            self._gone = []
+            self._dt_told = False
+            self._dem_dt0 = None  # O.dt at the first run
+            if self._spheres_present():
+                self._check_bodies()
             _runner.register(self)
             self.iterPeriod = 1
             self.initRun = True
@@ -129,12 +207,73 @@ def make_engine_class():
                 atexit.register(self._report_at_exit)
 
         # ------------------------------------------------------------------ set-up
-        def _setup(self):
+        def _spheres_present(self):
+            Sphere = yade.Sphere
+            return any(isinstance(b.shape, Sphere) for b in O.bodies)
+
+        def _check_bodies(self):
+            """ids that name no body or no sphere, a mask that matches no sphere: ConfigError
+            (the same message at construction and at the first run)."""
+            Sphere = yade.Sphere
             s = self.settings
+            nb = len(O.bodies)
+            if s.ids is not None:
+                for i in s.ids:
+                    b = O.bodies[i] if i < nb else None
+                    if b is None:
+                        held = f"ids 0 to {nb - 1}" if nb else "no body"
+                        raise _core.ConfigError(
+                            f"ids: body {i} is not allowed: no body has id {i} (O.bodies holds {held}, erased ones "
+                            "excepted); ids must name existing spheres")
+                    if not isinstance(b.shape, Sphere):
+                        raise _core.ConfigError(
+                            f"ids: body {i} is not allowed: it is a {type(b.shape).__name__}, not a sphere; the "
+                            "fluid couples spheres only (walls and facets are not coupled)")
+            elif s.mask is not None:
+                if not any(isinstance(b.shape, Sphere) and (b.mask & s.mask) for b in O.bodies):
+                    raise _core.ConfigError(
+                        f"mask = {s.mask} is not allowed: it matches no sphere of O.bodies (a sphere takes part when "
+                        "Body.mask & mask != 0); give the mask of the spheres to couple")
+
+        def _check_siblings(self):
+            """Another LBMEngine of O.engines that couples some of the same bodies would overwrite
+            this one's fluid forces: ConfigError naming both. The one checked is the engine set up
+            second (the other is earlier in O.engines or already running)."""
+            engines = list(O.engines)
+            mine = [k for k, e in enumerate(engines) if e is self]
+            if len(mine) > 1:
+                raise _core.ConfigError(
+                    f"LBMEngine {_label(self)} is in O.engines {len(mine)} times (engines {mine}); put it there once")
+            here = mine[0] if mine else len(engines)
+            siblings = []
+            ids = set(self._coupled_bodies()[0])
+            for k, e in enumerate(engines):
+                if e is self or not isinstance(e, LBMEngine) or e.dead:
+                    continue
+                if k > here and e.lattice is None:
+                    continue  # set up after this one: it checks this one then
+                shared = sorted(ids & set(e._coupled_bodies()[0]))
+                if shared:
+                    listed = ", ".join(str(i) for i in shared[:10]) + (", ..." if len(shared) > 10 else "")
+                    raise _core.ConfigError(
+                        f"LBMEngine {_label(self)} (engine {here} of O.engines) couples {len(shared)} bodies that "
+                        f"LBMEngine {_label(e)} (engine {k}) couples too (bodies {listed}): two fluid engines over the "
+                        "same body overwrite each other's fluid force. Give each engine its own bodies (ids or mask) "
+                        "or use one engine")
+                siblings.append(e)
+            self._siblings = siblings
+
+        def _setup(self, restoring=False):
+            s = self.settings
+            if not restoring:  # a restored run's bodies were checked by the run that saved it
+                self._check_bodies()
+            self._check_siblings()
             dem_dt = float(O.dt)
             warn = s.fix_time_step(dem_dt)
             self.lattice = _core.Lattice(**s.lattice_arguments())
-            self.iterPeriod = s.substeps
+            self._t_last = None
+            self._late = 0.0
+            self._dem_dt = self._dem_dt0 = dem_dt
             if self.verbose:
                 axis = "xyz"[s.flow_axis] if s.flow_axis is not None else None
                 print(f"LBMEngine: {s.shape[0]}x{s.shape[1]}x{s.shape[2]} cells, {s.conv.describe()}")
@@ -162,9 +301,11 @@ def make_engine_class():
             Sphere = yade.Sphere
             ids, radii = [], []
             s = self.settings
+            gone = []
             if s.ids is not None:
                 nb = len(O.bodies)
-                candidates = (O.bodies[i] if i < nb else None for i in s.ids)
+                candidates = [O.bodies[i] if i < nb else None for i in s.ids]
+                gone = [i for i, b in zip(s.ids, candidates) if b is None]
             else:
                 candidates = O.bodies
             mask = s.mask
@@ -175,11 +316,72 @@ def make_engine_class():
                 if isinstance(sh, Sphere) and (mask is None or (b.mask & mask)):
                     ids.append(b.id)
                     radii.append(sh.radius)
+            self._gone = gone
             return ids, radii
+
+        def _erased(self, ids):
+            """Notes coupled bodies found erased (ids): they leave the coupling; the first time, a
+            warning names them."""
+            new = [i for i in ids if i not in self._erased_set]
+            if not new:
+                return
+            first = not self.erased_bodies
+            self.erased_bodies.extend(new)
+            self._erased_set.update(new)
+            if first:
+                listed = ", ".join(str(i) for i in new[:10]) + (", ..." if len(new) > 10 else "")
+                msg = (f"LBMEngine {_label(self)}: coupled bodies {listed} were erased from the scene at DEM step "
+                       f"O.iter = {O.iter}; they leave the coupling (bodies erased later leave it without a "
+                       "message; lbm.erased_bodies lists them all)")
+                warnings.warn(msg, stacklevel=2)
+                if self.verbose:
+                    print("LBMEngine warning:", msg)
+
+        def _due(self):
+            """Whether the lattice steps now: the DEM clock has reached the next lattice time (the
+            last one plus the lattice step, within half a DEM step). Returns None when not, else
+            how far O.time is past that lattice time (s; 0 at the first step), which the next
+            step's lattice time is counted from. Refuses an O.dt longer than the lattice step."""
+            dt = float(O.dt)
+            L = self.settings.conv.dt
+            if not (dt > 0 and math.isfinite(dt)):
+                raise _core.ConfigError(f"O.dt = {dt!r} is not allowed while LBMEngine {_label(self)} runs: the DEM "
+                                        "time step must be finite and > 0")
+            if dt > L * (1.0 + 1e-9):
+                raise _core.ConfigError(
+                    f"O.dt = {dt:.6g} s is not allowed: it is longer than the lattice time step {L:.6g} s of LBMEngine "
+                    f"{_label(self)} (fixed at its first run, {self.substeps} DEM steps of {self._dem_dt0:.6g} s), and "
+                    "the fluid cannot step more than once per DEM step. Keep O.dt <= the lattice step, or build the "
+                    "engine with a longer lattice step (dt, tau or substeps)")
+            if dt != self._dem_dt:
+                if self.verbose and not self._dt_told:
+                    print(f"LBMEngine {_label(self)}: O.dt changed from {self._dem_dt:.6g} s to {dt:.6g} s at DEM step "
+                          f"{O.iter}; the lattice step stays {L:.6g} s and follows O.time (told once)")
+                    self._dt_told = True
+                self._dem_dt = dt
+            if self._t_last is None:
+                return 0.0
+            since = (float(O.time) - self._t_last) + self._late  # since the last lattice time
+            if since < L - 0.5 * dt:
+                return None
+            late = since - L
+            if late >= L - 0.5 * dt:
+                # Whole lattice steps missed: the engine did not run (dead, or out of O.engines).
+                missed = int((late + 0.5 * dt) // L)
+                msg = (f"LBMEngine {_label(self)}: {missed} lattice steps were missed before DEM step O.iter = "
+                       f"{O.iter} (the engine did not run: dead or out of O.engines); the fluid goes on from now")
+                warnings.warn(msg, stacklevel=2)
+                if self.verbose:
+                    print("LBMEngine warning:", msg)
+                late = 0.0
+            return late
 
         def _run(self):
             if self.lattice is None:
                 self._setup()
+            late = self._due()
+            if late is None:
+                return
             # The exchange makes many small Python objects per lattice step (lists of ids, forces
             # and torques, several per body) and no reference cycles; with the collector on,
             # they set off collections that walk every object of the interpreter, which in a
@@ -192,19 +394,31 @@ def make_engine_class():
             finally:
                 if collecting:
                     gc.enable()
+            self._t_last = float(O.time)
+            self._late = late
 
         def _exchange_and_step(self):
             t0 = time.perf_counter()
             s = self.settings
             ids_list, radii = self._coupled_bodies()
+            if self._gone:
+                self._erased(self._gone)
             n = len(ids_list)
             ids = np.array(ids_list, dtype=np.int64)
+            if self._siblings:
+                self._check_shared(ids_list)
             # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body, read
             # with np.fromiter (one pass over the list, no intermediate objects).
             flat = self._subdomain.getStateValuesFromIds(ids_list)
             state = np.fromiter(flat, dtype=float, count=13 * n).reshape(n, 13)
             pos, vel, angvel = state[:, 0:3], state[:, 3:6], state[:, 6:9]
             radius = np.array(radii, dtype=float)
+            # A diverged DEM state stops here, before anything reaches the lattice (a NaN
+            # position would otherwise only drop the body out of the box).
+            if n:
+                err = state_error(ids, state, radius, O.iter, float(O.time), _label(self))
+                if err is not None:
+                    raise err
             # Only spheres whose centre lies in the fluid box take part.
             rel = s.positions_to_lattice(pos)
             inside = np.all((rel >= 0) & (rel < np.asarray(s.shape)), axis=1) if n else np.zeros(0, bool)
@@ -230,6 +444,11 @@ def make_engine_class():
                     f_si = f_si - s.rho * vol[:, None] * s.gravity[None, :]
                 if s.drive == "body_force":
                     f_si = f_si + vol[:, None] * s.gradient_force[None, :]
+            if len(f_si):
+                err = force_error(in_ids_arr, f_si, t_si, self.lattice_steps + 1, O.iter, _label(self))
+                if err is not None:
+                    self.lattice_steps += 1  # the lattice did step
+                    raise err
             forces = O.forces
             in_ids = in_ids_arr.tolist()
             f_list = f_si.tolist()
@@ -238,12 +457,19 @@ def make_engine_class():
             list(map(forces.setPermF, in_ids, f_list))
             if s.couple_torques:
                 list(map(forces.setPermT, in_ids, t_list))
-            # Bodies that left the fluid box (or the coupling) drop their held fluid force.
+            # Bodies that left the fluid box (or the coupling) drop their held fluid force; the
+            # erased ones leave the coupling.
             now = set(in_ids)
+            nb = len(O.bodies)
+            erased = []
             for i in self._held - now:
-                if i < len(O.bodies) and O.bodies[i] is not None:
+                if i < nb and O.bodies[i] is not None:
                     forces.setPermF(i, (0.0, 0.0, 0.0))
                     forces.setPermT(i, (0.0, 0.0, 0.0))
+                else:
+                    erased.append(i)
+            if erased:
+                self._erased(sorted(erased))
             self._held = now
             t3 = time.perf_counter()
             self.timing_s["lattice"] += t2 - t1
@@ -252,6 +478,19 @@ def make_engine_class():
             self.lattice_steps += 1
             self._last_ids = in_ids_arr
             self._last_f = f_si
+
+        def _check_shared(self, ids_list):
+            """At each lattice step, with other LBMEngines in the scene: none of them holds a fluid
+            force on a body this one couples (bodies added since the first run included)."""
+            mine = set(ids_list)
+            for e in self._siblings:
+                shared = sorted(mine & e._held)
+                if shared:
+                    listed = ", ".join(str(i) for i in shared[:10]) + (", ..." if len(shared) > 10 else "")
+                    raise _core.ConfigError(
+                        f"LBMEngine {_label(self)} couples {len(shared)} bodies that LBMEngine {_label(e)} couples too "
+                        f"(bodies {listed}, at DEM step O.iter = {O.iter}): two fluid engines over the same body "
+                        "overwrite each other's fluid force. Give each engine its own bodies (ids or mask)")
 
         # ------------------------------------------------------------------ checkpoints
         def checkpoint_state(self):
@@ -268,14 +507,17 @@ def make_engine_class():
                     "clamped_particles": np.array(self.clamped_particles), "held": held,
                     "held_forces": forces, "held_torques": torques,
                     "last_ids": getattr(self, "_last_ids", np.zeros(0, np.int64)),
-                    "last_f": getattr(self, "_last_f", np.zeros((0, 3)))}
+                    "last_f": getattr(self, "_last_f", np.zeros((0, 3))),
+                    "t_last": np.array(np.nan if self._t_last is None else self._t_last),
+                    "late": np.array(self._late), "dem_dt0": np.array(self._dem_dt0),
+                    "erased_bodies": np.array(self.erased_bodies, dtype=np.int64)}
 
         def restore_state(self, st):
             """Restores checkpoint_state() after O.load of the matching scene; the engine must have
             been built with the same parameters (checked: lattice shape, sub-cycling, dt)."""
             if not bool(st["initialised"]):
                 return
-            self._setup()
+            self._setup(restoring=True)
             if tuple(int(v) for v in st["shape"]) != tuple(self.shape) or int(st["substeps"]) != self.substeps \
                     or float(st["dt"]) != self.conv.dt:
                 raise _core.ConfigError(
@@ -292,6 +534,19 @@ def make_engine_class():
                     O.forces.setPermT(int(i), tuple(float(v) for v in t))
             self._last_ids = np.asarray(st["last_ids"], dtype=np.int64)
             self._last_f = np.asarray(st["last_f"], dtype=float)
+            if "t_last" in st:
+                t_last = float(st["t_last"])
+                self._t_last = None if math.isnan(t_last) else t_last
+                self._late = float(st["late"])
+                self._dem_dt0 = float(st["dem_dt0"])
+                self.erased_bodies = [int(i) for i in st["erased_bodies"]]
+                self._erased_set = set(self.erased_bodies)
+            else:
+                # A checkpoint of the engine that stepped every substeps DEM steps: its last
+                # lattice step was at iteration iterLast (restore() copied it onto this engine).
+                self._t_last = float(O.time) - (O.iter - int(self.iterLast)) * float(O.dt)
+                self._late = 0.0
+            self.iterPeriod = 1
             self.initRun = False
 
         @property

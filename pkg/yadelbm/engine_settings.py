@@ -17,9 +17,11 @@ gave. Until ``fix_time_step`` the converter is the one of the requested time ste
 ``tau``); ``fix_time_step`` sets the lattice step to a whole number of DEM steps and replaces it
 with the converter of that step.
 """
+import difflib
 import inspect
 import math
 import numbers
+import os
 
 import numpy as np
 
@@ -131,6 +133,47 @@ def _vector3(name, value, unit):
     return v
 
 
+def _flag(name, value, meaning):
+    """A yes/no parameter: True or False (numpy booleans too); anything else is refused (bool()
+    would take the string 'False' for True)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise _core.ConfigError(f"{name} = {value!r} is not allowed: True or False ({meaning})")
+
+
+def nearest(name, valid):
+    """' (did you mean X?)' for the valid name nearest to `name`, or ''."""
+    close = difflib.get_close_matches(str(name), list(valid), n=1)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
+def refuse_unknown(what, kw, keywords, others=(), also=""):
+    """Raises ConfigError for the first keyword of `kw` that is neither one of `keywords` nor one
+    of `others` (accepted but not listed, e.g. YADE's PyRunner attributes, which `also`
+    describes), naming it, its value, the nearest accepted name and the keywords."""
+    valid = tuple(keywords) + tuple(others)
+    unknown = [k for k in kw if k not in valid]
+    if unknown:
+        k = unknown[0]
+        raise _core.ConfigError(
+            f"{what}: unknown keyword {k} = {kw[k]!r}{nearest(k, valid)}; the keywords are "
+            f"{', '.join(keywords)}" + (f" {also}" if also else ""))
+
+
+def physical_memory():
+    """This machine's physical memory in bytes (None where it cannot be read)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not on Linux
+        return None
+
+
+# The lattice's own limit on its size (lbm/src/config.cpp).
+MAX_CELLS = 4e9
+# The largest body force per volume, in lattice units, that the lattice accepts.
+MAX_BODY_FORCE = 0.1
+
+
 class EngineSettings:
     __doc__ = "The validated parameters of an LBMEngine and its unit converter.\n\n" + PARAMETERS_DOC
 
@@ -175,15 +218,38 @@ class EngineSettings:
 
         # -- the lattice
         # The nearest whole number of cells (a scene that needs the box covered entirely passes a
-        # box of whole cells).
-        shape = np.rint(self.conv.length_to_lattice(hi - lo)).astype(int)
-        if (shape < 1).any():
-            raise _core.ConfigError(f"box {tuple(hi - lo)} m is smaller than one cell dx = {dx} m along an axis")
+        # box of whole cells). A cell larger than the box along an axis is refused (rounding would
+        # make it one cell that sticks out of the box).
+        size = hi - lo
+        cells = self.conv.length_to_lattice(size)
+        for k in range(3):
+            if cells[k] < 1.0 - 1e-9:
+                raise _core.ConfigError(
+                    f"box {tuple(float(v) for v in size)} m is smaller than one cell along {'xyz'[k]} "
+                    f"({float(size[k]):.6g} m < dx = {self.dx} m): dx = {self.dx} m is not allowed for this box; "
+                    "the box must hold at least one cell of size dx along each axis")
+        rounded = np.rint(cells)
+        n_cells = float(np.prod(rounded))
+        if n_cells > MAX_CELLS:
+            raise _core.ConfigError(
+                f"dx = {self.dx} m gives {rounded[0]:.4g} x {rounded[1]:.4g} x {rounded[2]:.4g} = {n_cells:.3g} cells "
+                f"for box {tuple(float(v) for v in size)} m; at most {MAX_CELLS:.0e} cells are supported: use a "
+                "larger dx")
+        shape = rounded.astype(int)
         self.shape = tuple(int(s) for s in shape)
         self.origin = lo
         self.collision = _choice("collision", collision, COLLISIONS)
         self.magic = _positive("magic", magic, "(TRT magic parameter)")
         self.precision = _choice("precision", precision, PRECISIONS)
+        # Two copies of the 19 populations per cell, in the chosen precision: a lattice larger than
+        # the machine's memory is refused now rather than at the first step (or by the OOM killer).
+        need = 2.0 * 19 * (8 if self.precision == "double" else 4) * n_cells
+        ram = physical_memory()
+        if ram and need > ram:
+            raise _core.ConfigError(
+                f"dx = {self.dx} m gives {self.shape[0]} x {self.shape[1]} x {self.shape[2]} cells whose "
+                f"populations alone need {need / 1e9:.3g} GB in {self.precision} precision, more than this "
+                f"machine's {ram / 1e9:.3g} GB of memory: use a larger dx, a smaller box or precision='float'")
         self.weighting = _choice("weighting", weighting, WEIGHTINGS,
                                  " (Noble-Torczynski or linear solid weighting)")
         if boundary is None:
@@ -197,15 +263,19 @@ class EngineSettings:
         if boundary is None or len(boundary) != 3:
             raise _core.ConfigError(f"boundary = {boundary!r}: give one of periodic/wall/pressure per axis")
         faces = [_choice(f"boundary[{k}] ({'xyz'[k]})", b, BOUNDARIES) for k, b in enumerate(boundary)]
-        self.skip_interior = bool(skip_interior)
+        self.skip_interior = _flag("skip_interior", skip_interior, "skip the cells deep inside spheres")
 
         # -- forces on the fluid and on the grains
         self.gravity = _vector3("gravity", gravity, "m/s^2")
-        self.buoyancy = bool(buoyancy)
-        if drive not in DRIVES:
+        self.buoyancy = _flag("buoyancy", buoyancy, "apply -rho V g to each coupled sphere")
+        if not (isinstance(drive, str) and drive.lower() in DRIVES):
             where = "" if flow_axis is not None else " (with flow_axis)"
-            raise _core.ConfigError(f"drive = {drive!r}: use 'pressure' (pressure faces) or 'body_force' "
-                                    f"(periodic fluid driven by dp / h){where}")
+            raise _core.ConfigError(f"drive = {drive!r} is not allowed: use 'pressure' (pressure faces) or "
+                                    f"'body_force' (periodic fluid driven by dp / h){where}")
+        drive = drive.lower()
+        if drive != "pressure" and flow_axis is None:
+            raise _core.ConfigError(f"drive = {drive!r} needs flow_axis ('x', 'y' or 'z') and pressure_drop or "
+                                    "hydraulic_gradient: without them there is nothing to drive")
         self.flow_axis = None
         self.pressure_drop = 0.0
         if flow_axis is not None:
@@ -223,6 +293,10 @@ class EngineSettings:
                 if I < 0:
                     raise _core.ConfigError(f"hydraulic_gradient = {hydraulic_gradient!r} must be finite and >= 0")
                 g = float(np.linalg.norm(self.gravity))
+                if I != 0.0 and g == 0.0:
+                    raise _core.ConfigError(
+                        f"hydraulic_gradient = {hydraulic_gradient!r} with gravity = {tuple(self.gravity)}: the pressure "
+                        "drop rho g h I needs a non-zero gravity; give gravity or pressure_drop (Pa)")
                 self.pressure_drop = self.rho * g * length * I  # dp = rho g h I
             else:
                 self.pressure_drop = _number("pressure_drop", pressure_drop, "Pa", "finite")
@@ -233,6 +307,11 @@ class EngineSettings:
                                             "along which it is imposed")
             if "pressure" in faces:
                 raise _core.ConfigError("boundary has pressure faces: set flow_axis and pressure_drop or hydraulic_gradient")
+        for k, face in enumerate(faces):
+            if face == "pressure" and k != self.flow_axis:
+                raise _core.ConfigError(
+                    f"boundary[{k}] ({'xyz'[k]}) = 'pressure' is not allowed with flow_axis = "
+                    f"{'xyz'[self.flow_axis]!r}: only the flow axis carries pressure faces")
         self.boundary = tuple(faces)
         self.drive = drive if self.flow_axis is not None else None
 
@@ -244,9 +323,24 @@ class EngineSettings:
                 ids = [_integer("ids", i, 0, "body ids") for i in ids]
             except (TypeError, _core.ConfigError):
                 raise _core.ConfigError(f"ids = {ids!r} is not allowed: a list of body ids (integers >= 0)") from None
+            if not ids:
+                raise _core.ConfigError("ids = [] is not allowed: it couples no body; give the ids of the spheres "
+                                        "that take part, or leave ids out to couple every sphere")
+            seen, repeated = set(), []
+            for i in ids:
+                if i in seen and i not in repeated:
+                    repeated.append(i)
+                seen.add(i)
+            if repeated:
+                raise _core.ConfigError(
+                    f"ids: {', '.join(f'body {i}' for i in repeated[:10])} given more than once; each body "
+                    "id once (a sphere coupled twice would receive its fluid force twice)")
         self.ids = ids
         self.mask = None if mask is None else _integer("mask", mask, 0, "a bit mask matched against Body.mask")
-        self.couple_torques = bool(couple_torques)
+        if self.mask == 0:
+            raise _core.ConfigError("mask = 0 is not allowed: it matches no body (a body takes part when "
+                                    "Body.mask & mask != 0); give a non-zero bit mask or leave mask out")
+        self.couple_torques = _flag("couple_torques", couple_torques, "apply the hydrodynamic torques")
         self.fast_particles = _choice(
             "fast_particles", fast_particles, FAST_PARTICLES,
             " ('refuse': error when a sphere moves one cell or more per lattice step; 'clamp': the fluid "
@@ -255,12 +349,13 @@ class EngineSettings:
         if self.clamp_speed >= 1.0:
             _bad("clamp_speed", clamp_speed, "a speed in cells per lattice step, > 0 and < 1 (a sphere may "
                  "move less than one cell per step; 0.1 keeps the lattice Mach number low)")
-        self.verbose = bool(verbose)
-        self.report_at_exit = bool(report_at_exit)
+        self.verbose = _flag("verbose", verbose, "print set-up, warnings and progress")
+        self.report_at_exit = _flag("report_at_exit", report_at_exit, "print the timing report at exit")
 
         # A bad pressure drop is refused now, with the requested time step (the DEM step may
         # round it at the first run, where it is checked again).
         self._check_pressure_drop(self.conv)
+        self._check_body_force(self.conv)
         self.gradient_force = np.zeros(3)
         self.body_force = (0.0, 0.0, 0.0)
         self.density_difference = 0.0
@@ -284,6 +379,19 @@ class EngineSettings:
                 f"{dp_max:.4g} Pa here. Lower the hydraulic gradient, or the lattice time step dt (the "
                 "allowed drop grows like 1/dt^2).")
 
+    def _check_body_force(self, conv):
+        if self.drive != "body_force":
+            return
+        n_ax = self.shape[self.flow_axis]
+        f_lat = conv.pressure_to_lattice(self.pressure_drop) / n_ax
+        if abs(f_lat) > MAX_BODY_FORCE:
+            f_max = conv.pressure_to_si(MAX_BODY_FORCE) * n_ax
+            raise _core.ConfigError(
+                f"pressure_drop = {self.pressure_drop:.6g} Pa over {n_ax} cells is a body force of {f_lat:.3g} "
+                f"per cell in lattice units with dx = {self.dx} m and dt = {conv.dt:.4g} s; at most "
+                f"{MAX_BODY_FORCE} keeps the flow at low Mach, i.e. |pressure_drop| <= {f_max:.4g} Pa here. "
+                "Lower the hydraulic gradient, or the lattice time step dt.")
+
     def fix_time_step(self, dem_dt):
         """Sets the lattice time step to substeps DEM steps of dem_dt (s): substeps as given, or
         the nearest whole number of DEM steps to the requested time step. Replaces the converter
@@ -295,6 +403,7 @@ class EngineSettings:
         n = self.substeps_request or max(1, int(round(self.requested_dt / dem_dt)))
         conv = _core.UnitConverter.from_dt(self.dx, self.nu, self.rho, n * dem_dt)
         self._check_pressure_drop(conv)
+        self._check_body_force(conv)
         self._use(conv)
         self.substeps = n
         dp_lat = conv.pressure_to_lattice(self.pressure_drop)

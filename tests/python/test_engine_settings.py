@@ -11,12 +11,13 @@ Run from the repository root after `make build`:
 import os
 import tempfile
 import unittest
+from unittest import mock
 
 import numpy as np
 
-from yadelbm import ConfigError, Lattice, UnitConverter
-from yadelbm import _runner, checkpoint, engine
-from yadelbm.engine_settings import KEYWORDS, EngineSettings
+from yadelbm import ConfigError, InstabilityError, Lattice, UnitConverter
+from yadelbm import _runner, checkpoint, engine, engine_settings
+from yadelbm.engine_settings import KEYWORDS, EngineSettings, refuse_unknown
 
 BOX = ((0.0, 0.0, 0.0), (0.01, 0.01, 0.01))
 
@@ -117,8 +118,11 @@ class TestGoodInput(unittest.TestCase):
         self.assertEqual(s.body_force[0], s.conv.pressure_to_lattice(s.pressure_drop) / n)
         self.assertEqual(s.gradient_force[0], s.pressure_drop / (n * 1e-3))
         self.assertEqual(s.density_difference, 0.0)
-        # a body force does not limit the pressure drop (pressure faces would refuse this one)
-        settings(flow_axis="x", pressure_drop=1e3, drive="body_force")
+        # a body force allows a pressure drop that pressure faces refuse (0.5 in lattice pressure:
+        # 1.5 in density between the faces, a body force of 0.05 per cell)
+        settings(flow_axis="x", pressure_drop=5.0, drive="body_force")
+        with self.assertRaises(ConfigError):
+            settings(flow_axis="x", pressure_drop=5.0)
         # a zero pressure drop without flow axis imposes nothing and is accepted
         settings(pressure_drop=0.0)
 
@@ -155,6 +159,19 @@ class TestGoodInput(unittest.TestCase):
     def test_ids_and_mask(self):
         self.assertEqual(settings(ids=(3, 1, np.int64(7))).ids, [3, 1, 7])
         self.assertEqual(settings(mask=5).mask, 5)
+
+    def test_flags(self):
+        s = settings(buoyancy=np.bool_(False), couple_torques=False, skip_interior=True)
+        self.assertEqual((s.buoyancy, s.couple_torques, s.skip_interior), (False, False, True))
+        self.assertIs(type(s.buoyancy), bool)
+
+    def test_drive_case_insensitive(self):
+        self.assertEqual(settings(flow_axis="x", pressure_drop=0.01, drive="Body_Force").drive, "body_force")
+
+    def test_box_of_one_cell(self):
+        """A box between one and 1.5 cells along an axis is one cell; below one cell it is refused."""
+        self.assertEqual(settings(box=((0, 0, 0), (0.01, 0.01, 0.0014))).shape, (10, 10, 1))
+        self.assertEqual(settings(box=((0, 0, 0), (0.01, 0.01, 0.001))).shape, (10, 10, 1))
 
 
 class TestBadInput(unittest.TestCase):
@@ -213,6 +230,25 @@ class TestBadInput(unittest.TestCase):
         (dict(fast_particles="ignore"), ["fast_particles", "'ignore'", "'refuse'", "'clamp'"]),
         (dict(clamp_speed=0.0), ["clamp_speed", "0.0"]),
         (dict(clamp_speed=1.5), ["clamp_speed", "1.5", "< 1"]),
+        # second round: what was accepted silently before
+        (dict(box=((0, 0, 0), (0.01, 0.0006, 0.01))), ["smaller than one cell along y", "dx = 0.001 m"]),
+        (dict(box=((0, 0, 0), (1.0, 1.0, 1.0)), dx=5e-4), ["dx = 0.0005 m", "8e+09 cells", "4e+09"]),
+        (dict(ids=[4, 2, 4, 2]), ["body 4, body 2 given more than once"]),
+        (dict(ids=[]), ["ids = []", "couples no body"]),
+        (dict(mask=0), ["mask = 0", "matches no body"]),
+        (dict(buoyancy="no"), ["buoyancy = 'no'", "True or False"]),
+        (dict(couple_torques=1), ["couple_torques = 1", "True or False"]),
+        (dict(skip_interior="False"), ["skip_interior = 'False'"]),
+        (dict(verbose=None), ["verbose = None"]),
+        (dict(report_at_exit="yes"), ["report_at_exit = 'yes'"]),
+        (dict(drive="body_force"), ["drive = 'body_force' needs flow_axis"]),
+        (dict(drive=["pressure"]), ["drive = ['pressure']"]),
+        (dict(flow_axis="x", hydraulic_gradient=1.0, gravity=(0, 0, 0)),
+         ["hydraulic_gradient = 1.0", "non-zero gravity"]),
+        (dict(flow_axis="x", pressure_drop=0.01, boundary=("wall", "pressure", "wall")),
+         ["boundary[1] (y) = 'pressure'", "flow_axis = 'x'"]),
+        (dict(flow_axis="x", pressure_drop=1e3, drive="body_force"),
+         ["pressure_drop = 1000 Pa", "body force of 10", "0.1", "dt"]),
     ]
 
     def test_cases(self):
@@ -229,6 +265,44 @@ class TestBadInput(unittest.TestCase):
                 with self.assertRaises(ConfigError) as cm:
                     settings().fix_time_step(bad)
                 self.assertIn("O.dt", str(cm.exception))
+
+    def test_memory(self):
+        """A lattice whose populations need more than the machine's memory is refused when the
+        engine is built, naming dx, the cells and the memory."""
+        with mock.patch.object(engine_settings, "physical_memory", lambda: 1e5):
+            with self.assertRaises(ConfigError) as cm:
+                settings()  # 1000 cells, 2 x 19 doubles each: 304 kB
+            for w in ("dx = 0.001 m", "10 x 10 x 10 cells", "0.000304 GB", "precision='float'"):
+                self.assertIn(w, str(cm.exception))
+            with mock.patch.object(engine_settings, "physical_memory", lambda: 2e5):
+                settings(precision="float")  # 152 kB
+
+    def test_unknown_keywords(self):
+        """An unknown keyword is refused with its value and the nearest valid name."""
+        for given, nearest in (("substep", "substeps"), ("boundaries", "boundary"), ("visc", None),
+                               ("hydraulic_gradiant", "hydraulic_gradient"), ("lable", "label")):
+            with self.subTest(keyword=given):
+                with self.assertRaises(ConfigError) as cm:
+                    refuse_unknown("LBMEngine", {"dx": 1e-3, given: 5}, KEYWORDS, ("label", "dead"),
+                                   "and YADE's PyRunner attributes")
+                msg = str(cm.exception)
+                self.assertIn(f"unknown keyword {given} = 5", msg)
+                self.assertIn("the keywords are box, dx", msg)
+                if nearest:
+                    self.assertIn(f"(did you mean {nearest}?)", msg)
+                else:
+                    self.assertNotIn("did you mean", msg)
+        refuse_unknown("LBMEngine", {"dx": 1e-3, "label": "lbm"}, KEYWORDS, ("label",))  # accepted
+
+    def test_body_force_after_rounding(self):
+        """A body force that the requested step allows but not the DEM-rounded one: refused at
+        set-up by the settings (not by the lattice), and the converter is kept."""
+        s = settings(tau=None, dt=1e-3, flow_axis="x", pressure_drop=900.0, drive="body_force")
+        conv = s.conv
+        with self.assertRaises(ConfigError) as cm:
+            s.fix_time_step(1.5e-3)
+        self.assertIn("body force", str(cm.exception))
+        self.assertIs(s.conv, conv)
 
     def test_pressure_drop_after_rounding(self):
         """A pressure drop that the requested step allows, but not the step the DEM step rounds
@@ -286,6 +360,41 @@ class TestEngineHelpers(unittest.TestCase):
         self.assertIn("body 5 (particle 0 of the lattice): particle 0: position", str(e))
         unrelated = ConfigError("tau = 0.4 is not allowed")
         self.assertIs(engine.particle_error(unrelated, np.array([5]), np.zeros((1, 3)), s), unrelated)
+
+
+class TestFaultMessages(unittest.TestCase):
+    """The engine's errors for a diverged DEM state and for non-finite fluid forces."""
+
+    def test_state_error(self):
+        state = np.zeros((3, 13))
+        radius = np.full(3, 1e-3)
+        self.assertIsNone(engine.state_error(np.array([4, 9, 11]), state, radius, 120, 0.5, "'lbm'"))
+        state[1, 3] = np.nan
+        state[2, 0] = np.inf
+        e = engine.state_error(np.array([4, 9, 11]), state, radius, 120, 0.5, "'lbm'")
+        self.assertIsInstance(e, InstabilityError)
+        for w in ("body 9: velocity (nan, 0, 0) m/s is not finite", "O.iter = 120", "1 other coupled",
+                  "LBMEngine 'lbm'", "O.dt"):
+            self.assertIn(w, str(e))
+        state[:] = 0.0
+        state[0, 7] = -np.inf
+        self.assertIn("body 4: angular velocity (0, -inf, 0) rad/s",
+                      str(engine.state_error(np.array([4, 9, 11]), state, radius, 1, 0.0, "'lbm'")))
+        state[:] = 0.0
+        radius[2] = np.nan
+        self.assertIn("body 11: radius nan m",
+                      str(engine.state_error(np.array([4, 9, 11]), state, radius, 1, 0.0, "'lbm'")))
+
+    def test_force_error(self):
+        f = np.ones((2, 3))
+        t = np.zeros((2, 3))
+        self.assertIsNone(engine.force_error(np.array([3, 5]), f, t, 7, 70, "'lbm'"))
+        t[1, 2] = np.inf
+        e = engine.force_error(np.array([3, 5]), f, t, 7, 70, "'lbm'")
+        self.assertIsInstance(e, InstabilityError)
+        for w in ("body 5: the fluid force (1, 1, 1) N and torque (0, 0, inf) N m", "lattice step 7",
+                  "O.iter = 70", "did not apply them"):
+            self.assertIn(w, str(e))
 
 
 class Dummy:

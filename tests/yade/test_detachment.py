@@ -154,14 +154,21 @@ def bad_input():
              dict(ids=ids, lbm=None), dict(ids=ids, lbm=fluid, iterPeriod=0),
              dict(ids=ids, lbm=fluid, iterPeriod=2.5), dict(ids=ids, lbm=fluid, fn_min=-1.0),
              dict(ids=ids, lbm=fluid, fn_min=float("nan")), dict(ids=ids, lbm=fluid, max_records=0),
-             dict(ids="abc", lbm=fluid)]
+             dict(ids="abc", lbm=fluid), dict(ids=[1.5], lbm=fluid), dict(ids=[-1], lbm=fluid),
+             dict(ids=ids, lbm=fluid, iterPeriod="abc"), dict(ids=ids, lbm=fluid, iterPeriod=None),
+             dict(ids=ids, lbm=fluid, max_records="many"), dict(ids=ids, lbm=fluid, verbose="no"),
+             dict(ids=ids, lbm=fluid, iterPriod=5), dict(ids=ids, lbm=fluid, command="print(1)")]
     for kw in cases:
         try:
             yadelbm.DetachmentRecorder(**kw)
             print(f"  bad input {kw if len(str(kw)) < 80 else '...'}: accepted  FAIL")
             failures.append(f"bad input {list(kw)}")
         except yadelbm.ConfigError as e:
-            print(f"  bad input: PASS: {e}")
+            named = [k for k in kw if k != "lbm" or kw["lbm"] is None]
+            good = any(k in str(e) for k in named)
+            print(f"  bad input: {'PASS' if good else 'FAIL (parameter not named)'}: {e}")
+            if not good:
+                failures.append(f"bad input message {list(kw)}")
 
 
 run_all((p_against_eq16, bad_input), failures, "detachment checks")

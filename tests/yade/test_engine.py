@@ -166,7 +166,14 @@ def bad_input():
         ("gravity", dict(box=box, dx=1e-3, tau=0.8, gravity=(0, 0, float("inf")))),
         ("boundary", dict(box=box, dx=1e-3, tau=0.8, boundary=("wall", "wall"))),
         ("clamp_speed", dict(box=box, dx=1e-3, tau=0.8, fast_particles="clamp", clamp_speed=2.0)),
-        ("unknown keyword substep", dict(box=box, dx=1e-3, tau=0.8, substep=5)),
+        ("unknown keyword substep = 5 (did you mean substeps?)", dict(box=box, dx=1e-3, tau=0.8, substep=5)),
+        ("unknown keyword lable = 'x' (did you mean label?)", dict(box=box, dx=1e-3, tau=0.8, lable="x")),
+        ("iterPeriod = 10 is not allowed", dict(box=box, dx=1e-3, tau=0.8, iterPeriod=10)),
+        ("smaller than one cell along x", dict(box=((0, 0, 0), (0.0007, 0.01, 0.01)), dx=1e-3, tau=0.8)),
+        ("given more than once", dict(box=box, dx=1e-3, tau=0.8, ids=[3, 3])),
+        ("mask = 0", dict(box=box, dx=1e-3, tau=0.8, mask=0)),
+        ("buoyancy = 'off'", dict(box=box, dx=1e-3, tau=0.8, buoyancy="off")),
+        ("drive = 'body_force' needs flow_axis", dict(box=box, dx=1e-3, tau=0.8, drive="body_force")),
     ]
     for word, kw in cases:
         try:
