@@ -316,7 +316,9 @@ def make_recorder_class():
                     "eroded_time": np.array([e[1] for e in er], dtype=float),
                     "eroded_face": np.array([e[2] for e in er], dtype="U4"),
                     "eroded_record": np.array([e[3] for e in er], dtype=np.int64),
-                    "record_s": np.array(self.record_s)}
+                    "record_s": np.array(self.record_s),
+                    "dropped_id": np.array([d[0] for d in self.dropped], dtype=np.int64),
+                    "dropped_time": np.array([d[1] for d in self.dropped], dtype=float)}
 
         def restore_state(self, st):
             if not np.array_equal(np.asarray(st["ids"]), self.ids):
@@ -330,6 +332,8 @@ def make_recorder_class():
             self.eroded_rows = [(int(r), float(t), str(f), int(k)) for r, t, f, k in
                                 zip(st["eroded_row"], st["eroded_time"], st["eroded_face"], st["eroded_record"])]
             self.record_s = float(st["record_s"])
+            if "dropped_id" in st:
+                self.dropped = [(int(i), float(t)) for i, t in zip(st["dropped_id"], st["dropped_time"])]
 
         # ------------------------------------------------------------------ results
         def records(self):

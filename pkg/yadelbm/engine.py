@@ -77,7 +77,7 @@ def state_error(body_ids, state, radius, iteration, time_s, label):
             what = f"{name} ({v[0]:.6g}, {v[1]:.6g}, {v[2]:.6g}) {unit}"
             break
     if what is None:
-        what = f"radius {radius[k]!r} m"
+        what = f"radius {float(radius[k])!r} m"
     others = int(bad_rows.sum()) - 1
     more = f" ({others} other coupled bodies too)" if others else ""
     return _core.InstabilityError(
@@ -172,7 +172,9 @@ def make_engine_class():
             refuse_unknown("LBMEngine", kw, KEYWORDS, yade_attributes,
                            "and YADE's PyRunner attributes (label, dead, ...)")
             for k, own in _SCHEDULE.items():
-                if k in kw and not (own is not None and kw[k] == own and type(kw[k]) is type(own)):
+                same = (k in kw and own is not None and isinstance(kw[k], bool) == isinstance(own, bool)
+                        and isinstance(kw[k], (bool, int, float)) and kw[k] == own)
+                if k in kw and not same:
                     raise _core.ConfigError(
                         f"LBMEngine: {k} = {kw[k]!r} is not allowed: the engine sets {k} itself (it runs at "
                         "every DEM step and steps the lattice when O.time reaches the next lattice time); "
@@ -209,7 +211,7 @@ def make_engine_class():
         # ------------------------------------------------------------------ set-up
         def _spheres_present(self):
             Sphere = yade.Sphere
-            return any(isinstance(b.shape, Sphere) for b in O.bodies)
+            return any(b is not None and isinstance(b.shape, Sphere) for b in O.bodies)
 
         def _check_bodies(self):
             """ids that name no body or no sphere, a mask that matches no sphere: ConfigError
@@ -230,7 +232,7 @@ def make_engine_class():
                             f"ids: body {i} is not allowed: it is a {type(b.shape).__name__}, not a sphere; the "
                             "fluid couples spheres only (walls and facets are not coupled)")
             elif s.mask is not None:
-                if not any(isinstance(b.shape, Sphere) and (b.mask & s.mask) for b in O.bodies):
+                if not any(b is not None and isinstance(b.shape, Sphere) and (b.mask & s.mask) for b in O.bodies):
                     raise _core.ConfigError(
                         f"mask = {s.mask} is not allowed: it matches no sphere of O.bodies (a sphere takes part when "
                         "Body.mask & mask != 0); give the mask of the spheres to couple")
@@ -362,6 +364,16 @@ def make_engine_class():
             if self._t_last is None:
                 return 0.0
             since = (float(O.time) - self._t_last) + self._late  # since the last lattice time
+            if since < -0.5 * dt:
+                # The DEM clock went back (O.load or O.reset under a running engine): the fluid
+                # state is not that of the loaded time; the engine says so and goes on from now.
+                msg = (f"LBMEngine {_label(self)}: O.time went back from {self._t_last:.6g} s to {float(O.time):.6g} s "
+                       f"(DEM step O.iter = {O.iter}); the fluid keeps its state and steps from now on. To resume a "
+                       "saved run with its fluid, use yadelbm.checkpoint.restore")
+                warnings.warn(msg, stacklevel=2)
+                if self.verbose:
+                    print("LBMEngine warning:", msg)
+                return 0.0
             if since < L - 0.5 * dt:
                 return None
             late = since - L

@@ -247,7 +247,7 @@ def changing_dt():
     scene(lbm)
     times = lattice_times(lbm, 25)  # constant O.dt: iterations 0, 10, 20
     L = lbm.conv.dt
-    ok("constant O.dt: a lattice step every substeps DEM steps", len(times) == 3 and L == 10 * 1e-4,
+    ok("constant O.dt: a lattice step every substeps DEM steps", len(times) == 3 and abs(L - 1e-3) < 1e-15,
        f"lattice steps at t = {times}, L = {L}")
     worst, count, prev = 0.0, 3, O.dt
     for dt, n in ((0.5e-4, 60), (0.3e-4, 100), (0.7e-4, 50), (1e-3, 5)):
