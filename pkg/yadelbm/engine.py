@@ -242,7 +242,8 @@ def make_engine_class():
             this one's fluid forces: ConfigError naming both. The one checked is the engine set up
             second (the other is earlier in O.engines or already running)."""
             engines = list(O.engines)
-            mine = [k for k, e in enumerate(engines) if e is self]
+            key = getattr(self, "_key", None)
+            mine = [k for k, e in enumerate(engines) if e is self or getattr(e, "_key", None) == key]
             if len(mine) > 1:
                 raise _core.ConfigError(
                     f"LBMEngine {_label(self)} is in O.engines {len(mine)} times (engines {mine}); put it there once")
@@ -250,7 +251,7 @@ def make_engine_class():
             siblings = []
             ids = set(self._coupled_bodies()[0])
             for k, e in enumerate(engines):
-                if e is self or not isinstance(e, LBMEngine) or e.dead:
+                if k in mine or not isinstance(e, LBMEngine) or e.dead:
                     continue
                 if k > here and e.lattice is None:
                     continue  # set up after this one: it checks this one then
@@ -265,12 +266,14 @@ def make_engine_class():
                 siblings.append(e)
             self._siblings = siblings
 
-        def _setup(self, restoring=False):
+        def _setup(self, restoring=False, dem_dt=None):
+            """Checks the bodies and the other fluid engines, fixes the lattice step to substeps
+            DEM steps of dem_dt (default O.dt) and builds the lattice."""
             s = self.settings
             if not restoring:  # a restored run's bodies were checked by the run that saved it
                 self._check_bodies()
             self._check_siblings()
-            dem_dt = float(O.dt)
+            dem_dt = float(O.dt) if dem_dt is None else float(dem_dt)
             warn = s.fix_time_step(dem_dt)
             self.lattice = _core.Lattice(**s.lattice_arguments())
             self._t_last = None
@@ -529,7 +532,9 @@ def make_engine_class():
             been built with the same parameters (checked: lattice shape, sub-cycling, dt)."""
             if not bool(st["initialised"]):
                 return
-            self._setup(restoring=True)
+            # The lattice step of the run that saved (fixed by its first O.dt, which O.dt may since
+            # have left).
+            self._setup(restoring=True, dem_dt=float(st["dem_dt0"]) if "dem_dt0" in st else None)
             if tuple(int(v) for v in st["shape"]) != tuple(self.shape) or int(st["substeps"]) != self.substeps \
                     or float(st["dt"]) != self.conv.dt:
                 raise _core.ConfigError(
