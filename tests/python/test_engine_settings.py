@@ -110,9 +110,10 @@ class TestGoodInput(unittest.TestCase):
         self.assertEqual(args["boundary"], ("wall", "pressure", "wall"))
 
     def test_body_force_drive(self):
-        s = settings(flow_axis="x", hydraulic_gradient=0.5, drive="body_force", gravity=(0, -9.8, 0))
+        # I = 0.1: a body force of 0.098 per cell in lattice units, just below the limit of 0.1
+        s = settings(flow_axis="x", hydraulic_gradient=0.1, drive="body_force", gravity=(0, -9.8, 0))
         self.assertEqual(s.boundary, ("periodic", "wall", "wall"))
-        self.assertAlmostEqual(s.pressure_drop, 1000.0 * 9.8 * 0.01 * 0.5, places=12)  # rho g h I
+        self.assertAlmostEqual(s.pressure_drop, 1000.0 * 9.8 * 0.01 * 0.1, places=12)  # rho g h I
         s.fix_time_step(1e-4)
         n = s.shape[0]
         self.assertEqual(s.body_force[0], s.conv.pressure_to_lattice(s.pressure_drop) / n)
