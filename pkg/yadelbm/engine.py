@@ -13,9 +13,10 @@ before ``NewtonIntegrator``::
 Every parameter is in SI units; ``yadelbm.engine_settings`` parses and checks them and holds the
 unit converter. The lattice time step is fixed at the first run: ``substeps`` DEM steps of the
 O.dt of that moment (``substeps`` derived from the lattice and DEM time steps when not given).
-The engine runs at every DEM step and steps the lattice when the DEM clock (O.time) reaches the
-next lattice time (within half a DEM step), so it follows a changing O.dt; with a constant O.dt
-that is every ``substeps`` DEM steps. The hydrodynamic force and torque of the last lattice step
+The engine steps the lattice at the DEM step whose time (O.time) is nearest to the next lattice
+time (within half a DEM step), so it follows a changing O.dt; with a constant O.dt that is every
+``substeps`` DEM steps. YADE runs it shortly before each lattice time (its virtPeriod, in O.time),
+not at every DEM step. The hydrodynamic force and torque of the last lattice step
 are held on the bodies in between as YADE permanent forces (they survive ``ForceResetter``). The
 velocity the fluid sees at a lattice step is the body's current one.
 
@@ -176,8 +177,8 @@ def make_engine_class():
                         and isinstance(kw[k], (bool, int, float)) and kw[k] == own)
                 if k in kw and not same:
                     raise _core.ConfigError(
-                        f"LBMEngine: {k} = {kw[k]!r} is not allowed: the engine sets {k} itself (it runs at "
-                        "every DEM step and steps the lattice when O.time reaches the next lattice time); "
+                        f"LBMEngine: {k} = {kw[k]!r} is not allowed: the engine sets {k} itself (it steps the "
+                        "lattice when O.time reaches the next lattice time and plans its own runs); "
                         "choose the lattice time step with dt, tau or substeps")
             for k, v in kw.items():
                 if k not in KEYWORDS and k not in _SCHEDULE:
@@ -378,9 +379,10 @@ def make_engine_class():
                     print("LBMEngine warning:", msg)
                 return 0.0
             if since < L - 0.5 * dt:
+                self._since = since
                 return None
             late = since - L
-            if late >= L - 0.5 * dt:
+            if late >= L + 0.5 * dt:
                 # Whole lattice steps missed: the engine did not run (dead, or out of O.engines).
                 missed = int((late + 0.5 * dt) // L)
                 msg = (f"LBMEngine {_label(self)}: {missed} lattice steps were missed before DEM step O.iter = "
@@ -396,6 +398,7 @@ def make_engine_class():
                 self._setup()
             late = self._due()
             if late is None:
+                self._plan(self._since)
                 return
             # The exchange makes many small Python objects per lattice step (lists of ids, forces
             # and torques, several per body) and no reference cycles; with the collector on,
@@ -411,6 +414,25 @@ def make_engine_class():
                     gc.enable()
             self._t_last = float(O.time)
             self._late = late
+            self._plan(late)
+
+        def _plan(self, since):
+            """When YADE runs the engine next: where the next lattice time is more than 2.5 DEM
+            steps away, at the DEM step whose time reaches 2.5 current DEM steps before it (YADE's
+            virtPeriod, in O.time, which follows a changing O.dt; iterPeriod, the same count of
+            current DEM steps, as a fallback should O.time go back), else at every DEM step. The
+            engine decides there whether the lattice steps (_due), so it costs a Python call three
+            times per lattice step, not substeps times. An O.dt that grows more than five-fold
+            within one lattice step can make that lattice step up to one DEM step late (never
+            skipped). since: the time from the last lattice time to now (s)."""
+            dt = self._dem_dt
+            remaining = self.settings.conv.dt - since - 2.5 * dt
+            if remaining > 0:
+                self.virtPeriod = remaining
+                self.iterPeriod = max(1, int(remaining / dt) + 1)
+            else:
+                self.virtPeriod = 0.0
+                self.iterPeriod = 1
 
         def _exchange_and_step(self):
             t0 = time.perf_counter()
@@ -563,7 +585,8 @@ def make_engine_class():
                 # lattice step was at iteration iterLast (restore() copied it onto this engine).
                 self._t_last = float(O.time) - (O.iter - int(self.iterLast)) * float(O.dt)
                 self._late = 0.0
-            self.iterPeriod = 1
+            self.iterPeriod = 1  # the next run plans the schedule again (_plan)
+            self.virtPeriod = 0.0
             self.initRun = False
 
         @property

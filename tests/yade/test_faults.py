@@ -250,7 +250,7 @@ def changing_dt():
     ok("constant O.dt: a lattice step every substeps DEM steps", len(times) == 3 and abs(L - 1e-3) < 1e-15,
        f"lattice steps at t = {times}, L = {L}")
     worst, count, prev = 0.0, 3, O.dt
-    for dt, n in ((0.5e-4, 60), (0.3e-4, 100), (0.7e-4, 50), (1e-3, 5)):
+    for dt, n in ((0.5e-4, 60), (0.3e-4, 100), (0.7e-4, 50), (2e-4, 20), (1e-3, 5)):
         O.dt = dt
         t = lattice_times(lbm, n)
         count += len(t)
@@ -259,7 +259,7 @@ def changing_dt():
             worst = max(worst, abs(ti - round(ti / L) * L) / (max(dt, prev) if k == 0 else dt))
         prev = dt
     expected = len([k for k in range(0, 1000) if k * L <= O.time - 0.5 * O.dt + 1e-15])
-    ok("O.dt halved, 0.3x, 0.7x, = L: each lattice step at the DEM step nearest its lattice time",
+    ok("O.dt halved, 0.3x, 0.7x, 2x, = L: each lattice step at the DEM step nearest its lattice time",
        worst <= 0.5 + 1e-6, f"worst |t - k L| = {worst:.3f} DEM steps")
     ok("  as many lattice steps as lattice times passed", lbm.lattice_steps == count == expected,
        f"{lbm.lattice_steps} lattice steps, {expected} lattice times by O.time = {O.time:.6g} s")
