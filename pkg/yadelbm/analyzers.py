@@ -314,7 +314,7 @@ def make_recorder_class():
             return {**{k: v for k, v in a.items() if k != "ids"}, "ids": self.ids, "alive": self.alive,
                     "eroded_row": np.array([e[0] for e in er], dtype=np.int64),
                     "eroded_time": np.array([e[1] for e in er], dtype=float),
-                    "eroded_face": np.array([e[2] for e in er], dtype="U4"),
+                    "eroded_face": [str(e[2]) for e in er],  # stored whole (checkpoint strings)
                     "eroded_record": np.array([e[3] for e in er], dtype=np.int64),
                     "record_s": np.array(self.record_s),
                     "dropped_id": np.array([d[0] for d in self.dropped], dtype=np.int64),
