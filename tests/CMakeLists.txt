@@ -30,7 +30,7 @@ endif()
 find_program(YADE_EXECUTABLE yade)
 if(YADELBM_PYTHON AND YADE_EXECUTABLE)
   # scenes: the components of yadelbm.scenes; example_cyclic: scripts/examples/cyclic_after_erosion.py.
-  foreach(t engine settling detachment hard_cases scenes example_cyclic faults)
+  foreach(t engine settling detachment hard_cases scenes example_cyclic faults battery)
     add_test(NAME yade.${t}
       COMMAND ${YADE_EXECUTABLE} -n -x ${CMAKE_CURRENT_SOURCE_DIR}/yade/test_${t}.py)
     set_tests_properties(yade.${t} PROPERTIES TIMEOUT 1200

@@ -260,8 +260,10 @@ class TestResources(Expect):
             print(f"\n    {msg} (os.cpu_count() = {hw})", end="")
             self.assertGreaterEqual(limit, 4)
             self.expect(f"n = {limit + 1}", yadelbm.set_num_threads, limit + 1)
+            yadelbm.set_num_threads(2)
+            openmp = yadelbm.num_threads() == 2  # without OpenMP the core has one thread, whatever is set
             yadelbm.set_num_threads(limit)
-            self.assertEqual(yadelbm.num_threads(), limit)
+            self.assertEqual(yadelbm.num_threads(), limit if openmp else 1)
         finally:
             yadelbm.set_num_threads(before)
 

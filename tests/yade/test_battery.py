@@ -7,9 +7,9 @@ the suffusion script), each classified by what the user gets:
   silent      a bad input accepted without a word
   crash       the process died (segfault, abort) or ran past its time limit
 
-Run headless:  yade -n -x tests/yade/battery.py      (exit code 0: no crash, no silent
+Run headless:  yade -n -x tests/yade/test_battery.py      (exit code 0: no crash, no silent
 acceptance and at most three vague messages). The cases that could take the process down
-run in a process of their own (yade -n -x battery.py CASE).
+run in a process of their own (yade -n -x test_battery.py CASE).
 """
 import math
 import os
