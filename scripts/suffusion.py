@@ -7,7 +7,8 @@ Parameters come from readParamsFromTable (or key=value arguments): case (1-6), s
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
 viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
-step), both 0 = the scale's value, and overwrite (0 or 1). Every parameter is checked before
+step), both 0 = the scale's value, dem_dt ("stiffness": the contacts' critical step x 0.8, updated
+every 100 DEM steps; "pwave": 0.5 x the P-wave step) and overwrite (0 or 1). Every parameter is checked before
 anything runs: a boolean, NaN or an infinite value where a number is expected, or one out of its
 range, stops the script with "suffusion: NAME = VALUE is not allowed: ..." (exit status 2).
 Results are never replaced without a word: a run folder out/case<N>_<scale> that already holds
@@ -35,7 +36,8 @@ from yadelbm.scenes import cases, cli
 
 PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
-                    gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, overwrite=0), doc=__doc__, prog=PROG)
+                    gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", overwrite=0),
+              doc=__doc__, prog=PROG)
 
 from yadelbm.scenes import erosion, outputs, sample  # noqa: E402
 
@@ -46,6 +48,9 @@ except ValueError as e:
     cli.fail(PROG, str(e))
 cli.check(PROG, "timesteps", P.timesteps, lambda v: v in cases.TIMESTEPS,
           "choose 'stable' (tau = 0.51, more DEM steps per lattice step) or 'paper' (10)")
+cli.check(PROG, "dem_dt", P.dem_dt, lambda v: v in erosion.DEM_TIME_STEPS,
+          "choose 'stiffness' (the contacts' critical step x 0.8, YADE's GlobalStiffnessTimeStepper) or "
+          "'pwave' (0.5 x the P-wave step of the preparation)")
 cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
 cli.check(PROG, "out", P.out, lambda v: isinstance(v, str) and v,
           "a folder name (quote it in a batch table: 'out/suffusion')")
@@ -74,6 +79,8 @@ outputs.export_particles(os.path.join(run_dir, "particles_before"))
 if case.flow:
     stage.release()
 stage.calm()
+dt_info = stage.set_dem_time_step(P.dem_dt)
+log(f"DEM step {dt_info['dt_s']:.4g} s ({P.dem_dt}: {dt_info['over_pwave_half']:.2f} x half the P-wave step)")
 if case.flow:
     lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells_per_fine,
                           viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps=P.timesteps)
@@ -98,7 +105,8 @@ outputs.plot_history(os.path.join(run_dir, "eroded.png"), stage.rows,
                      f"case {P.case} ({P.scale} scale): sigma_v = {case.sigma_v / 1e6:.1f} MPa, I = {case.gradient}, "
                      f"flow {case.direction or 'none'}")
 summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_pa": case.sigma_v,
-           "hydraulic_gradient": case.gradient, "flow_direction": case.direction, "sample": info}
+           "hydraulic_gradient": case.gradient, "flow_direction": case.direction, "sample": info,
+           "dem_time_step": dt_info}
 summary.update(stage.summary())
 summary["detachment"] = detachment
 summary["files"] = (["eroded.csv", "eroded.png", "eroded_grains.csv", "particles_before", "particles_after",

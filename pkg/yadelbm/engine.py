@@ -58,6 +58,33 @@ _SCHEDULE = {"command": None, "iterPeriod": 1, "initRun": True, "virtPeriod": 0,
 _QUANTITIES = (("position", "m", 0), ("velocity", "m/s", 3), ("angular velocity", "rad/s", 6))
 
 
+# Bodies per call of YADE's bulk state read and per run of its per-body setters: the chunk whose
+# Python floats stay in the allocator's free lists (bench/exchange_floor.py: 26,700 bodies read
+# 4-5 times faster in chunks of 1000 than in one call, forces set 2 times faster).
+EXCHANGE_CHUNK = 1000
+
+
+def read_states(subdomain, ids):
+    """(len(ids), 13) array of pos, vel, angVel, orientation (w, x, y, z) of the bodies ids, by
+    YADE's Subdomain.getStateValuesFromIds in chunks of EXCHANGE_CHUNK bodies (each converted
+    before the next is read). The ids must name existing bodies (YADE aborts on an erased one)."""
+    n = len(ids)
+    out = np.empty(13 * n)
+    get = subdomain.getStateValuesFromIds
+    for a in range(0, n, EXCHANGE_CHUNK):
+        flat = get(ids[a:a + EXCHANGE_CHUNK])
+        out[13 * a:13 * a + len(flat)] = np.fromiter(flat, dtype=float, count=len(flat))
+    return out.reshape(n, 13)
+
+
+def set_each(setter, ids, values):
+    """setter(ids[k], values[k]) for every k (a bound method of O.forces, mapped over the ids list
+    and the rows of the (n, 3) array values), in chunks of EXCHANGE_CHUNK."""
+    for a in range(0, len(ids), EXCHANGE_CHUNK):
+        b = a + EXCHANGE_CHUNK
+        list(map(setter, ids[a:b], values[a:b].tolist()))
+
+
 def _label(engine):
     return repr(getattr(engine, "label", "") or "(no label)")
 
@@ -302,8 +329,26 @@ def make_engine_class():
 
         # ------------------------------------------------------------------ exchange
         def _coupled_bodies(self):
-            """Ids and radii of the coupled spheres, in one pass over the bodies (each Python
-            access to a body or its shape costs)."""
+            """Ids and radii of the coupled spheres. The pass over the bodies (each Python access
+            to a body or its shape costs: 26,700 bodies take about as long as reading their states)
+            is made again only when the scene's signature changes: the number of bodies and the
+            total volume and mass of the spheres of the engine's mask (all spheres with ids),
+            which YADE sums in C++ (utils.getSpheresVolume, getSpheresMass). A body erased or
+            added, a radius, mass or mask changed changes it; so would only a change that keeps
+            both sums bitwise equal, which no scene makes by chance."""
+            from yade import utils
+            m = -1 if self.settings.mask is None or self.settings.ids is not None else int(self.settings.mask)
+            sig = (len(O.bodies), utils.getSpheresVolume(mask=m), utils.getSpheresMass(mask=m))
+            cached = getattr(self, "_bodies_cache", None)
+            if cached is not None and cached[0] == sig:
+                self._gone = []
+                return cached[1], cached[2]
+            ids, radii = self._scan_bodies()
+            self._bodies_cache = (sig, ids, radii)
+            return ids, radii
+
+        def _scan_bodies(self):
+            """Ids and radii of the coupled spheres, in one pass over the bodies."""
             Sphere = yade.Sphere
             ids, radii = [], []
             s = self.settings
@@ -444,10 +489,7 @@ def make_engine_class():
             ids = np.array(ids_list, dtype=np.int64)
             if self._siblings:
                 self._check_shared(ids_list)
-            # One bulk call for pos, vel, angVel (and orientation): 13 numbers per body, read
-            # with np.fromiter (one pass over the list, no intermediate objects).
-            flat = self._subdomain.getStateValuesFromIds(ids_list)
-            state = np.fromiter(flat, dtype=float, count=13 * n).reshape(n, 13)
+            state = read_states(self._subdomain, ids_list)
             pos, vel, angvel = state[:, 0:3], state[:, 3:6], state[:, 6:9]
             radius = np.array(radii, dtype=float)
             # A diverged DEM state stops here, before anything reaches the lattice (a NaN
@@ -488,12 +530,9 @@ def make_engine_class():
                     raise err
             forces = O.forces
             in_ids = in_ids_arr.tolist()
-            f_list = f_si.tolist()
-            t_list = t_si.tolist()
-            # map over bound methods: the cheapest bulk form of YADE's per-body setters
-            list(map(forces.setPermF, in_ids, f_list))
+            set_each(forces.setPermF, in_ids, f_si)
             if s.couple_torques:
-                list(map(forces.setPermT, in_ids, t_list))
+                set_each(forces.setPermT, in_ids, t_si)
             # Bodies that left the fluid box (or the coupling) drop their held fluid force; the
             # erased ones leave the coupling.
             now = set(in_ids)

@@ -110,6 +110,47 @@ def erase_mid_run():
         failures.append("engine changed the garbage collector's state")
 
 
+def scene_changes_seen():
+    """The engine keeps the coupled ids and radii between lattice steps while the scene's
+    signature holds: a radius changed, a sphere appended, erased or masked out must each reach the
+    fluid at the next lattice step (the lattice's sphere count and solid volume against a fresh
+    pass over the bodies)."""
+    O.reset()
+    O.dt = 1e-5
+    mat = O.materials.append(FrictMat(density=2600, young=1e7, poisson=0.3, frictionAngle=0.5))
+    ids = [O.bodies.append(utils.sphere((x, 0.02, 0.02), 0.003, material=mat, fixed=True))
+           for x in (0.01, 0.02, 0.03)]
+    for i in ids:
+        O.bodies[i].mask = 0b11
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.04, 0.04, 0.04)), dx=1e-3, nu=1e-3, rho=1000.0,
+                            tau=0.8, mask=0b10, label="lbm", report_at_exit=False)
+    O.engines = engines(lbm)
+    O.run(1, True)
+
+    def changed(what, change):
+        change()
+        O.run(lbm.substeps, True)
+        fresh_ids, fresh_r = lbm._scan_bodies()
+        st = lbm.lattice.coupling_stats()
+        vol = sum(4.0 / 3.0 * math.pi * (r / lbm.dx) ** 3 for r in fresh_r)
+        ok = st["particles"] == len(fresh_ids) and abs(st["solid_volume"] - vol) <= 0.02 * vol
+        print(f"  {what:40s} spheres in the fluid {st['particles']} (scene {len(fresh_ids)}), solid volume "
+              f"{st['solid_volume']:.1f} cells (spheres {vol:.1f}, tolerance 2%)  {'PASS' if ok else 'FAIL'}")
+        if not ok:
+            failures.append(f"scene change not seen: {what}")
+
+    changed("unchanged", lambda: None)
+    changed("radius 3 -> 4 mm", lambda: setattr(O.bodies[ids[0]].shape, "radius", 0.004))
+    def append():
+        b = utils.sphere((0.02, 0.03, 0.03), 0.003, material=mat, fixed=True)
+        b.mask = 0b11
+        O.bodies.append(b)
+
+    changed("sphere appended", append)
+    changed("sphere erased", lambda: O.bodies.erase(ids[1]))
+    changed("mask 0b01 (out of the coupling)", lambda: setattr(O.bodies[ids[2]], "mask", 0b01))
+
+
 def spinning_sphere():
     """A sphere spun in fluid at rest slows down at the rate set by the torque it receives:
     I d(omega)/dt equals the mean hydrodynamic torque; the decay rate is compared with Stokes'
@@ -239,5 +280,6 @@ def fixed_bed_body_force():
     fixed_bed("body_force", 0.6, tol=1e-3)
 
 
-run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run, spinning_sphere),
+run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run,
+         scene_changes_seen, spinning_sphere),
         failures, "engine checks")

@@ -117,16 +117,28 @@ def porosity():
     return 1.0 - vs / float(np.prod(hi - lo))
 
 
-def run_until(cond, chunk, max_steps, what, log=print):
+def run_until(cond, chunk, max_steps, what, log=print, status=None, every_s=30.0):
     """Runs O.run(chunk) until cond() holds; gives up (logging it, returning False) after more than
-    max_steps DEM steps. True when cond() held."""
+    max_steps DEM steps. True when cond() held. Every `every_s` seconds of wall time it logs a
+    progress line: the steps so far, the wall time, the time left at this rate should it need all
+    max_steps (an upper bound: the criterion usually holds sooner) and status() (a short text of
+    the state, e.g. the unbalanced force and the stresses)."""
+    import time
     O = _yade().O
     start = O.iter
+    t0 = t_log = time.time()
     while not cond():
         if O.iter - start > max_steps:
             log(f"{what}: stopped after {max_steps} steps without reaching the criterion")
             return False
         O.run(chunk, True)
+        now = time.time()
+        if now - t_log >= every_s:
+            t_log = now
+            done = O.iter - start
+            left = (max_steps - done) * (now - t0) / max(1, done)
+            state = f", {status()}" if status is not None else ""
+            log(f"  {what}: {done} steps in {now - t0:.0f} s{state} (at most {left / 60:.0f} min more)")
     return True
 
 

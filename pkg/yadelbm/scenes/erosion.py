@@ -13,6 +13,7 @@ the run with its eroded-mass history. Runs inside YADE.
 Directions are Table 1's: "x" horizontal, "z" vertical, which is YADE's y (the servo axis), with
 the flow downwards; None: no flow (the stage then only tracks).
 """
+import resource
 import time
 
 from . import cases, dem, walls
@@ -22,10 +23,22 @@ from .cli import log as _log
 # Table 1's flow directions -> YADE axis; the vertical flow runs along y, downwards.
 FLOW_AXES = {"x": 0, "z": 1}
 FLOW_SIGNS = {"x": 1.0, "z": -1.0}
+# The DEM time step of the stage: from the contacts' stiffness (YADE's GlobalStiffnessTimeStepper,
+# times STIFFNESS_SAFETY, recomputed every STIFFNESS_INTERVAL DEM steps) or the preparation's
+# fixed 0.5 x the P-wave step.
+DEM_TIME_STEPS = ("stiffness", "pwave")
+STIFFNESS_SAFETY = 0.8
+STIFFNESS_INTERVAL = 100
 
 
 def _yade():
     return _runner.yade("yadelbm.scenes.erosion")
+
+
+def _cpu_s():
+    """CPU time of this process so far (s): user + system, all its threads."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def flow_axis(direction):
@@ -111,7 +124,8 @@ class Stage:
         O.engines = O.engines + [self.tracker]
         self.released, self.lbm, self.recorder = [], None, None
         self.substeps, self.dp, self.h, self.dt_dem = 1, 0.0, 0.0, O.dt
-        self.rows, self.time0, self.wall_s = [], O.time, 0.0
+        self.dem_dt_mode = "pwave"  # the preparation's step until set_dem_time_step
+        self.rows, self.time0, self.wall_s, self.cpu_s = [], O.time, 0.0, 0.0
 
     def release(self, steps=3000, damping=0.3, log=_log):
         """Making the walls permeable releases the fines pressed against them: runs `steps` damped
@@ -131,6 +145,39 @@ class Stage:
         largest speed (m/s), so that it cannot pump energy into the sample."""
         self.newton.damping = damping
         self.triax.max_vel = servo_speed
+
+    def set_dem_time_step(self, mode="stiffness", safety=STIFFNESS_SAFETY, interval=STIFFNESS_INTERVAL):
+        """The DEM time step of the run. "stiffness": a GlobalStiffnessTimeStepper (label
+        "timestepper", before the integrator) sets O.dt to `safety` times the critical step of the
+        stiffest body from its contacts' normal, tangential and rotational stiffness, recomputed every
+        `interval` DEM steps (the fluid engine follows the changing O.dt); one DEM step is run here so
+        that O.dt is the new one. "pwave": 0.5 x utils.PWaveTimeStep(), fixed. Returns a dict of the
+        mode, the step before and after (s) and their ratio."""
+        y = _yade()
+        from yade import utils
+        O = y.O
+        if mode not in DEM_TIME_STEPS:
+            raise ConfigError(f"dem_dt = {mode!r} is not allowed: choose " + " or ".join(repr(k) for k in DEM_TIME_STEPS))
+        if not (isinstance(safety, (int, float)) and not isinstance(safety, bool) and 0 < safety <= 1):
+            raise ConfigError(f"safety = {safety!r} is not allowed: a factor on the critical step in (0, 1]")
+        if not (isinstance(interval, int) and not isinstance(interval, bool) and interval >= 1):
+            raise ConfigError(f"interval = {interval!r} is not allowed: DEM steps between updates, an integer >= 1")
+        before = float(O.dt)
+        pwave = 0.5 * utils.PWaveTimeStep()
+        if mode == "pwave":
+            O.dt = pwave
+        else:
+            gst = y.GlobalStiffnessTimeStepper(timestepSafetyCoefficient=safety, timeStepUpdateInterval=interval,
+                                               defaultDt=pwave, label="timestepper")
+            dem.insert_before(gst, "NewtonIntegrator")
+            O.dt = pwave
+            O.run(1, True)  # the stepper sets O.dt from the contacts at its first call
+        self.dt_dem = float(O.dt)
+        self.dem_dt_mode = mode
+        return {"mode": mode, "dt_before_s": before, "dt_s": self.dt_dem, "pwave_half_s": pwave,
+                "over_pwave_half": self.dt_dem / pwave,
+                "safety": safety if mode == "stiffness" else None,
+                "interval": interval if mode == "stiffness" else None}
 
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", log=_log):
@@ -179,17 +226,15 @@ class Stage:
         """Runs `duration` s in about `chunks` chunks (whole lattice steps, >= 200 DEM steps), appending
         (time, eroded mass fraction, eroded count) to rows after each and logging progress."""
         O = _yade().O
-        dt_dem = O.dt if self.lbm is None else self.dt_dem
-        self.dt_dem = dt_dem
-        n_steps = int(round(duration / dt_dem))
-        t0 = time.time()
+        t0, c0 = time.time(), _cpu_s()
         self.time0 = time0 = O.time
         tr = self.tracker
-        chunk = max(200, n_steps // chunks)
+        # chunks of whole lattice steps at the current O.dt; the run ends at the first chunk's end
+        # past `duration` of O.time (the DEM step may change during the run: dem_dt "stiffness")
+        chunk = max(200, int(round(duration / O.dt)) // chunks)
         if self.lbm is not None:
             chunk = max(self.substeps, chunk // self.substeps * self.substeps)
-        step0 = O.iter
-        while O.iter - step0 < n_steps:
+        while O.time - time0 < duration - 0.5 * O.dt:
             O.run(chunk, True)
             frac = self.eroded_fraction()
             sz = dem.stresses(self.triax)[1]
@@ -200,6 +245,7 @@ class Stage:
                 f"({len(tr.records)} grains), sigma_v {sz / 1e3:.1f} kPa, Mach {mach:.3g}, fastest fine {vmax:.3g} m/s, "
                 f"{time.time() - t0:.0f} s")
         self.wall_s = time.time() - t0
+        self.cpu_s = _cpu_s() - c0
         return self.rows
 
     def summary(self):
@@ -210,7 +256,8 @@ class Stage:
                 "eroded_grains": len(tr.records), "fines_initial": self.n_fines0,
                 "fines_released_by_permeable_walls_before_flow": len(self.released),
                 "coarse_grains_outside_sample": tr.coarse_outside,
-                "eroded_faces": tr.faces(), "wall_s": self.wall_s, "dem_dt_s": self.dt_dem,
+                "eroded_faces": tr.faces(), "wall_s": self.wall_s, "cpu_s": self.cpu_s, "dem_dt_s": self.dt_dem,
+                "dem_dt_mode": self.dem_dt_mode, "dem_dt_final_s": float(O.dt),
                 "lbm": None if lbm is None else {"shape": lbm.shape, "dx_m": lbm.dx, "dt_s": lbm.conv.dt,
                                                  "tau": lbm.conv.tau, "substeps": lbm.substeps,
                                                  "timing": lbm.timing()}}

@@ -103,20 +103,32 @@ def set_walls(triax, active):
         setattr(triax, f"wall_{a}_activated", a in active)
 
 
-def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5):
+def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5, log=None):
     """Radius expansion from start_size to the target sizes with the walls fixed: `increments`
     growth factors (masses updated), each followed by `steps` DEM steps at dt_factor times the
-    P-wave time step."""
+    P-wave time step. With `log`, a line per increment with the time left."""
     y = _yade()
     from yade import utils
     triax.wall_left_activated = triax.wall_right_activated = False
     triax.wall_front_activated = triax.wall_back_activated = False
     triax.wall_top_activated = triax.wall_bottom_activated = False
     factor = (1.0 / start_size) ** (1.0 / increments)
+    t0 = time.time()
     for k in range(increments):
         utils.growParticles(factor, updateMass=True, dynamicOnly=True)
         y.O.dt = dt_factor * utils.PWaveTimeStep()
         y.O.run(steps, True)
+        if log is not None:
+            took = time.time() - t0
+            log(f"  radius expansion {k + 1}/{increments}: {(k + 1) * steps} steps in {took:.0f} s "
+                f"(about {took / (k + 1) * (increments - k - 1):.0f} s more)")
+
+
+def _status(triax):
+    """The progress text of the servo stages: unbalanced force and wall stresses."""
+    from yade import utils
+    s = dem.stresses(triax)
+    return f"unbalanced force {utils.unbalancedForce():.3g}, stresses {tuple(round(x / 1e3, 1) for x in s)} kPa"
 
 
 def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=200000, log=_log):
@@ -133,7 +145,7 @@ def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, m
         s = dem.stresses(triax)
         return utils.unbalancedForce() < unbalanced and all(abs(x - stress) < tolerance * stress for x in s)
 
-    ok = dem.run_until(done, chunk, max_steps, "isotropic consolidation", log)
+    ok = dem.run_until(done, chunk, max_steps, "isotropic consolidation", log, status=lambda: _status(triax))
     log(f"isotropic {stress / 1e3:g} kPa: stresses {tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, "
         f"porosity {dem.porosity():.3f}, {_yade().O.iter} steps")
     return ok
@@ -151,7 +163,7 @@ def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, ma
     def done():
         return utils.unbalancedForce() < unbalanced and abs(dem.stresses(triax)[1] - sigma_v) < tolerance * sigma_v
 
-    return dem.run_until(done, chunk, max_steps, "vertical loading", log)
+    return dem.run_until(done, chunk, max_steps, "vertical loading", log, status=lambda: _status(triax))
 
 
 def settle(steps=2000):
@@ -224,7 +236,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling)
     triax = O.engines[3]
     O.dt = 0.5 * utils.PWaveTimeStep()
-    grow(triax)
+    grow(triax, log=log)
     consolidate(triax, consolidation, log=log)
     ok = load_vertical(triax, sigma_v, log=log)
     escaped = settle()
