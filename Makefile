@@ -47,12 +47,16 @@ validate: build
 	    out/validation/settling_$$1_D$$2_N$$3.json || exit 1; done
 	$(PY) scripts/validation_report.py out/validation doc/validation.md
 
-# Roofline table, speed against error, paper-scale coupled step -> out/bench/, doc/performance.md
-# (about 20 minutes on 2 cores; BENCH_QUICK=--quick skips D = 24 in the speed/error sweep).
+# Roofline table, speed against error, paper-scale coupled step, exchange floor, suffusion profile
+# -> out/bench/, doc/performance.md (about 25 minutes on 2 cores, plus the preparation of the
+# paper-scale sample the first time, which bench/coupled_step.py makes and saves in
+# out/suffusion/samples; BENCH_QUICK=--quick skips D = 24 in the speed/error sweep).
 bench: build
 	$(BUILD)/bench/lbm_bench
 	$(PY) bench/speed_vs_error.py $(BUILD) $(BENCH_QUICK)
-	PYTHONPATH=$(BUILD)/python yade -j2 -n -x bench/coupled_step.py 4 5
+	PYTHONPATH=$(BUILD)/python yade -j2 -n -x bench/coupled_step.py 5
+	PYTHONPATH=$(BUILD)/python yade -n -x bench/exchange_floor.py
+	for m in pwave stiffness; do PYTHONPATH=$(BUILD)/python yade -j1 -n -x bench/suffusion_profile.py dem_dt=$$m || exit 1; done
 	{ printf '%s\n%s\n\n```\n' 'Produced by: `make bench` (`OMP_NUM_THREADS=2 ./build/bench/psc_bench`: N = 120, 15 steps; also writes out/bench/psc.json).' \
 	  'Shared 2-core machine: only the ratios within one run are meaningful.'; \
 	  OMP_NUM_THREADS=2 $(BUILD)/bench/psc_bench; echo '```'; } > doc/psc_cost.md

@@ -1,12 +1,16 @@
-"""Cost of a coupled step with 25,000 spheres: lattice update, sphere geometry, exchange with
-YADE and DEM, per lattice step, at 10 DEM steps per lattice step (the paper's ratio).
+"""Cost of a coupled step at the paper's scale, on the dense prepared sample: the lattice update,
+the sphere geometry, the exchange with YADE and the DEM, per lattice step, and YADE's own timing
+of every engine of the suffusion stage.
 
-Run: yade -n -x bench/coupled_step.py [cells_per_fine_diameter] [lattice_steps]
-The sample is the paper's 0.11 m cube with 60 coarse (d = 25 mm) and 25,000 fine (d = 2.6 mm)
-spheres, inserted as a loose cloud (few contacts, so the DEM share is a lower bound and the
-exchange share an upper bound). The lattice resolves the fines with the given number of cells per
-diameter (default 4: 0.65 mm cells, 169^3 = 4.8 million cells), float storage, TRT.
-Writes out/bench/coupled_step.json.
+Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [sample]
+The sample is scripts/suffusion.py's paper-scale sample of case 1 (62 coarse grains of 26 mm and
+about 26,700 fines of 2.6 mm, Table 2's materials, consolidated at 100 kPa and loaded), prepared
+first if missing (scripts/prepare_sample.py scale=paper: progress lines with the time left), or the
+.yade.gz file given. The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
+the paper scale (permeable walls normal to x, local damping, the DEM step from the contacts'
+stiffness, water, 4 cells per fine diameter: 169^3 cells of 0.65 mm, float, TRT, the paper's 10
+DEM steps per lattice step, the detachment recorder) without the release stage. After one
+lattice step of warm-up, `lattice_steps` (default 5) are timed. Writes out/bench/coupled_step.json.
 """
 import json
 import os
@@ -14,55 +18,72 @@ import resource
 import sys
 import time
 
-from yade import O, pack, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, \
-    InteractionLoop, Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinPhys, \
-    Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, FrictMat
+from yade import O
 import yadelbm
+from yadelbm.scenes import cases, erosion, sample
 
-cells = int(sys.argv[1]) if len(sys.argv) > 1 else 4
-steps = int(sys.argv[2]) if len(sys.argv) > 2 else 6
-if cells < 2 or steps < 1:
-    sys.exit(f"cells_per_fine_diameter = {cells} (>= 2) and lattice_steps = {steps} (>= 1) required")
-L, d_fine = 0.11, 0.0026
-mat = O.materials.append(FrictMat(density=2600, young=25e9, poisson=0.3, frictionAngle=0.4636))
-sp = pack.SpherePack()
-sp.makeCloud((0, 0, 0), (L, L, L), rMean=0.0125, rRelFuzz=0.0, num=60, seed=1)
-sp.makeCloud((0, 0, 0), (L, L, L), rMean=d_fine / 2, rRelFuzz=0.0, num=25000, seed=2)
-sp.toSimulation(material=mat)
+steps = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+if steps < 1:
+    sys.exit(f"lattice_steps = {steps} is not allowed: an integer >= 1")
+case, S = cases.resolve(1, "paper")
+T2 = cases.TABLE2
+d_f = S.d_coarse / T2.size_ratio
+f = sys.argv[2] if len(sys.argv) > 2 else sample.path("out/suffusion/samples", "paper", case.sigma_v, 1)
+if len(sys.argv) <= 2:
+    sample.prepare(f, **cases.preparation(S), sigma_v=case.sigma_v, seed=1,
+                   info={"scale": "paper"})
+triax, newton = sample.load(f)
+stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * S.d_coarse)
+stage.calm()
+dt_info = stage.set_dem_time_step("stiffness")
+lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells_per_fine,
+                      viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps="paper")
+stage.add_recorder()
 nb = len(O.bodies)
-O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
-             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys(krot=0.1, eta=0.1)],
-                             [Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)])]
-O.dt = 0.5 * utils.PWaveTimeStep()
-dx = d_fine / cells
-lbm = yadelbm.LBMEngine(box=((0, 0, 0), (L, L, L)), dx=dx, nu=1.01e-6, rho=1000.0, dt=10 * O.dt,
-                        collision="trt", precision="float", substeps=10, label="lbm", verbose=True,
-                        report_at_exit=False)
-O.engines = O.engines + [lbm, NewtonIntegrator(gravity=(0, 0, -9.81), damping=0.0)]
-O.run(1, True)
-O.run(10, True)  # warm-up: first coupled step (allocations)
-for k in ("lattice", "geometry", "exchange"):
+O.run(stage.substeps, True)  # warm-up: the first lattice step allocates
+O.timingEnabled = True
+for e in O.engines:
+    e.execTime = 0
+    e.execCount = 0
+for k in lbm.timing_s:
     lbm.timing_s[k] = 0.0
-lbm._t_start = time.perf_counter()
-lbm._iter_start = O.iter
-lbm.lattice_steps = 0
-O.run(10 * steps, True)
-t = lbm.timing()
-per = {k: t[k + "_s"] / steps for k in ("lattice", "geometry", "exchange", "dem")}
+lat0 = lbm.lattice_steps
+t0 = time.perf_counter()
+O.run(stage.substeps * steps, True)
+wall = time.perf_counter() - t0
+O.timingEnabled = False
+done = lbm.lattice_steps - lat0
+per = {k: lbm.timing_s[k] / done for k in ("lattice", "geometry", "exchange")}
+per["dem"] = max(0.0, wall / done - sum(per.values()))
 total = sum(per.values())
+engines = []
+for e in O.engines:
+    engines.append({"engine": type(e).__name__ + (f" ({e.label})" if e.label else ""),
+                    "seconds_per_lattice_step": e.execTime * 1e-9 / done, "calls": int(e.execCount)})
+summed = sum(r["seconds_per_lattice_step"] for r in engines)
+for r in engines:
+    r["percent"] = 100.0 * r["seconds_per_lattice_step"] / summed if summed else 0.0
 cells_n = lbm.lattice.cells
-rec = {"bodies": nb, "lattice_cells": cells_n, "shape": list(lbm.shape), "dx_m": dx,
-       "cells_per_fine_diameter": cells, "substeps": lbm.substeps, "lattice_steps": steps,
+rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interactions if i.isReal),
+       "lattice_cells": cells_n, "shape": list(lbm.shape), "dx_m": lbm.dx,
+       "cells_per_fine_diameter": S.cells_per_fine, "substeps": lbm.substeps, "dem_dt_s": O.dt,
+       "dem_time_step": dt_info, "lattice_steps": done,
        "seconds_per_coupled_step": per, "percent": {k: 100 * v / total for k, v in per.items()},
        "exchange_percent": 100 * per["exchange"] / total,
+       "geometry_over_lattice": per["geometry"] / per["lattice"],
+       "engines": engines,
        "bytes_per_cell_populations": 2 * 19 * 4,
        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
        "coupling_stats": lbm.lattice.coupling_stats(), "threads": yadelbm.num_threads()}
-print(f"coupled step with {nb} spheres on {lbm.shape} = {cells_n} cells, {lbm.substeps} DEM steps per lattice step:")
+print(f"coupled step with {nb} bodies ({rec['real_interactions']} contacts) on {lbm.shape} = {cells_n} cells, "
+      f"{lbm.substeps} DEM steps of {O.dt:.4g} s per lattice step:")
 for k, v in per.items():
     print(f"  {k:9s} {v:8.4f} s  {100 * v / total:5.1f} %")
-print(f"  exchange with YADE: {rec['exchange_percent']:.1f}% of the coupled step (target <= 15%)")
+print(f"  geometry / lattice = {rec['geometry_over_lattice']:.2f}; exchange {rec['exchange_percent']:.1f}% of the step")
+print("  YADE's timing per lattice step:")
+for r in sorted(engines, key=lambda r: -r["seconds_per_lattice_step"]):
+    print(f"    {r['engine']:40s} {r['seconds_per_lattice_step']:8.4f} s {r['percent']:6.1f} %")
 print(f"  peak memory {rec['peak_memory_mb']:.0f} MB; populations {rec['bytes_per_cell_populations']} B per cell (float)")
 os.makedirs("out/bench", exist_ok=True)
-with open("out/bench/coupled_step.json", "w") as f:
-    json.dump(rec, f, indent=2)
+with open("out/bench/coupled_step.json", "w") as fh:
+    json.dump(rec, fh, indent=2)

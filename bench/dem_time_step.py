@@ -12,6 +12,7 @@ simulated ms (with jobs=1 the work done, whatever else the machine runs) and wal
 """
 import json
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -64,10 +65,22 @@ def run(opts, seed, mode, jobs):
         return json.load(f)
 
 
-def figures(s):
+def fastest_fine(log_file):
+    """The largest "fastest fine X m/s" of the run's progress lines (m/s): a grain shot out by a
+    DEM step too long for its contacts shows here first."""
+    best = 0.0
+    with open(log_file) as f:
+        for line in f:
+            m = re.search(r"fastest fine ([0-9.eE+-]+) m/s", line)
+            if m:
+                best = max(best, float(m.group(1)))
+    return best
+
+
+def figures(s, log_file):
     d = s.get("detachment") or {}
     sim_ms = 1e3 * s["duration_s"]
-    return {"eroded_mass_fraction": s["eroded_mass_fraction"], "eroded_grains": s["eroded_grains"],
+    return {"fastest_fine_m_s": fastest_fine(log_file),"eroded_mass_fraction": s["eroded_mass_fraction"], "eroded_grains": s["eroded_grains"],
             "fraction_p_negative": d.get("fraction_p_negative"),
             "fraction_delta_negative": d.get("fraction_delta_negative"),
             "tmsd_loglog_slope": d.get("tmsd_loglog_slope"),
@@ -81,9 +94,11 @@ def main():
     rows = {m: [] for m in MODES}
     for seed in seeds:
         for mode in MODES:
-            rows[mode].append(dict(seed=seed, **figures(run(opts, seed, mode, jobs))))
+            summary = run(opts, seed, mode, jobs)
+            log_file = os.path.join(opts["out"], f"{mode}_seed{seed}.log")
+            rows[mode].append(dict(seed=seed, **figures(summary, log_file)))
     keys = ("eroded_mass_fraction", "eroded_grains", "fraction_p_negative", "fraction_delta_negative",
-            "tmsd_loglog_slope", "cpu_s_per_simulated_ms", "wall_s_per_simulated_ms", "dem_dt_s", "substeps")
+            "tmsd_loglog_slope", "fastest_fine_m_s", "cpu_s_per_simulated_ms", "wall_s_per_simulated_ms", "dem_dt_s", "substeps")
     stats = {}
     for m in MODES:
         stats[m] = {}
@@ -105,7 +120,8 @@ def main():
         json.dump(res, f, indent=2)
     fmt = {"eroded_mass_fraction": lambda v: f"{100 * v:.2f}%", "eroded_grains": lambda v: f"{v:.0f}",
            "fraction_p_negative": lambda v: f"{100 * v:.0f}%", "fraction_delta_negative": lambda v: f"{100 * v:.0f}%",
-           "tmsd_loglog_slope": lambda v: f"{v:.2f}", "cpu_s_per_simulated_ms": lambda v: f"{v:.2f}",
+           "tmsd_loglog_slope": lambda v: f"{v:.2f}", "fastest_fine_m_s": lambda v: f"{v:.3g}",
+           "cpu_s_per_simulated_ms": lambda v: f"{v:.2f}",
            "wall_s_per_simulated_ms": lambda v: f"{v:.2f}", "dem_dt_s": lambda v: f"{v:.3g}",
            "substeps": lambda v: f"{v:.0f}"}
     lines = [f"| quantity | pwave (mean ± sd, seeds {','.join(map(str, seeds))}) | stiffness | per seed, pwave / stiffness |",

@@ -4,6 +4,8 @@
     out/bench/psc.json              build/bench/psc_bench: skipping interior cells, geometry update
     out/bench/speed_vs_error.json   bench/speed_vs_error.py (with out/bench/speed_vs_error.png)
     out/bench/coupled_step.json     bench/coupled_step.py: the paper-scale coupled step
+    out/bench/exchange_floor.json   bench/exchange_floor.py (optional)
+    out/bench/suffusion_profile_quick_{pwave,stiffness}.json   bench/suffusion_profile.py (optional)
 
     /usr/bin/python3 bench/performance_report.py [doc/performance.md]    (from the repository root)
 
@@ -216,26 +218,86 @@ def speed_section(sve):
     return L
 
 
-def coupled_section(cs):
+def coupled_section(cs, floor):
     s = cs["seconds_per_coupled_step"]
     parts = ("lattice", "geometry", "exchange", "dem")
     sec = {k: s[k] for k in parts}
     tot = sum(sec.values())
     shape = cs["shape"]
     th = cs["threads"]
-    L = ["## Coupled-step budget at the paper scale", "",
-         f"`yade -j{th} -n -x bench/coupled_step.py {cs['cells_per_fine_diameter']} {cs['lattice_steps']}`: "
-         f"{cs['bodies']} spheres in the paper's 0.11 m cube, {shape[0]} × {shape[1]} × {shape[2]} = "
-         f"{cs['lattice_cells']:,} cells of {cs['dx_m'] * 1e3:.2f} mm (float, TRT), {cs['substeps']} DEM "
-         f"steps per lattice step, {th} threads. Per lattice step:", "",
+    L = ["## Coupled step at the paper scale", "",
+         f"`yade -j{th} -n -x bench/coupled_step.py {cs['lattice_steps']}`: the dense prepared paper-scale sample of "
+         f"case 1 ({cs['bodies']} bodies, {cs['real_interactions']:,} contacts, consolidated and loaded at 100 kPa), the "
+         f"suffusion stage as scripts/suffusion.py builds it, {shape[0]} × {shape[1]} × {shape[2]} = "
+         f"{cs['lattice_cells']:,} cells of {cs['dx_m'] * 1e3:.2f} mm (float, TRT), {cs['substeps']} DEM steps of "
+         f"{cs['dem_dt_s']:.3g} s per lattice step, {th} threads. Per lattice step:", "",
          "| part | s | % |", "|---|---|---|"]
     for k in parts:
         L.append(f"| {k} | {sec[k]:.3f} | {100 * sec[k] / tot:.1f} |")
-    L += ["", "*lattice*: the sweep and the force reduction; *geometry*: the solid fractions and "
-          "coupled-cell records after the spheres moved; *exchange*: reading the spheres' state from "
-          "YADE and giving it the forces, through YADE's Python API in bulk; *dem*: YADE's own step. "
-          "The bench inserts a loose cloud with few contacts, so the DEM share is a lower bound.", ""]
+    L += ["", f"Sphere geometry / lattice update: **{cs['geometry_over_lattice']:.2f}**; exchange with YADE: "
+          f"**{cs['exchange_percent']:.1f}%** of the coupled step.", "",
+          "*lattice*: the sweep and the force reduction; *geometry*: the solid fractions and coupled-cell records "
+          "after the spheres moved; *exchange*: reading the spheres' state from YADE and giving it the forces, "
+          "through YADE's Python API; *dem*: the rest of the step (YADE's engines).", "",
+          "YADE's own timing of the same steps (`O.timingEnabled`), per lattice step:", "",
+          "| engine | s | % |", "|---|---|---|"]
+    for r in sorted(cs["engines"], key=lambda r: -r["seconds_per_lattice_step"]):
+        L.append(f"| {r['engine']} | {r['seconds_per_lattice_step']:.4f} | {r['percent']:.1f} |")
+    L.append("")
+    if floor is not None:
+        f = floor["seconds"]
+        L += [f"The floor of the exchange through YADE's Python API (`yade -n -x bench/exchange_floor.py`, "
+              f"{floor['bodies']:,} spheres, each call timed alone, best of 5): the pass over the bodies for ids and "
+              f"radii {1e3 * f['scan_ids_and_radii']:.1f} ms, the state read {1e3 * f['read_state_chunked']:.1f} ms "
+              f"in chunks of {floor['chunk']} ({floor['read_one_call_over_chunked']:.1f} × faster than one call), "
+              f"forces {1e3 * f['set_force_chunked']:.1f} ms and torques {1e3 * f['set_torque_chunked']:.1f} ms: "
+              f"{1e3 * f['floor']:.1f} ms per lattice step. The engine makes the pass over the bodies only when the "
+              "scene's signature changes (body count, sphere volume and mass).", ""]
     return L
+
+
+def profile_section(prof):
+    """Per-engine profile of the suffusion stage at the quick scale, both DEM time steps."""
+    if not prof:
+        return []
+    L = ["## The suffusion stage at the quick scale, per engine", "",
+         "`yade -j1 -n -x bench/suffusion_profile.py dem_dt=pwave` and `dem_dt=stiffness` (case 1, the saved quick "
+         "sample, the stage as scripts/suffusion.py builds it, one thread; YADE's timing and the fluid engine's "
+         "parts):", "",
+         "| engine | " + " | ".join(f"% ({p['dem_dt']})" for p in prof) + " |",
+         "|---|" + "---|" * len(prof)]
+    names = []
+    for p in prof:
+        for r in p["engines"]:
+            if r["engine"] not in names:
+                names.append(r["engine"])
+    for n in names:
+        cells = []
+        for p in prof:
+            v = [r["percent"] for r in p["engines"] if r["engine"] == n]
+            cells.append(f"{v[0]:.1f}" if v else "–")
+        L.append(f"| {n} | " + " | ".join(cells) + " |")
+    for p in prof:
+        parts = p["fluid_engine_parts_per_lattice_step_s"]
+        L.append("")
+        L.append(f"- {p['dem_dt']}: DEM step {p['dem_dt_s']:.3g} s, {p['substeps']} DEM steps per lattice step, "
+                 f"{p['cpu_seconds_per_simulated_ms']:.2f} CPU s per simulated ms; fluid engine per lattice step: "
+                 + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in parts.data.items())
+                 + f"; the collider ran {p['collider_runs']} times in {p['dem_steps']} DEM steps.")
+    if len(prof) == 2:
+        a, b = prof
+        L.append("")
+        L.append(f"CPU time per simulated ms, {a['dem_dt']} / {b['dem_dt']}: "
+                 f"**{a['cpu_seconds_per_simulated_ms'] / b['cpu_seconds_per_simulated_ms']:.2f}**.")
+    L.append("")
+    return L
+
+
+def optional(name):
+    try:
+        return load(name)
+    except Missing:
+        return None
 
 
 def main():
@@ -258,7 +320,10 @@ def main():
         L += lat
         L += psc_section(psc)
         L += speed_section(sve)
-        L += coupled_section(cs)
+        L += coupled_section(cs, optional("exchange_floor.json"))
+        prof = [p for p in (optional("suffusion_profile_quick_pwave.json"),
+                            optional("suffusion_profile_quick_stiffness.json")) if p is not None]
+        L += profile_section(prof)
         L += bytes_section(lbm, psc, cs)
         L += ["What was tried and not kept, with its measured effect, is in doc/design/.", ""]
     except Missing as e:

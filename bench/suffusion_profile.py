@@ -7,6 +7,8 @@ Run: yade -j2 -n -x bench/suffusion_profile.py [key=value ...]
   case=1           Table 1's case (its stress and flow direction)
   lattice_steps=60 lattice steps timed, after 5 lattice steps of warm-up
   dem_dt=stiffness the DEM time step ("stiffness" or "pwave", as scripts/suffusion.py)
+  verlet=0         the collider's verletDist (YADE's: < 0 relative to the smallest radius;
+                   0 keeps the scene's)
   out=             the JSON file (default out/bench/suffusion_profile_<scale>_<dem_dt>.json)
 The stage is built as scripts/suffusion.py builds it (permeable walls, release, damping, fluid,
 detachment recorder). The percentages are of the summed engine time; `seconds_per_simulated_ms`
@@ -21,7 +23,7 @@ import time
 from yadelbm.scenes import cases, cli
 
 PROG = "suffusion_profile"
-P = cli.params(dict(scale="quick", case=1, lattice_steps=60, dem_dt="stiffness", out="", seed=1),
+P = cli.params(dict(scale="quick", case=1, lattice_steps=60, dem_dt="stiffness", out="", seed=1, verlet=0.0),
                doc=__doc__, prog=PROG)
 from yadelbm.scenes import erosion, sample  # noqa: E402
 from yade import O  # noqa: E402
@@ -33,13 +35,14 @@ except ValueError as e:
 if not case.flow:
     cli.fail(PROG, f"case = {P.case} is not allowed: a case with flow (1-4)")
 cli.number(PROG, "lattice_steps", P.lattice_steps, 1, 100000, "lattice steps to time", integer=True)
+cli.number(PROG, "verlet", P.verlet, -10, 1, "the collider's verletDist (m, or < 0: times the smallest radius)")
 cli.check(PROG, "dem_dt", P.dem_dt, lambda v: v in erosion.DEM_TIME_STEPS,
           "choose " + " or ".join(repr(k) for k in erosion.DEM_TIME_STEPS))
 T2 = cases.TABLE2
 d_c = S.d_coarse
 d_f = d_c / T2.size_ratio
 f = sample.path("out/suffusion/samples", P.scale, case.sigma_v, P.seed)
-sample.prepare(f, n_coarse=S.n_coarse, d_coarse=d_c, young=S.young, sigma_v=case.sigma_v, seed=P.seed,
+sample.prepare(f, **cases.preparation(S), sigma_v=case.sigma_v, seed=P.seed,
                info={"scale": P.scale})
 triax, newton = sample.load(f)
 stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * d_c)
@@ -50,6 +53,8 @@ lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells
                       viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess)
 stage.add_recorder()
 cli.log(f"{PROG}: {stage.describe_flow()}; DEM step {O.dt:.4g} s ({P.dem_dt})")
+if P.verlet:
+    next(e for e in O.engines if type(e).__name__ == "InsertionSortCollider").verletDist = P.verlet
 O.run(5 * stage.substeps, True)  # warm-up: the first lattice steps allocate
 
 O.timingEnabled = True
@@ -85,8 +90,9 @@ steps = lbm.lattice_steps - lat0
 parts = {k: v / max(1, steps) for k, v in lbm.timing_s.items()}
 sim_ms = (O.time - t_sim0) * 1e3
 nint = sum(1 for i in O.interactions if i.isReal)
+n_all = len(O.interactions)
 rec = {"scale": P.scale, "case": P.case, "dem_dt": P.dem_dt, "dem_dt_s": O.dt, "dem_dt_info": dt_info,
-       "bodies": len(O.bodies), "real_interactions": nint, "substeps": stage.substeps,
+       "bodies": len(O.bodies), "real_interactions": nint, "interactions_with_potential": n_all, "substeps": stage.substeps,
        "lattice_shape": list(lbm.shape), "lattice_steps": steps, "dem_steps": O.iter - it0,
        "simulated_ms": sim_ms, "wall_s": wall, "seconds_per_simulated_ms": wall / sim_ms,
        "cpu_s": cpu, "cpu_seconds_per_simulated_ms": cpu / sim_ms,
@@ -94,7 +100,7 @@ rec = {"scale": P.scale, "case": P.case, "dem_dt": P.dem_dt, "dem_dt_s": O.dt, "
        "fluid_engine_parts_per_lattice_step_s": parts,
        "collider_runs": collider.numAction - actions0, "collider_verlet_dist": collider.verletDist,
        "threads": os.environ.get("OMP_NUM_THREADS")}
-cli.log(f"{PROG}: {P.scale} scale, case {P.case}, {rec['bodies']} bodies, {nint} contacts; {steps} lattice steps, "
+cli.log(f"{PROG}: {P.scale} scale, case {P.case}, {rec['bodies']} bodies, {nint} contacts ({n_all} with the potential ones); {steps} lattice steps, "
         f"{rec['dem_steps']} DEM steps of {O.dt:.4g} s ({P.dem_dt}), {sim_ms:.3f} ms simulated in {wall:.1f} s "
         f"({rec['seconds_per_simulated_ms']:.2f} s per simulated ms; CPU {rec['cpu_seconds_per_simulated_ms']:.2f} s)")
 for r in sorted(engines, key=lambda r: -r["seconds"]):

@@ -19,7 +19,7 @@ except ValueError as e:
     cli.fail(PROG, str(e))
 cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
 f = sample.path(folder, P.scale, case.sigma_v, P.seed)
-info = sample.prepare(f, n_coarse=S.n_coarse, d_coarse=S.d_coarse, young=S.young, sigma_v=case.sigma_v,
+info = sample.prepare(f, **cases.preparation(S), sigma_v=case.sigma_v,
                       seed=P.seed, size_ratio=cases.TABLE2.size_ratio, fines_mass=cases.TABLE2.fines_mass,
                       info={"scale": P.scale})
 cli.log(f"{PROG}: {f}: {info['n_coarse']} coarse + {info['n_fine']} fine grains, porosity {info['porosity']:.3f}, "

@@ -58,7 +58,7 @@ run_dir = outputs.run_folder(P.out, f"cyclic_{P.scale}")
 sample_file = sample.path(outputs.run_folder(P.out, "samples"), P.scale, P.sigma_v, P.seed, P.size_ratio, P.fines_mass)
 
 # 1. Sample.
-info = sample.prepare(sample_file, n_coarse=S.n_coarse, d_coarse=d_c, young=S.young, sigma_v=P.sigma_v,
+info = sample.prepare(sample_file, **cases.preparation(S), sigma_v=P.sigma_v,
                       seed=P.seed, size_ratio=P.size_ratio, fines_mass=P.fines_mass, info={"scale": P.scale})
 # 2. Erosion by a horizontal seepage flow.
 triax, newton = sample.load(sample_file)

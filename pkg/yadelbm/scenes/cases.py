@@ -57,6 +57,9 @@ class Scale:
     duration: float
     viscosity_factor: float
     tau_excess: float
+    compaction_friction: object = None  # friction during radius expansion and consolidation (None: Table 2's)
+    cloud_fraction: float = 0.42        # solid fraction of the box the grains grow in
+    cool_growth: bool = False           # grains set at rest after each growth increment
 
 
 SCALES = {
@@ -69,8 +72,14 @@ SCALES = {
                   viscosity_factor=10.0, tau_excess=0.05),
     # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (doc/suffusion.md),
     # with the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, 4.8 M cells).
+    # Grown without friction in a box near the final density, at rest after each growth increment,
+    # consolidated without friction: grown as the quick scale (in a loose box, Table 2's friction),
+    # the stiff grains leave the growth as a granular gas that the servo walls keep hot and that
+    # holds 100 kPa at a porosity of 0.52-0.57 (a 125 mm cube, 892 contacts for 26,600 grains)
+    # instead of the paper's 0.11 m cube.
     "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
-                   viscosity_factor=1.0, tau_excess=1e-4),
+                   viscosity_factor=1.0, tau_excess=1e-4, compaction_friction=0.0, cloud_fraction=0.6,
+                   cool_growth=True),
 }
 
 
@@ -94,6 +103,14 @@ class Material:
 
 TABLE2 = Material()
 TIMESTEPS = ("stable", "paper")
+
+
+def preparation(s):
+    """The keyword arguments of sample.prepare for the scale s (grain counts and sizes, stiffness and
+    the preparation's compaction settings)."""
+    return {"n_coarse": s.n_coarse, "d_coarse": s.d_coarse, "young": s.young,
+            "compaction_friction": s.compaction_friction, "cloud_fraction": s.cloud_fraction,
+            "cool_growth": s.cool_growth}
 
 
 def case(number):

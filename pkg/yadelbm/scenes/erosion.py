@@ -24,11 +24,10 @@ from .cli import log as _log
 FLOW_AXES = {"x": 0, "z": 1}
 FLOW_SIGNS = {"x": 1.0, "z": -1.0}
 # The DEM time step of the stage: from the contacts' stiffness (YADE's GlobalStiffnessTimeStepper,
-# times STIFFNESS_SAFETY, recomputed every STIFFNESS_INTERVAL DEM steps) or the preparation's
+# times STIFFNESS_SAFETY, computed once on the loaded sample and then fixed) or the preparation's
 # fixed 0.5 x the P-wave step.
 DEM_TIME_STEPS = ("stiffness", "pwave")
 STIFFNESS_SAFETY = 0.8
-STIFFNESS_INTERVAL = 100
 
 
 def _yade():
@@ -146,13 +145,14 @@ class Stage:
         self.newton.damping = damping
         self.triax.max_vel = servo_speed
 
-    def set_dem_time_step(self, mode="stiffness", safety=STIFFNESS_SAFETY, interval=STIFFNESS_INTERVAL):
-        """The DEM time step of the run. "stiffness": a GlobalStiffnessTimeStepper (label
-        "timestepper", before the integrator) sets O.dt to `safety` times the critical step of the
-        stiffest body from its contacts' normal, tangential and rotational stiffness, recomputed every
-        `interval` DEM steps (the fluid engine follows the changing O.dt); one DEM step is run here so
-        that O.dt is the new one. "pwave": 0.5 x utils.PWaveTimeStep(), fixed. Returns a dict of the
-        mode, the step before and after (s) and their ratio."""
+    def set_dem_time_step(self, mode="stiffness", safety=STIFFNESS_SAFETY):
+        """The DEM time step of the run, fixed. "stiffness": `safety` times the critical step of the
+        stiffest body from its contacts' normal, tangential and rotational stiffness, as YADE's
+        GlobalStiffnessTimeStepper finds it on the loaded sample (one DEM step is run with the
+        stepper, which is then taken out of O.engines). Left in, the stepper changes O.dt every few
+        steps, and those runs, with the same mean step, erode in bursts that runs at a fixed step do
+        not show (doc/suffusion.md, "Time steps"). "pwave": 0.5 x utils.PWaveTimeStep(). Returns a
+        dict of the mode, the step before and after (s) and its ratio to 0.5 x the P-wave step."""
         y = _yade()
         from yade import utils
         O = y.O
@@ -160,24 +160,19 @@ class Stage:
             raise ConfigError(f"dem_dt = {mode!r} is not allowed: choose " + " or ".join(repr(k) for k in DEM_TIME_STEPS))
         if not (isinstance(safety, (int, float)) and not isinstance(safety, bool) and 0 < safety <= 1):
             raise ConfigError(f"safety = {safety!r} is not allowed: a factor on the critical step in (0, 1]")
-        if not (isinstance(interval, int) and not isinstance(interval, bool) and interval >= 1):
-            raise ConfigError(f"interval = {interval!r} is not allowed: DEM steps between updates, an integer >= 1")
         before = float(O.dt)
         pwave = 0.5 * utils.PWaveTimeStep()
-        if mode == "pwave":
-            O.dt = pwave
-        else:
-            gst = y.GlobalStiffnessTimeStepper(timestepSafetyCoefficient=safety, timeStepUpdateInterval=interval,
+        O.dt = pwave
+        if mode == "stiffness":
+            gst = y.GlobalStiffnessTimeStepper(timestepSafetyCoefficient=safety, timeStepUpdateInterval=1,
                                                defaultDt=pwave, label="timestepper")
             dem.insert_before(gst, "NewtonIntegrator")
-            O.dt = pwave
             O.run(1, True)  # the stepper sets O.dt from the contacts at its first call
+            O.engines = [e for e in O.engines if e is not gst and getattr(e, "label", "") != "timestepper"]
         self.dt_dem = float(O.dt)
         self.dem_dt_mode = mode
         return {"mode": mode, "dt_before_s": before, "dt_s": self.dt_dem, "pwave_half_s": pwave,
-                "over_pwave_half": self.dt_dem / pwave,
-                "safety": safety if mode == "stiffness" else None,
-                "interval": interval if mode == "stiffness" else None}
+                "over_pwave_half": self.dt_dem / pwave, "safety": safety if mode == "stiffness" else None}
 
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", log=_log):

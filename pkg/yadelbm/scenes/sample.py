@@ -103,10 +103,11 @@ def set_walls(triax, active):
         setattr(triax, f"wall_{a}_activated", a in active)
 
 
-def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5, log=None):
+def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5, cool=False, log=None):
     """Radius expansion from start_size to the target sizes with the walls fixed: `increments`
     growth factors (masses updated), each followed by `steps` DEM steps at dt_factor times the
-    P-wave time step. With `log`, a line per increment with the time left."""
+    P-wave time step (cool: every grain set at rest after each). With `log`, a line per increment
+    with the time left."""
     y = _yade()
     from yade import utils
     triax.wall_left_activated = triax.wall_right_activated = False
@@ -118,6 +119,8 @@ def grow(triax, start_size=0.5, increments=10, steps=300, dt_factor=0.5, log=Non
         utils.growParticles(factor, updateMass=True, dynamicOnly=True)
         y.O.dt = dt_factor * utils.PWaveTimeStep()
         y.O.run(steps, True)
+        if cool:
+            dem.at_rest()
         if log is not None:
             took = time.time() - t0
             log(f"  radius expansion {k + 1}/{increments}: {(k + 1) * steps} steps in {took:.0f} s "
@@ -131,39 +134,76 @@ def _status(triax):
     return f"unbalanced force {utils.unbalancedForce():.3g}, stresses {tuple(round(x / 1e3, 1) for x in s)} kPa"
 
 
+class Equilibrium:
+    """The end of a servo stage, checked once per chunk of DEM steps: the stresses at their goals
+    and the unbalanced force below `unbalanced`, or, where it stalls above (rattling fines keep it
+    there in stiff samples: most fines of the paper-scale sample have no contact), a plateau: at
+    least 3 * window chunks run and the smallest unbalanced force of the last `window` chunks no
+    more than 10% below the smallest before them. `how` says which ended the stage."""
+
+    def __init__(self, unbalanced, window=10):
+        self.unbalanced, self.window, self.history, self.how = unbalanced, window, [], "not reached"
+        self.ok = False  # set by the stage: reached before its step limit
+
+    def __bool__(self):
+        return self.ok
+
+    def reached(self, unbalanced_force, stresses_ok):
+        h, w = self.history, self.window
+        h.append(unbalanced_force)
+        if not stresses_ok:
+            return False
+        if unbalanced_force < self.unbalanced:
+            self.how = f"unbalanced force {unbalanced_force:.3g} < {self.unbalanced:g}"
+            return True
+        if len(h) >= 3 * w and min(h[-w:]) > 0.9 * min(h[:-w]):
+            self.how = (f"unbalanced force on a plateau at {unbalanced_force:.3g} (no 10% drop in {w} chunks; "
+                        f"goal {self.unbalanced:g})")
+            return True
+        return False
+
+
 def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=200000, log=_log):
     """Isotropic consolidation at `stress` (Pa, compressive) with all six walls servo-controlled,
     until the unbalanced force < `unbalanced` and every wall stress within `tolerance` (relative) of
-    the goal. Returns True when reached (False after max_steps)."""
+    the goal, or the unbalanced force on a plateau (Equilibrium). Returns the Equilibrium, true when
+    reached (false after max_steps), with `how` it ended."""
     from yade import utils
     _check("stress", stress, lambda v: v > 0, "a compressive stress in Pa, > 0")
     set_walls(triax, ("left", "right", "front", "back", "top", "bottom"))
     triax.stressMask = 7
     triax.goal1 = triax.goal2 = triax.goal3 = -stress
 
+    eq = Equilibrium(unbalanced)
+
     def done():
         s = dem.stresses(triax)
-        return utils.unbalancedForce() < unbalanced and all(abs(x - stress) < tolerance * stress for x in s)
+        return eq.reached(utils.unbalancedForce(), all(abs(x - stress) < tolerance * stress for x in s))
 
     ok = dem.run_until(done, chunk, max_steps, "isotropic consolidation", log, status=lambda: _status(triax))
     log(f"isotropic {stress / 1e3:g} kPa: stresses {tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, "
-        f"porosity {dem.porosity():.3f}, {_yade().O.iter} steps")
-    return ok
+        f"porosity {dem.porosity():.3f}, {_yade().O.iter} steps, {eq.how}")
+    eq.ok = ok
+    return eq
 
 
 def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, log=_log):
     """The top wall servo-controlled to sigma_v (Pa, compressive) along YADE's y; lateral and bottom
-    walls rigid. Runs to equilibrium (as consolidate). Returns True when reached."""
+    walls rigid. Runs to equilibrium (as consolidate, which see for the result)."""
     from yade import utils
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     set_walls(triax, ("top",))
     triax.stressMask = 2  # y: the vertical axis
     triax.goal2 = -sigma_v
 
-    def done():
-        return utils.unbalancedForce() < unbalanced and abs(dem.stresses(triax)[1] - sigma_v) < tolerance * sigma_v
+    eq = Equilibrium(unbalanced)
 
-    return dem.run_until(done, chunk, max_steps, "vertical loading", log, status=lambda: _status(triax))
+    def done():
+        return eq.reached(utils.unbalancedForce(), abs(dem.stresses(triax)[1] - sigma_v) < tolerance * sigma_v)
+
+    ok = dem.run_until(done, chunk, max_steps, "vertical loading", log, status=lambda: _status(triax))
+    eq.ok = ok
+    return eq
 
 
 def settle(steps=2000):
@@ -200,8 +240,23 @@ def describe(triax, d_coarse, size_ratio=10.0, fine_limit=None):
             "d_coarse_m": d_coarse, "d_fine_m": d_coarse / size_ratio}
 
 
+def set_friction(mu):
+    """The sliding friction coefficient of the grains' material and of every existing contact."""
+    import math
+    O = _yade().O
+    for m in O.materials:
+        if m.label == "grains":
+            m.frictionAngle = math.atan(mu)
+    for i in O.interactions:
+        if i.isReal and hasattr(i.phys, "tangensOfFrictionAngle"):
+            b1, b2 = O.bodies[i.id1], O.bodies[i.id2]
+            if b1.material.label == "grains" and b2.material.label == "grains":
+                i.phys.tangensOfFrictionAngle = mu
+
+
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
-            consolidation=1e5, info=None, reuse=True, log=_log):
+            consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, info=None,
+            reuse=True, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -209,7 +264,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
 
     n_coarse coarse grains of diameter d_coarse (m), fines of d_coarse / size_ratio making
     fines_mass of the solid mass, Young's modulus young (Pa), Table 2's other parameters; isotropic
-    consolidation at `consolidation` (Pa), then the vertical stress sigma_v (Pa). `info`: entries
+    consolidation at `consolidation` (Pa), then the vertical stress sigma_v (Pa). compaction_friction:
+    the sliding friction coefficient during radius expansion and consolidation (None: Table 2's
+    0.5 throughout); Table 2's is set on the material and the contacts before the vertical loading.
+    cloud_fraction: the solid fraction of the box the grains grow in (insert_cloud); cool_growth: the
+    grains are set at rest after each growth increment (grow). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -230,24 +289,33 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     from yade import utils
     O = y.O
     t0 = time.time()
+    mu0 = t2.friction if compaction_friction is None else compaction_friction
     insert_cloud(n_coarse=n_coarse, d_coarse=d_coarse, young=young, size_ratio=size_ratio, fines_mass=fines_mass,
-                 seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=t2.friction, log=log)
+                 seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=mu0, solid_fraction=cloud_fraction,
+                 log=log)
     d_f = d_coarse / size_ratio
     O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling)
     triax = O.engines[3]
     O.dt = 0.5 * utils.PWaveTimeStep()
-    grow(triax, log=log)
-    consolidate(triax, consolidation, log=log)
-    ok = load_vertical(triax, sigma_v, log=log)
+    grow(triax, cool=cool_growth, log=log)
+    iso = consolidate(triax, consolidation, log=log)
+    if mu0 != t2.friction:
+        set_friction(t2.friction)
+        log(f"  friction {mu0:g} during radius expansion and consolidation, {t2.friction:g} (Table 2) from here on")
+    vert = load_vertical(triax, sigma_v, log=log)
+    ok = bool(vert)
     escaped = settle()
     out = dict(info or {})
     out["sigma_v_target_pa"] = sigma_v
     state = describe(triax, d_coarse, size_ratio)
     out.update({k: state[k] for k in ("stresses_pa_x_vertical_z", "stress_ratio_eta_q_over_p",
                                       "k0_sigma_h_over_sigma_v", "porosity", "unbalanced_force")})
-    out.update({"equilibrium_reached": ok, "escaped_and_removed": escaped})
+    out.update({"equilibrium_reached": ok, "escaped_and_removed": escaped,
+                "equilibrium": {"isotropic": iso.how, "vertical": vert.how}})
     out.update({k: state[k] for k in ("fines_mass_fraction", "n_coarse", "n_fine", "d_coarse_m", "d_fine_m")})
-    out.update({"young_pa": young, "dem_dt_s": O.dt, "steps": O.iter, "wall_s": time.time() - t0})
+    out.update({"young_pa": young, "compaction_friction": mu0, "cloud_fraction": cloud_fraction,
+                "cool_growth": cool_growth, "dem_dt_s": O.dt, "steps": O.iter,
+                "wall_s": time.time() - t0})
     if size_ratio != t2.size_ratio or fines_mass != t2.fines_mass:
         out.update({"size_ratio": size_ratio, "fines_mass_target": fines_mass})
     sx, sv, sz = out["stresses_pa_x_vertical_z"]
