@@ -60,6 +60,8 @@ class Scale:
     compaction_friction: object = None  # friction during radius expansion and consolidation (None: Table 2's)
     cloud_fraction: float = 0.42        # solid fraction of the box the grains grow in
     cool_growth: bool = False           # grains set at rest after each growth increment
+    plateau_window: int = 10            # chunks of 500 DEM steps without a 10% drop: a plateau (sample.Equilibrium)
+    restitution: object = None          # contacts' coefficient of restitution (None: no viscous damping)
 
 
 SCALES = {
@@ -73,13 +75,13 @@ SCALES = {
     # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (doc/suffusion.md),
     # with the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, 4.8 M cells).
     # Grown without friction in a box near the final density, at rest after each growth increment,
-    # consolidated without friction: grown as the quick scale (in a loose box, Table 2's friction),
-    # the stiff grains leave the growth as a granular gas that the servo walls keep hot and that
-    # holds 100 kPa at a porosity of 0.52-0.57 (a 125 mm cube, 892 contacts for 26,600 grains)
-    # instead of the paper's 0.11 m cube.
+    # consolidated without friction, contacts with a restitution of 0.3: grown as the quick scale
+    # (in a loose box, Table 2's friction, elastic contacts), the stiff grains leave the growth as a
+    # granular gas that the servo walls keep hot and that holds 100 kPa at a porosity of 0.48-0.57
+    # (a 113-125 mm cube, 500-900 contacts for 26,600 grains) instead of the paper's 0.11 m cube.
     "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
                    viscosity_factor=1.0, tau_excess=1e-4, compaction_friction=0.0, cloud_fraction=0.6,
-                   cool_growth=True),
+                   cool_growth=True, plateau_window=3, restitution=0.3),
 }
 
 
@@ -110,7 +112,7 @@ def preparation(s):
     the preparation's compaction settings)."""
     return {"n_coarse": s.n_coarse, "d_coarse": s.d_coarse, "young": s.young,
             "compaction_friction": s.compaction_friction, "cloud_fraction": s.cloud_fraction,
-            "cool_growth": s.cool_growth}
+            "cool_growth": s.cool_growth, "plateau_window": s.plateau_window, "restitution": s.restitution}
 
 
 def case(number):

@@ -33,16 +33,21 @@ def rolling_stiffness(young, poisson, d_fine, stress=1e5):
     return ks * r * r
 
 
-def engines(krot, eta, damping=0.3):
+def engines(krot, eta, damping=0.3, restitution=None):
     """[ForceResetter, collider, InteractionLoop (Hertz-Mindlin with rolling resistance: YADE's
-    moment law, plastic limit eta |Fn| R_mean, rolling stiffness krot in N m/rad),
-    TriaxialStressController (label "triax", walls of zero thickness, all six servo-controlled),
-    NewtonIntegrator (label "newton", Cundall damping `damping`)]."""
+    moment law, plastic limit eta |Fn| R_mean, rolling stiffness krot in N m/rad; with
+    `restitution`, the contacts' viscous damping of that normal and tangential coefficient of
+    restitution, else none), TriaxialStressController (label "triax", walls of zero thickness, all
+    six servo-controlled), NewtonIntegrator (label "newton", Cundall damping `damping`)]."""
     y = _yade()
+    ip = y.Ip2_FrictMat_FrictMat_MindlinPhys(krot=krot, eta=eta)
+    if restitution is not None:
+        ip.en = y.MatchMaker(algo="val", val=float(restitution))
+        ip.es = y.MatchMaker(algo="val", val=float(restitution))
     return [y.ForceResetter(),
             y.InsertionSortCollider([y.Bo1_Sphere_Aabb(), y.Bo1_Box_Aabb()]),
             y.InteractionLoop([y.Ig2_Sphere_Sphere_ScGeom(), y.Ig2_Box_Sphere_ScGeom()],
-                              [y.Ip2_FrictMat_FrictMat_MindlinPhys(krot=krot, eta=eta)],
+                              [ip],
                               [y.Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)]),
             y.TriaxialStressController(label="triax", thickness=0.0, stressMask=7, internalCompaction=False,
                                        max_vel=1.0, stressDamping=0.25),

@@ -163,18 +163,19 @@ class Equilibrium:
         return False
 
 
-def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=200000, log=_log):
+def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=200000, window=10,
+                log=_log):
     """Isotropic consolidation at `stress` (Pa, compressive) with all six walls servo-controlled,
     until the unbalanced force < `unbalanced` and every wall stress within `tolerance` (relative) of
-    the goal, or the unbalanced force on a plateau (Equilibrium). Returns the Equilibrium, true when
-    reached (false after max_steps), with `how` it ended."""
+    the goal, or the unbalanced force on a plateau (Equilibrium, over `window` chunks). Returns the
+    Equilibrium, true when reached (false after max_steps), with `how` it ended."""
     from yade import utils
     _check("stress", stress, lambda v: v > 0, "a compressive stress in Pa, > 0")
     set_walls(triax, ("left", "right", "front", "back", "top", "bottom"))
     triax.stressMask = 7
     triax.goal1 = triax.goal2 = triax.goal3 = -stress
 
-    eq = Equilibrium(unbalanced)
+    eq = Equilibrium(unbalanced, window)
 
     def done():
         s = dem.stresses(triax)
@@ -187,7 +188,8 @@ def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, m
     return eq
 
 
-def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, log=_log):
+def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
+                  log=_log):
     """The top wall servo-controlled to sigma_v (Pa, compressive) along YADE's y; lateral and bottom
     walls rigid. Runs to equilibrium (as consolidate, which see for the result)."""
     from yade import utils
@@ -196,7 +198,7 @@ def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, ma
     triax.stressMask = 2  # y: the vertical axis
     triax.goal2 = -sigma_v
 
-    eq = Equilibrium(unbalanced)
+    eq = Equilibrium(unbalanced, window)
 
     def done():
         return eq.reached(utils.unbalancedForce(), abs(dem.stresses(triax)[1] - sigma_v) < tolerance * sigma_v)
@@ -255,8 +257,8 @@ def set_friction(mu):
 
 
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
-            consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, info=None,
-            reuse=True, log=_log):
+            consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, plateau_window=10,
+            restitution=None, info=None, reuse=True, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -268,7 +270,10 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     the sliding friction coefficient during radius expansion and consolidation (None: Table 2's
     0.5 throughout); Table 2's is set on the material and the contacts before the vertical loading.
     cloud_fraction: the solid fraction of the box the grains grow in (insert_cloud); cool_growth: the
-    grains are set at rest after each growth increment (grow). `info`: entries
+    grains are set at rest after each growth increment (grow); plateau_window: the chunks over which
+    a servo stage's unbalanced force must drop by 10% not to count as a plateau (Equilibrium);
+    restitution: the contacts' coefficient of restitution (viscous damping, dem.engines; None: none),
+    kept in the saved scene, so for the suffusion stage too. `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -294,15 +299,15 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                  seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=mu0, solid_fraction=cloud_fraction,
                  log=log)
     d_f = d_coarse / size_ratio
-    O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling)
+    O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling, restitution=restitution)
     triax = O.engines[3]
     O.dt = 0.5 * utils.PWaveTimeStep()
     grow(triax, cool=cool_growth, log=log)
-    iso = consolidate(triax, consolidation, log=log)
+    iso = consolidate(triax, consolidation, window=plateau_window, log=log)
     if mu0 != t2.friction:
         set_friction(t2.friction)
         log(f"  friction {mu0:g} during radius expansion and consolidation, {t2.friction:g} (Table 2) from here on")
-    vert = load_vertical(triax, sigma_v, log=log)
+    vert = load_vertical(triax, sigma_v, window=plateau_window, log=log)
     ok = bool(vert)
     escaped = settle()
     out = dict(info or {})
@@ -314,7 +319,8 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                 "equilibrium": {"isotropic": iso.how, "vertical": vert.how}})
     out.update({k: state[k] for k in ("fines_mass_fraction", "n_coarse", "n_fine", "d_coarse_m", "d_fine_m")})
     out.update({"young_pa": young, "compaction_friction": mu0, "cloud_fraction": cloud_fraction,
-                "cool_growth": cool_growth, "dem_dt_s": O.dt, "steps": O.iter,
+                "cool_growth": cool_growth, "plateau_window": plateau_window,
+                "restitution": restitution, "dem_dt_s": O.dt, "steps": O.iter,
                 "wall_s": time.time() - t0})
     if size_ratio != t2.size_ratio or fines_mass != t2.fines_mass:
         out.update({"size_ratio": size_ratio, "fines_mass_target": fines_mass})
