@@ -8,3 +8,7 @@ endif()
 add_executable(psc_bench psc_bench.cpp)
 target_link_libraries(psc_bench PRIVATE yadelbm::lbm yadelbm_warnings)
 target_compile_options(psc_bench PRIVATE -O3)
+
+add_executable(geometry_bench geometry_bench.cpp)
+target_link_libraries(geometry_bench PRIVATE yadelbm::lbm yadelbm_warnings)
+target_compile_options(geometry_bench PRIVATE -O3)

@@ -2,7 +2,8 @@
 // coarse spheres on a body-centred-cubic lattice of 3 x 3 x 3 cubic cells (54 spheres, nominal
 // diameter Dc = N/4, radius scaled so that they fill 40% of the volume) and fine spheres of
 // diameter Dc/10 added at random (fixed seed) in the pore space, without overlaps, until they
-// fill 0.3/0.7 of the coarse volume (30% fines by mass) or number 25,000.
+// fill 0.3/0.7 of the coarse volume (30% fines by mass) or number 25,000 (another fine radius
+// and cap can be given).
 #pragma once
 
 #include <algorithm>
@@ -61,7 +62,8 @@ inline void add_sphere(lbm::ParticleSet& s, const double* x, double r) {
     s.radius.push_back(r);
 }
 
-inline Packing make_packing(int N) {
+// r_fine <= 0: diameter Dc / 10 with the nominal Dc = N / 4.
+inline Packing make_packing(int N, double r_fine = 0.0, long max_fines = kMaxFines) {
     Packing pk;
     const double n = static_cast<double>(N);
     const double box = n * n * n;
@@ -80,12 +82,11 @@ inline Packing make_packing(int N) {
     pk.n_coarse = nc;
     pk.coarse_fraction = nc * sphere_volume(pk.r_coarse) / box;
 
-    // Fines: diameter Dc / 10 with the nominal Dc = N / 4.
-    pk.r_fine = 0.5 * (n / 4.0) / 10.0;
+    pk.r_fine = r_fine > 0.0 ? r_fine : 0.5 * (n / 4.0) / 10.0;
     const double rf = pk.r_fine;
     pk.fine_target = kFineToCoarse * pk.coarse_fraction;
     const double vf = sphere_volume(rf);
-    const long want = std::min(kMaxFines, static_cast<long>(std::ceil(pk.fine_target * box / vf)));
+    const long want = std::min(max_fines, static_cast<long>(std::ceil(pk.fine_target * box / vf)));
 
     // Cell list for fine-fine checks: cells at least one fine diameter wide (G >= 3 for N >= 40).
     const int G = std::max(3, static_cast<int>(std::floor(n / (2.0 * rf))));
@@ -124,7 +125,7 @@ inline Packing make_packing(int N) {
         ++placed;
     }
     pk.n_fine = placed;
-    pk.capped = placed == kMaxFines && kMaxFines * vf < pk.fine_target * box;
+    pk.capped = placed == max_fines && double(max_fines) * vf < pk.fine_target * box;
     pk.fine_fraction = static_cast<double>(placed) * vf / box;
     return pk;
 }

@@ -278,6 +278,14 @@ public:
         check_particles_fit(cfg_.shape, periodic, p);
         check_coupling_memory(p);
         if (cp_.slot.empty()) cp_.slot.assign(static_cast<size_t>(g_.n), -1);
+        using Clock = std::chrono::steady_clock;
+        auto t_lap = Clock::now();
+        const auto lap = [&t_lap] {
+            const auto t = Clock::now();
+            const double s = std::chrono::duration<double>(t - t_lap).count();
+            t_lap = t;
+            return s;
+        };
         // Undo the previous table; remember which cells were skipped interior cells.
         for (const auto& c : cp_.coupled) {
             cp_.slot[c.cell] = -1;
@@ -286,6 +294,7 @@ public:
         std::vector<long> was_interior;
         was_interior.swap(cp_.interior_cells);
         for (long c : was_interior) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
+        const double t_undo = lap();
 
         CouplingStats st;
         try {
@@ -300,7 +309,9 @@ public:
             cp_.stats = CouplingStats{};
             throw;
         }
-        const auto t0 = std::chrono::steady_clock::now();
+        st.times.undo = t_undo;
+        const auto t0 = Clock::now();
+        t_lap = t0;
         for (const auto& cc : cp_.coupled) {
             if (lk_.flags[cc.cell] & kSolid) {  // a flagged solid cell stays solid
                 cp_.slot[cc.cell] = -1;
@@ -308,6 +319,7 @@ public:
             }
             lk_.flags[cc.cell] |= kCoupled;
         }
+        st.times.flags = lap();
         if (cfg_.skip_interior_cells) {
             cp_.interior_cells = interior_cells(p, cfg_, g_, lk_, cp_);
             for (long c : cp_.interior_cells) lk_.flags[c] |= kInterior;
@@ -348,14 +360,16 @@ public:
             for (int i = 1; i < Q; ++i)
                 if (!(g_.neighbour(pos, i, 1, q) & closed_axes)) lk_.classify_cell(g_, cfg_, g_.idx(q[0], q[1], q[2]));
         }
+        st.times.interior = lap();
         cp_.np = p.size();
         cp_.rank_spheres(p, periodic, g_);
+        st.times.rank = lap();
         cp_.solid_sums(p, cfg_, g_, lk_, pop_.stream);
         cp_.forces.assign(static_cast<size_t>(3 * p.size()), 0.0);
         cp_.torques.assign(static_cast<size_t>(3 * p.size()), 0.0);
+        st.times.sums = lap();
         st.interior_cells = static_cast<long>(cp_.interior_cells.size());
-        st.update_seconds +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        st.update_seconds += t_undo + std::chrono::duration<double>(Clock::now() - t0).count();
         cp_.stats = st;
     }
 

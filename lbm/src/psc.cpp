@@ -131,6 +131,13 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     if (static_cast<long>(slot.size()) != long(shape[0]) * shape[1] * shape[2])
         throw ConfigError("build_coupled_cells: slot map must have one entry per lattice cell");
     const auto t0 = std::chrono::steady_clock::now();
+    auto t_lap = t0;
+    const auto lap = [&t_lap] {
+        const auto t = std::chrono::steady_clock::now();
+        const double s = std::chrono::duration<double>(t - t_lap).count();
+        t_lap = t;
+        return s;
+    };
     check_particles(particles);
     check_particles_fit(shape, periodic, particles);
     const long np = particles.size();
@@ -251,6 +258,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     }
 
     stats = CouplingStats{};
+    stats.times.spheres = lap();
     stats.particles = np;
     constexpr int K = CoupledCell::kMaxShare;
     // Per range: pass 1 counts the spheres that cover each cell, in the lattice-sized slot map
@@ -278,6 +286,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     }
     stats.max_share = max_share;
     stats.overflow_cells = overflow;
+    stats.times.count = lap();
     for (int u = 0; u < nr; ++u) {
         n_cells[u + 1] += n_cells[u];
         n_shares[u + 1] += n_shares[u];
@@ -333,6 +342,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 for (int a = q; a > 0 && share_before(s[a], s[a - 1]); --a) std::swap(s[a], s[a - 1]);
         }
     }
+    stats.times.fill = lap();
     // Pass 4: weights and solid velocities.
     long covered = 0;
     double volume = 0.0;
@@ -362,6 +372,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     stats.covered_cells = covered;
     stats.solid_volume = volume;
     stats.coupled_cells = static_cast<long>(cells.size());
+    stats.times.weights = lap();
     stats.update_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

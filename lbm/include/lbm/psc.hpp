@@ -64,6 +64,19 @@ struct CouplingWorkspace {
     std::vector<std::vector<Entry>> local;  // per thread and range of cells
 };
 
+// Wall time of the parts of one geometry update (seconds; 0 for a part that did not run).
+struct GeometryTimes {
+    double undo = 0;      // the previous table taken off the slot map and the flags
+    double spheres = 0;   // each sphere's cells and fractions (the build's first pass)
+    double count = 0;     // spheres per cell counted, cells and shares per range
+    double fill = 0;      // the cells' records and shares placed and put in order
+    double weights = 0;   // weights and solid velocities
+    double flags = 0;     // the coupled cells flagged
+    double interior = 0;  // interior cells, their restarts and the link rules they change
+    double rank = 0;      // rank_spheres
+    double sums = 0;      // solid_sums: the records of the sweep and the force entries
+};
+
 struct CouplingStats {
     long particles = 0;
     long coupled_cells = 0;  // cells updated with the solid term (0 < eps)
@@ -73,6 +86,7 @@ struct CouplingStats {
     int max_share = 0;       // most spheres seen in one cell
     double solid_volume = 0; // sum of eps over the lattice (cells)
     double update_seconds = 0;  // wall time of the last geometry update
+    GeometryTimes times;        // of which its parts
 };
 
 // Throws ConfigError naming the particle and the value unless the arrays have matching sizes,
