@@ -286,14 +286,18 @@ public:
             t_lap = t;
             return s;
         };
-        // Undo the previous table; remember which cells were skipped interior cells.
-        for (const auto& c : cp_.coupled) {
-            cp_.slot[c.cell] = -1;
-            lk_.flags[c.cell] &= std::uint8_t(~(kCoupled | kInterior));
+        // Undo the previous table; remember which cells were skipped interior cells (they are
+        // coupled cells: the loop over those clears their flags). Each cell once: no two
+        // threads write one entry.
+        const long n_old = static_cast<long>(cp_.coupled.size());
+#pragma omp parallel for schedule(static)
+        for (long s = 0; s < n_old; ++s) {
+            const long c = cp_.coupled[s].cell;
+            cp_.slot[c] = -1;
+            lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
         }
         std::vector<long> was_interior;
         was_interior.swap(cp_.interior_cells);
-        for (long c : was_interior) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
         const double t_undo = lap();
 
         CouplingStats st;
@@ -312,12 +316,15 @@ public:
         st.times.undo = t_undo;
         const auto t0 = Clock::now();
         t_lap = t0;
-        for (const auto& cc : cp_.coupled) {
-            if (lk_.flags[cc.cell] & kSolid) {  // a flagged solid cell stays solid
-                cp_.slot[cc.cell] = -1;
+        const long n_new = static_cast<long>(cp_.coupled.size());
+#pragma omp parallel for schedule(static)
+        for (long s = 0; s < n_new; ++s) {
+            const long c = cp_.coupled[s].cell;
+            if (lk_.flags[c] & kSolid) {  // a flagged solid cell stays solid
+                cp_.slot[c] = -1;
                 continue;
             }
-            lk_.flags[cc.cell] |= kCoupled;
+            lk_.flags[c] |= kCoupled;
         }
         st.times.flags = lap();
         if (cfg_.skip_interior_cells) {

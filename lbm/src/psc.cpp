@@ -67,6 +67,28 @@ inline bool share_before(const Share& a, const Share& b) {
     return false;
 }
 
+// A coupled cell's total fraction and weight, and its shares' weights and solid velocities
+// (its count shares from s, in their final order).
+inline void weigh(CoupledCell& c, Share* s, const ParticleSet& particles, Weighting wfun, double tau) {
+    double sum = 0.0;
+    for (int q = 0; q < c.count; ++q) sum += s[q].eps;
+    const double eps = std::min(1.0, sum);
+    c.eps = float(eps);
+    const double B = weighting(wfun, eps, tau);
+    c.B = float(B);
+    for (int q = 0; q < c.count; ++q) {
+        Share& sh = s[q];
+        sh.Bs = B * sh.eps / sum;
+        const double* v = &particles.vel[3 * sh.pid];
+        const double* w = &particles.omega[3 * sh.pid];
+        const float* r = sh.r;
+        // Eq. 10 at the cell centre: u_s = u_p + omega_p x (x - x_p)
+        sh.us[0] = float(v[0] + w[1] * r[2] - w[2] * r[1]);
+        sh.us[1] = float(v[1] + w[2] * r[0] - w[0] * r[2]);
+        sh.us[2] = float(v[2] + w[0] * r[1] - w[1] * r[0]);
+    }
+}
+
 }  // namespace
 
 void check_particles(const ParticleSet& p) {
@@ -297,9 +319,12 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
         throw ConfigError("particles: " + std::to_string(n_shares[nr]) + " sphere shares of cells, more than the " +
                           std::to_string(INT_MAX) + " the coupling can index");
     }
-    // every field is set below (here and in pass 4): no serial fill of the new sizes
+    // every field is set below: no serial fill of the new sizes
     cells.resize(static_cast<size_t>(n_cells[nr]));
     shares.resize(static_cast<size_t>(n_shares[nr]));
+    // per range: fully covered cells and the sum of eps, added in range order below
+    std::vector<long> n_covered(static_cast<size_t>(nr), 0);
+    std::vector<double> range_volume(static_cast<size_t>(nr), 0.0);
 #pragma omp parallel for schedule(static, 1)
     for (int u = 0; u < nr; ++u) {
         long k = n_cells[u], total = n_shares[u];
@@ -335,44 +360,31 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 for (int q = 0; q < 3; ++q) sh.r[q] = en.r[q];
             }
         // The threads take the spheres in an order that varies from run to run; each cell's
-        // shares are put in one order (share_before) so that the sums over them do not.
+        // shares are put in one order (share_before) so that the sums over them do not. Then
+        // the weights and solid velocities, while the range's records are in the caches.
+        long covered = 0;
+        double volume = 0.0;
         for (long cc = n_cells[u]; cc < n_cells[u + 1]; ++cc) {
             Share* const s = shares.data() + cells[cc].first;
             for (int q = 1; q < cells[cc].count; ++q)
                 for (int a = q; a > 0 && share_before(s[a], s[a - 1]); --a) std::swap(s[a], s[a - 1]);
+            weigh(cells[cc], s, particles, wfun, tau);
+            if (cells[cc].eps >= 1.0f) ++covered;
+            volume += double(cells[cc].eps);
         }
+        n_covered[static_cast<size_t>(u)] = covered;
+        range_volume[static_cast<size_t>(u)] = volume;
     }
     stats.times.fill = lap();
-    // Pass 4: weights and solid velocities.
     long covered = 0;
     double volume = 0.0;
-#pragma omp parallel for schedule(static) reduction(+ : covered, volume)
-    for (long s = 0; s < static_cast<long>(cells.size()); ++s) {
-        CoupledCell& c = cells[s];
-        double sum = 0.0;
-        for (int q = 0; q < c.count; ++q) sum += shares[c.first + q].eps;
-        const double eps = std::min(1.0, sum);
-        c.eps = float(eps);
-        const double B = weighting(wfun, eps, tau);
-        c.B = float(B);
-        for (int q = 0; q < c.count; ++q) {
-            Share& sh = shares[c.first + q];
-            sh.Bs = B * sh.eps / sum;
-            const double* v = &particles.vel[3 * sh.pid];
-            const double* w = &particles.omega[3 * sh.pid];
-            const float* r = sh.r;
-            // Eq. 10 at the cell centre: u_s = u_p + omega_p x (x - x_p)
-            sh.us[0] = float(v[0] + w[1] * r[2] - w[2] * r[1]);
-            sh.us[1] = float(v[1] + w[2] * r[0] - w[0] * r[2]);
-            sh.us[2] = float(v[2] + w[0] * r[1] - w[1] * r[0]);
-        }
-        if (eps >= 1.0) ++covered;
-        volume += eps;
+    for (int u = 0; u < nr; ++u) {
+        covered += n_covered[static_cast<size_t>(u)];
+        volume += range_volume[static_cast<size_t>(u)];
     }
     stats.covered_cells = covered;
     stats.solid_volume = volume;
     stats.coupled_cells = static_cast<long>(cells.size());
-    stats.times.weights = lap();
     stats.update_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "detail/simd.hpp"
+#include "detail/threads.hpp"
 #include "lbm/errors.hpp"
 #include "psc/coupling.hpp"
 
@@ -35,32 +36,6 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // each (cc_first[b] .. cc_first[b + 1] of coupled, which is in cell order; flagged solid
     // cells in that range take no part).
     block_slot.assign(static_cast<size_t>((g.n + kLanes - 1) / kLanes), -1);
-    std::vector<long> cc_first, block_id;
-    long nb = 0;
-    for (long c = 0, k_at = -1, c_at = 0; c < nc; ++c) {
-        const long k = coupled[c].cell / kLanes;
-        if (k != k_at) {
-            k_at = k;
-            c_at = c;
-        }
-        if ((links.flags[coupled[c].cell] & kCoupled) && block_slot[k] < 0) {
-            block_slot[k] = int(nb++);
-            cc_first.push_back(c_at);
-            block_id.push_back(k);
-        }
-    }
-    cc_first.push_back(nc);
-    if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
-        throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
-                          std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
-    // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
-    // The moments and wall are written by the sweep before they are read: they only grow.
-    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
-    const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
-    if (moments.size() < n_mom) moments.resize(n_mom);
-    // Like the populations, moments that do not stay in the caches until the force
-    // reduction reads them are written with streaming stores.
-    stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
     // The force reduction's entries: one per sphere of each updated coupled cell (skipped
     // interior cells and flagged solid cells take no part), in cell order; and one per
     // cell with links from skipped interior cells (has_interior_links), which give its
@@ -72,15 +47,68 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // cells updated, the engine's default), the cells next to walls or flagged solids need
     // no wall entries.
     wall_links = !interior_cells.empty();
+    // In parallel by part of coupled, cut where a block starts (each block in one part):
+    // the blocks of each part that hold a flagged coupled cell are counted, then numbered
+    // from the part's first number, with their entries counted.
+    const auto block_of = [&](long c) { return coupled[c].cell / kLanes; };
+    const int parts = detail::max_threads();
+    std::vector<long> cut(static_cast<size_t>(parts) + 1), part_first(cut.size(), 0);
+    for (int t = 0; t <= parts; ++t) {
+        long c = long(double(nc) * t / parts);
+        c = std::min(nc, std::max(c, t > 0 ? cut[size_t(t - 1)] : 0L));
+        while (c > 0 && c < nc && block_of(c) == block_of(c - 1)) ++c;
+        cut[size_t(t)] = t == parts ? nc : c;
+    }
+    const auto flagged = [&](long c) { return (links.flags[coupled[c].cell] & kCoupled) != 0; };
+#pragma omp parallel for schedule(static, 1)
+    for (int t = 0; t < parts; ++t) {
+        long n = 0;
+        for (long c = cut[size_t(t)], last = -1; c < cut[size_t(t + 1)]; ++c)
+            if (flagged(c) && block_of(c) != last) {
+                last = block_of(c);
+                ++n;
+            }
+        part_first[size_t(t + 1)] = n;
+    }
+    for (int t = 0; t < parts; ++t) part_first[size_t(t + 1)] += part_first[size_t(t)];
+    const long nb = part_first[size_t(parts)];
+    std::vector<long> cc_first(static_cast<size_t>(nb) + 1), block_id(static_cast<size_t>(nb));
     std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
-#pragma omp parallel for schedule(static)
-    for (long b = 0; b < nb; ++b)
-        for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
+    cc_first[size_t(nb)] = nc;
+#pragma omp parallel for schedule(static, 1)
+    for (int t = 0; t < parts; ++t) {
+        long b = part_first[size_t(t)] - 1, k_at = -1, c_at = 0;
+        bool numbered = false;  // the block of c has its number b
+        for (long c = cut[size_t(t)]; c < cut[size_t(t + 1)]; ++c) {
             const CoupledCell& cc = coupled[c];
+            const long k = cc.cell / kLanes;
+            if (k != k_at) {
+                k_at = k;
+                c_at = c;
+                numbered = false;
+            }
+            if (!numbered && flagged(c)) {
+                numbered = true;
+                block_slot[size_t(k)] = int(++b);
+                cc_first[size_t(b)] = c_at;
+                block_id[size_t(b)] = k;
+            }
             if (!updated(cc) || cc.count == 0) continue;
-            n_share[b + 1] += cc.count;
-            n_wall[b + 1] += wall_links && links.has_interior_links(cc.cell);
+            n_share[size_t(b + 1)] += cc.count;
+            n_wall[size_t(b + 1)] += wall_links && links.has_interior_links(cc.cell);
         }
+    }
+    if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
+        throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
+                          std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
+    // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
+    // The moments and wall are written by the sweep before they are read: they only grow.
+    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
+    const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
+    if (moments.size() < n_mom) moments.resize(n_mom);
+    // Like the populations, moments that do not stay in the caches until the force
+    // reduction reads them are written with streaming stores.
+    stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
     // The blocks holding such a cell get a wall record (wall_slot, in block order): per
     // such cell, its first sphere's u_s (wall_us) and its moving-wall momentum (wall,
     // written by the sweep before it is read: it only grows).
