@@ -686,3 +686,134 @@ TEST(HardCases, FluidDoesNotDependOnThreads) {
         EXPECT_EQ(differ, 0);
     }
 }
+
+// The geometry update after moves: a lattice updated round after round (spheres moved by
+// different small amounts, some not at all, some across cells, a few overlapping, some entering
+// or leaving through the walls, a periodic axis; threads changed between rounds) against a
+// fresh lattice given the same spheres and fluid: solid fractions, coupling counts, and after one
+// step (both with 2 threads) the populations, forces and torques equal bit for bit.
+namespace geometry_case {
+
+ParticleSet start(std::mt19937_64& rng, const std::array<int, 3>& n) {
+    std::uniform_real_distribution<double> X(0.0, 1.0), V(-0.01, 0.01);
+    ParticleSet p;
+    for (int s = 0; s < 160; ++s) {
+        // a few spheres start partly or wholly outside the walled axes (y, z)
+        const double y = -4.0 + (n[1] + 8.0) * X(rng), z = -3.0 + (n[2] + 6.0) * X(rng);
+        p.pos.insert(p.pos.end(), {n[0] * X(rng), y, z});
+        p.vel.insert(p.vel.end(), {V(rng), V(rng), V(rng)});
+        p.omega.insert(p.omega.end(), {V(rng), V(rng), V(rng)});
+        p.radius.push_back(s < 6 ? 4.0 + 3.0 * X(rng) : 0.6 + 2.4 * X(rng));
+    }
+    return p;
+}
+
+// Moves of round r: sphere s unmoved when (s + r) % 5 == 0, else by < 0.1 cell per axis, and
+// every 7th of them by a whole cell more in x; the first two drift out of and back into y.
+void move(ParticleSet& p, std::mt19937_64& rng, int r) {
+    std::uniform_real_distribution<double> D(-0.1, 0.1);
+    for (long s = 0; s < p.size(); ++s) {
+        if ((s + r) % 5 == 0) continue;
+        for (int k = 0; k < 3; ++k) p.pos[3 * s + k] += D(rng);
+        if (s % 7 == 3) p.pos[3 * s] += 1.0;
+        if (s < 2) p.pos[3 * s + 1] += r < 3 ? -3.0 : 3.0;
+    }
+}
+
+lbm::LatticeConfig config(bool skip) {
+    lbm::LatticeConfig cfg;
+    cfg.shape = {30, 26, 22};
+    cfg.tau = 0.7;
+    cfg.collision = lbm::Collision::TRT;
+    cfg.boundary = {lbm::Boundary::Periodic, lbm::Boundary::Wall, lbm::Boundary::Wall};
+    cfg.body_force = {5e-6, 0, 0};
+    cfg.skip_interior_cells = skip;
+    return cfg;
+}
+
+void check_rounds(bool skip) {
+    const lbm::LatticeConfig cfg = config(skip);
+    std::mt19937_64 rng(11);
+    ParticleSet p = start(rng, cfg.shape);
+    const int threads = lbm::num_threads();
+    auto lat = lbm::make_lattice(cfg, lbm::Precision::Double);
+    long compared = 0, interior = 0;
+    for (int r = 0; r < 6; ++r) {
+        lbm::set_num_threads(1 + r % 3);
+        lat->set_particles(p);
+        lbm::set_num_threads(2);
+        auto fresh = lbm::make_lattice(cfg, lbm::Precision::Double);
+        fresh->set_particles(p);
+        fresh->set_state(lat->state());
+        EXPECT_EQ(lat->solid_fraction(), fresh->solid_fraction()) << "round " << r;
+        const lbm::CouplingStats a = lat->coupling_stats(), b = fresh->coupling_stats();
+        EXPECT_EQ(a.coupled_cells, b.coupled_cells) << "round " << r;
+        EXPECT_EQ(a.covered_cells, b.covered_cells) << "round " << r;
+        EXPECT_EQ(a.interior_cells, b.interior_cells) << "round " << r;
+        EXPECT_EQ(a.max_share, b.max_share) << "round " << r;
+        EXPECT_EQ(a.solid_volume, b.solid_volume) << "round " << r;
+        lat->step(1);  // the force reduction's sums depend on the threads: the same for both
+        fresh->step(1);
+        EXPECT_EQ(lat->state(), fresh->state()) << "round " << r;
+        EXPECT_EQ(lat->particle_forces(), fresh->particle_forces()) << "round " << r;
+        EXPECT_EQ(lat->particle_torques(), fresh->particle_torques()) << "round " << r;
+        compared += a.coupled_cells;
+        interior += a.interior_cells;
+        move(p, rng, r);
+    }
+    lbm::set_num_threads(threads);
+    std::printf("  %s: 6 rounds, %ld coupled cells (%ld interior) compared (tolerance 0)\n",
+                skip ? "interior cells skipped" : "every cell updated", compared, interior);
+}
+
+}  // namespace geometry_case
+
+TEST(Geometry, UpdateAfterMovesMatchesFreshLattice) { geometry_case::check_rounds(false); }
+TEST(Geometry, UpdateAfterMovesMatchesFreshLatticeSkippingInterior) { geometry_case::check_rounds(true); }
+
+// The coupled-cell table built again into the same slot map, table and workspace after moves
+// equals one built into fresh ones, record for record.
+TEST(Geometry, TableBuiltAgainMatchesFreshTable) {
+    const lbm::LatticeConfig cfg = geometry_case::config(false);
+    const std::array<bool, 3> periodic{true, false, false};
+    std::mt19937_64 rng(12);
+    ParticleSet p = geometry_case::start(rng, cfg.shape);
+    const size_t n = size_t(cfg.shape[0]) * cfg.shape[1] * cfg.shape[2];
+    std::vector<int> slot(n, -1);
+    std::vector<lbm::CoupledCell> cells;
+    std::vector<lbm::Share> shares;
+    lbm::CouplingWorkspace work;
+    lbm::CouplingStats st;
+    const int threads = lbm::num_threads();
+    for (int r = 0; r < 6; ++r) {
+        for (const auto& c : cells) slot[size_t(c.cell)] = -1;
+        lbm::set_num_threads(1 + r % 3);
+        lbm::build_coupled_cells(cfg.shape, periodic, p, lbm::Weighting::NobleTorczynski, cfg.tau, slot, cells,
+                                 shares, work, st);
+        lbm::set_num_threads(2);
+        std::vector<int> slot2(n, -1);
+        std::vector<lbm::CoupledCell> cells2;
+        std::vector<lbm::Share> shares2;
+        lbm::CouplingWorkspace work2;
+        lbm::CouplingStats st2;
+        lbm::build_coupled_cells(cfg.shape, periodic, p, lbm::Weighting::NobleTorczynski, cfg.tau, slot2, cells2,
+                                 shares2, work2, st2);
+        EXPECT_EQ(slot, slot2) << "round " << r;
+        ASSERT_EQ(cells.size(), cells2.size()) << "round " << r;
+        ASSERT_EQ(shares.size(), shares2.size()) << "round " << r;
+        long differ = 0;
+        for (size_t k = 0; k < cells.size(); ++k)
+            differ += cells[k].cell != cells2[k].cell || cells[k].eps != cells2[k].eps || cells[k].B != cells2[k].B ||
+                      cells[k].first != cells2[k].first || cells[k].count != cells2[k].count;
+        for (size_t k = 0; k < shares.size(); ++k) {
+            const lbm::Share &a = shares[k], &b = shares2[k];
+            differ += a.pid != b.pid || a.eps != b.eps || a.Bs != b.Bs;
+            for (int q = 0; q < 3; ++q) differ += a.r[q] != b.r[q] || a.us[q] != b.us[q];
+        }
+        EXPECT_EQ(differ, 0) << "round " << r;
+        EXPECT_EQ(st.solid_volume, st2.solid_volume) << "round " << r;
+        EXPECT_EQ(st.covered_cells, st2.covered_cells) << "round " << r;
+        geometry_case::move(p, rng, r);
+    }
+    lbm::set_num_threads(threads);
+}
