@@ -9,7 +9,8 @@
 // tau = 0.8, body force on, interior cells updated, as lbm_bench), their ratio, and the
 // geometry update (set_particles after moving every sphere by 0.003 cells), best of the
 // repetitions. With SIDE_BOUNDARY=walls in the environment, the boxes have wall faces on every
-// axis (the YADE engine's default) instead of periodic ones.
+// axis (the YADE engine's default) instead of periodic ones; with SIDE_PRECISION=float or double,
+// only that precision is timed.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -89,18 +90,21 @@ int main(int argc, char** argv) {
             for (auto& c : b) c = 1e30;
     for (auto& a : geo)
         for (auto& b : a) b = 1e30;
+    const char* only = std::getenv("SIDE_PRECISION");
+    const int p0 = only && std::string(only) == "float" ? 1 : 0;
+    const int p1 = only && std::string(only) == "double" ? 1 : 2;
     const char* bnd = std::getenv("SIDE_BOUNDARY");
     const bool walls = bnd && std::string(bnd) == "walls";
     std::printf("side by side: A = the given commit, B = the working tree; %d^3 cells, %s, %d threads, best of %d\n",
                 n, walls ? "wall faces on every axis" : "periodic", threads, reps);
     for (int r = 0; r < reps; ++r) {
-        for (int p = 0; p < 2; ++p)
+        for (int p = p0; p < p1; ++p)
             for (int k = 0; k < 2; ++k)
                 for (int j = 0; j < 2; ++j) {
                     const int v = (j + r) % 2;  // A first in even repetitions, B first in odd ones
                     best[v][p][k] = std::min(best[v][p][k], step[v](n, p, k, steps, threads));
                 }
-        for (int p = 0; p < 2; ++p)
+        for (int p = p0; p < p1; ++p)
             for (int j = 0; j < 2; ++j) {
                 const int v = (j + r) % 2;
                 geo[v][p] = std::min(geo[v][p], geometry[v](n, p, threads));
@@ -108,11 +112,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "  repetition %d of %d done\n", r + 1, reps);
     }
     const double cells = double(n) * n * n;
-    for (int p = 0; p < 2; ++p)
+    for (int p = p0; p < p1; ++p)
         for (int v = 0; v < 2; ++v)
             std::printf("%s %-6s plain %7.1f MLUPS  packing %7.1f MLUPS  packing/plain %.2f  geometry %6.1f ms\n",
                         v ? "B" : "A", p ? "float" : "double", cells / best[v][p][0] / 1e6,
                         cells / best[v][p][1] / 1e6, best[v][p][1] / best[v][p][0], geo[v][p] * 1e3);
+    for (int p = p0; p < p1; ++p)
+        std::printf("%-6s geometry B / A %.3f; geometry / packing step: A %.2f, B %.2f\n", p ? "float" : "double",
+                    geo[1][p] / geo[0][p], geo[0][p] / best[0][p][1], geo[1][p] / best[1][p][1]);
     return 0;
 }
 #endif

@@ -333,7 +333,8 @@ public:
         }
         // A cell that stops being an interior cell restarts from equilibrium at its stored
         // density and the solid velocity (or rest, if no sphere covers it any more).
-#pragma omp parallel for schedule(static)
+        // (no team started for no cells: on a loaded machine each start can wait for a time slice)
+#pragma omp parallel for schedule(static) if (!was_interior.empty())
         for (long w = 0; w < static_cast<long>(was_interior.size()); ++w) {
             const long c = was_interior[w];
             if (lk_.flags[c] & kInterior) continue;
@@ -351,7 +352,7 @@ public:
         std::vector<long> changed;
         std::set_symmetric_difference(was_interior.begin(), was_interior.end(), cp_.interior_cells.begin(),
                                       cp_.interior_cells.end(), std::back_inserter(changed));
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (!changed.empty())
         for (long w = 0; w < static_cast<long>(changed.size()); ++w)
             if (lk_.flags[changed[w]] & kInterior) pop_.sync_cell(changed[w]);  // it has just closed
         if (!cp_.interior_cells.empty()) lk_.link_masks(g_.n, kLanes);

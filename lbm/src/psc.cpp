@@ -22,7 +22,10 @@ double weighting(Weighting w, double eps, double tau) {
     return eps * t / ((1.0 - eps) + t);
 }
 
-double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
+namespace {
+
+// cell_solid_fraction, inlined into the table build.
+inline double plane_fraction(double d, const double (&n)[3], double r) {
     constexpr double half_diag = 0.8660254037844386;  // sqrt(3)/2
     // Curvature correction: for r >= 1 the tangent plane is moved inwards by 1/(12 r), which
     // removes the leading-order excess 1/(4 r^2) of summed plane fractions over the sphere.
@@ -45,6 +48,13 @@ double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
     }
     v /= 6.0 * a[0] * a[1] * a[2];
     return std::min(1.0, std::max(0.0, v));
+}
+
+}  // namespace
+
+double cell_solid_fraction(double d, const std::array<double, 3>& n, double r) {
+    const double m[3] = {n[0], n[1], n[2]};
+    return plane_fraction(d, m, r);
 }
 
 namespace {
@@ -145,6 +155,80 @@ void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool,
         }
 }
 
+namespace {
+
+// Sphere p's box of cells: [lo[k], hi[k]) per axis, clipped to the lattice on the axes that do
+// not wrap (the cells outside are left out anyway), so that the work stays within the lattice
+// whatever the radius. Spheres under one cell in radius keep a margin of their box's width
+// around the lattice: their fractions are scaled by the sum over all the cells they cover,
+// inside the lattice or not. Periodic axes need no clipping: a radius there is at most half
+// the lattice (check_particles_fit). False for an empty box.
+inline bool sphere_box(const double* xp, double R, const std::array<int, 3>& shape,
+                       const std::array<bool, 3>& periodic, long (&lo)[3], long (&hi)[3]) {
+    bool empty = false;
+    for (int k = 0; k < 3; ++k) {
+        double l = std::floor(xp[k] - R - 1.0), h = std::ceil(xp[k] + R + 1.0);
+        if (!periodic[k]) {
+            const double margin = R >= 1.0 ? 0.0 : 4.0, n = double(shape[k]);
+            l = std::max(l, -margin);
+            h = std::min(h, n + margin);
+            if (!(l < h)) empty = true;
+        }
+        lo[k] = empty ? 0 : static_cast<long>(l);
+        hi[k] = empty ? 0 : static_cast<long>(h);
+    }
+    return !empty;
+}
+
+// The cells of row (j, k) (unwrapped) of a sphere's box [lo0, hi0) in x that the sphere covers:
+// f(i, e, r) for each in the order of i, with its fraction e > 0 and r = cell centre - centre.
+template <class F>
+inline void covered_row(const double* xp, double R, long lo0, long hi0, long j, long k, F&& f) {
+    // The row's cells whose nearest point can lie inside the sphere: none where the row's
+    // (y, z) distance alone reaches R, else |x - x_p| < 1/2 + the sphere's half chord at that
+    // distance (the exact test follows per cell).
+    double near_yz = 0.0;
+    for (const double d : {std::abs(double(j) + 0.5 - xp[1]), std::abs(double(k) + 0.5 - xp[2])})
+        near_yz += d > 0.5 ? (d - 0.5) * (d - 0.5) : 0.0;
+    if (near_yz >= R * R) return;
+    const double half = 0.5 + std::sqrt(R * R - near_yz);
+    // in doubles, then cast: within [lo, hi], whatever the radius
+    const long i0 = static_cast<long>(std::max(double(lo0), std::floor(xp[0] - 0.5 - half)));
+    const long i1 = static_cast<long>(std::min(double(hi0), std::ceil(xp[0] - 0.5 + half) + 1.0));
+    // the row's parts of the tests below (per axis, added in axis order)
+    const double r[3] = {0.0, double(j) + 0.5 - xp[1], double(k) + 0.5 - xp[2]};
+    const double ay = std::abs(r[1]), az = std::abs(r[2]);
+    const double far_y = (ay + 0.5) * (ay + 0.5), far_z = (az + 0.5) * (az + 0.5);
+    const double near_y = ay > 0.5 ? (ay - 0.5) * (ay - 0.5) : 0.0;
+    const double near_z = az > 0.5 ? (az - 0.5) * (az - 0.5) : 0.0;
+    for (long i = i0; i < i1; ++i) {
+        const double rx = double(i) + 0.5 - xp[0], ax = std::abs(rx);
+        // Exact tests first: the cube's nearest point outside the sphere means no cover, its
+        // farthest corner inside means full cover.
+        const double near2 = (ax > 0.5 ? (ax - 0.5) * (ax - 0.5) : 0.0) + near_y + near_z;
+        if (near2 >= R * R) continue;
+        const double far2 = (ax + 0.5) * (ax + 0.5) + far_y + far_z;
+        double e = 1.0;
+        if (far2 > R * R) {
+            const double dist = std::sqrt(rx * rx + r[1] * r[1] + r[2] * r[2]);
+            double nrm[3] = {0.0, 0.0, 1.0};
+            if (dist > 0.0) {
+                nrm[0] = rx / dist;
+                nrm[1] = r[1] / dist;
+                nrm[2] = r[2] / dist;
+            }
+            e = plane_fraction(dist - R, nrm, R);
+        }
+        if (e <= 0.0) continue;
+        f(i, e, rx, r[1], r[2]);
+    }
+}
+
+// p modulo n in [0, n)
+inline long wrap_index(long p, long n) { return ((p % n) + n) % n; }
+
+}  // namespace
+
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting wfun, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
@@ -164,171 +248,133 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     check_particles_fit(shape, periodic, particles);
     const long np = particles.size();
     const long nx = shape[0], ny = shape[1], nz = shape[2];
-
-#ifdef _OPENMP
-    const int nthreads = omp_get_max_threads();
-#else
-    const int nthreads = 1;
-#endif
-    // Each thread lists the cells its spheres cover, by range of cells: range u is cells
-    // [range_lo(u), range_lo(u + 1)), and passes 1-3 below take the ranges in parallel (the
-    // ranges hold disjoint cells, so no two threads touch one cell's records).
-    const long ncells = nx * ny * nz;
-    // Ranges of 2^shift <= 8192 cells, at least one per thread where the lattice allows: a
-    // range's slots, records and shares stay in the caches while passes 1-3 visit its
-    // entries, which come in the order of the spheres, not of the cells.
-    int shift = 13;
-    while (shift > 0 && ((ncells - 1) >> shift) + 1 < nthreads) --shift;
-    const int nr = int(((ncells - 1) >> shift) + 1);
-    const auto range_lo = [&](long u) { return std::min(ncells, u << shift); };
-    auto& local = work.local;  // local[t * nr + u]: thread t's entries in range u
-    local.resize(static_cast<size_t>(nthreads) * static_cast<size_t>(nr));
-    for (auto& v : local) v.clear();
-
-#pragma omp parallel
-    {
-#ifdef _OPENMP
-        std::vector<Entry>* const out = &local[static_cast<size_t>(omp_get_thread_num()) * static_cast<size_t>(nr)];
-#else
-        std::vector<Entry>* const out = &local[0];
-#endif
-        std::vector<size_t> first(static_cast<size_t>(nr));
-#pragma omp for schedule(dynamic, 64)
-        for (long p = 0; p < np; ++p) {
-            const double R = particles.radius[p];
-            const double* xp = &particles.pos[3 * p];
-            // The sphere's box of cells, clipped to the lattice on the axes that do not wrap
-            // (the cells outside are left out below anyway), so that the work stays within the
-            // lattice whatever the radius. Spheres under one cell in radius keep a margin of
-            // their box's width around the lattice: their fractions are scaled by the sum over
-            // all the cells they cover, inside the lattice or not (below). Periodic axes need
-            // no clipping: a radius there is at most half the lattice (check_particles_fit).
-            long lo[3], hi[3];
-            bool empty = false;
-            for (int k = 0; k < 3; ++k) {
-                double l = std::floor(xp[k] - R - 1.0), h = std::ceil(xp[k] + R + 1.0);
-                if (!periodic[k]) {
-                    const double margin = R >= 1.0 ? 0.0 : 4.0, n = double(shape[k]);
-                    l = std::max(l, -margin);
-                    h = std::min(h, n + margin);
-                    if (!(l < h)) empty = true;
-                }
-                lo[k] = empty ? 0 : static_cast<long>(l);
-                hi[k] = empty ? 0 : static_cast<long>(h);
-            }
-            if (empty) continue;
-            if (R < 1.0)  // for the scaling below
-                for (int u = 0; u < nr; ++u) first[u] = out[u].size();
-            double sum = 0.0;
-            for (long k = lo[2]; k < hi[2]; ++k)
-                for (long j = lo[1]; j < hi[1]; ++j) {
-                    // The row's cells whose nearest point can lie inside the sphere: none where
-                    // the row's (y, z) distance alone reaches R, else |x - x_p| < 1/2 + the
-                    // sphere's half chord at that distance (the exact test follows per cell).
-                    double near_yz = 0.0;
-                    for (const double d : {std::abs(double(j) + 0.5 - xp[1]), std::abs(double(k) + 0.5 - xp[2])})
-                        near_yz += d > 0.5 ? (d - 0.5) * (d - 0.5) : 0.0;
-                    if (near_yz >= R * R) continue;
-                    const double half = 0.5 + std::sqrt(R * R - near_yz);
-                    // in doubles, then cast: within [lo, hi], whatever the radius
-                    const long i0 = static_cast<long>(std::max(double(lo[0]), std::floor(xp[0] - 0.5 - half)));
-                    const long i1 = static_cast<long>(std::min(double(hi[0]), std::ceil(xp[0] - 0.5 + half) + 1.0));
-                    for (long i = i0; i < i1; ++i) {
-                        const double r[3] = {double(i) + 0.5 - xp[0], double(j) + 0.5 - xp[1],
-                                             double(k) + 0.5 - xp[2]};
-                        const double dist = std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-                        // Exact tests first: the cube's farthest corner inside the sphere means
-                        // full cover, its nearest point outside means none.
-                        double far2 = 0.0, near2 = 0.0;
-                        for (int a = 0; a < 3; ++a) {
-                            const double ra = std::abs(r[a]);
-                            far2 += (ra + 0.5) * (ra + 0.5);
-                            near2 += ra > 0.5 ? (ra - 0.5) * (ra - 0.5) : 0.0;
-                        }
-                        if (near2 >= R * R) continue;
-                        double e = 1.0;
-                        if (far2 > R * R) {
-                            std::array<double, 3> nrm{0.0, 0.0, 1.0};
-                            if (dist > 0.0) nrm = {r[0] / dist, r[1] / dist, r[2] / dist};
-                            e = cell_solid_fraction(dist - R, nrm, R);
-                        }
-                        if (e <= 0.0) continue;
-                        sum += e;
-                        long idx[3] = {i, j, k};
-                        const long n[3] = {nx, ny, nz};
-                        bool inside = true;
-                        for (int a = 0; a < 3; ++a) {
-                            if (idx[a] >= 0 && idx[a] < n[a]) continue;
-                            if (periodic[a])
-                                idx[a] = ((idx[a] % n[a]) + n[a]) % n[a];
-                            else
-                                inside = false;
-                        }
-                        if (!inside) continue;
-                        const long c = idx[0] + nx * (idx[1] + ny * idx[2]);
-                        out[c >> shift].push_back({c, int(p), float(e), {float(r[0]), float(r[1]), float(r[2])}});
-                    }
-                }
-            // Spheres under one cell in radius: the plane formula is not meant for them, so
-            // their fractions are scaled to the exact sphere volume.
-            if (R < 1.0 && sum > 0.0) {
-                const double s = (4.0 / 3.0) * M_PI * R * R * R / sum;
-                for (int u = 0; u < nr; ++u)
-                    for (size_t q = first[u]; q < out[u].size(); ++q) out[u][q].eps = float(out[u][q].eps * s);
-            }
+    // The work goes by z plane of cells (plane u: cells [u * plane, (u + 1) * plane)): each
+    // plane's entries are listed, counted and made records of by one thread, in an order that
+    // does not depend on the threads (by sphere, then by cell), and no two threads touch one
+    // cell's records.
+    const long plane = nx * ny;
+    if (plane > long(INT_MAX))
+        throw ConfigError("build_coupled_cells: " + std::to_string(plane) + " cells in a z plane, more than the " +
+                          std::to_string(INT_MAX) + " the table build can index");
+    // The spheres of each plane, in sphere order, with the plane's z in the sphere's box
+    // (unwrapped: a sphere can reach a plane through two periodic images): a counting sort.
+    auto& at = work.plane_first;  // plane u's spheres: sphere[at[u] .. at[u + 1])
+    auto& sphere = work.plane_spheres;
+    at.assign(static_cast<size_t>(nz) + 1, 0);
+    const auto each_plane = [&](long p, auto&& f) {
+        long lo[3], hi[3];
+        if (!sphere_box(&particles.pos[3 * p], particles.radius[p], shape, periodic, lo, hi)) return;
+        for (long k = lo[2]; k < hi[2]; ++k) {
+            if (!periodic[2] && (k < 0 || k >= nz)) continue;
+            f(periodic[2] ? wrap_index(k, nz) : k, k);
         }
+    };
+    for (long p = 0; p < np; ++p) each_plane(p, [&](long u, long) { ++at[size_t(u) + 1]; });
+    for (long u = 0; u < nz; ++u) at[size_t(u) + 1] += at[size_t(u)];
+    sphere.resize(static_cast<size_t>(at[size_t(nz)]));
+    {
+        std::vector<long> next(at.begin(), at.end() - 1);
+        for (long p = 0; p < np; ++p)
+            each_plane(p, [&](long u, long k) { sphere[size_t(next[size_t(u)]++)] = {k, int(p)}; });
     }
+    // Spheres under one cell in radius: the plane formula is not meant for them, so their
+    // fractions are scaled to the exact sphere volume by the sum over all the cells they cover.
+    auto& scale = work.scale;
+    scale.assign(static_cast<size_t>(np), 1.0);
+    const bool small = std::any_of(particles.radius.begin(), particles.radius.end(), [](double R) { return R < 1.0; });
+#pragma omp parallel for schedule(dynamic, 64) if (small)
+    for (long p = 0; p < np; ++p) {
+        const double R = particles.radius[p];
+        if (R >= 1.0) continue;
+        const double* xp = &particles.pos[3 * p];
+        long lo[3], hi[3];
+        if (!sphere_box(xp, R, shape, periodic, lo, hi)) continue;
+        double sum = 0.0;
+        for (long k = lo[2]; k < hi[2]; ++k)
+            for (long j = lo[1]; j < hi[1]; ++j)
+                covered_row(xp, R, lo[0], hi[0], j, k, [&](long, double e, double, double, double) { sum += e; });
+        if (sum > 0.0) scale[size_t(p)] = (4.0 / 3.0) * M_PI * R * R * R / sum;
+    }
+    auto& local = work.local;  // local[u]: the entries of plane u
+    local.resize(static_cast<size_t>(nz));
 
-    stats = CouplingStats{};
-    stats.times.spheres = lap();
-    stats.particles = np;
     constexpr int K = CoupledCell::kMaxShare;
-    // Per range: pass 1 counts the spheres that cover each cell, in the lattice-sized slot map
-    // itself (-1 = none, -1 - m = m spheres so far), then the range's covered cells and shares
-    // are counted; pass 2 makes one record per covered cell, in cell order (the collision
-    // sweep visits the cells in that order, so its reads of the table are sequential), with
-    // room for at most K shares; pass 3 fills them, a cell with more than K spheres keeping
-    // the K largest fractions. Within a range the entries go in thread order, as one thread
-    // would take them.
-    std::vector<long> n_cells(static_cast<size_t>(nr) + 1, 0), n_shares(n_cells.size(), 0);
+    // Per plane: its entries (one per sphere and cell it covers); then the spheres that cover
+    // each cell are counted in the lattice-sized slot map itself (-1 = none, -1 - m = m
+    // spheres so far), and the plane's covered cells and shares.
+    std::vector<long> n_cells(static_cast<size_t>(nz) + 1, 0), n_shares(n_cells.size(), 0);
     int max_share = 0;
     long overflow = 0;
-#pragma omp parallel for schedule(static, 1) reduction(max : max_share) reduction(+ : overflow)
-    for (int u = 0; u < nr; ++u) {
-        for (int t = 0; t < nthreads; ++t)
-            for (const Entry& en : local[static_cast<size_t>(t) * nr + u]) --slot[en.cell];
-        for (long c = range_lo(u); c < range_lo(u + 1); ++c) {
+#pragma omp parallel for schedule(dynamic, 1) reduction(max : max_share) reduction(+ : overflow)
+    for (long u = 0; u < nz; ++u) {
+        std::vector<Entry>& out = local[size_t(u)];
+        out.clear();
+        for (long q = at[size_t(u)]; q < at[size_t(u) + 1]; ++q) {
+            const long p = sphere[size_t(q)].pid, k = sphere[size_t(q)].z;
+            const double R = particles.radius[p];
+            const double* xp = &particles.pos[3 * p];
+            long lo[3], hi[3];
+            sphere_box(xp, R, shape, periodic, lo, hi);
+            const double s = scale[size_t(p)];
+            for (long j = lo[1]; j < hi[1]; ++j) {
+                long jw = j;
+                if (jw < 0 || jw >= ny) {
+                    if (!periodic[1]) continue;
+                    jw = wrap_index(jw, ny);
+                }
+                const long row = nx * jw;
+                covered_row(xp, R, lo[0], hi[0], j, k, [&](long i, double e, double rx, double ry, double rz) {
+                    if (i < 0 || i >= nx) {
+                        if (!periodic[0]) return;
+                        i = wrap_index(i, nx);
+                    }
+                    const float eps = R < 1.0 ? float(double(float(e)) * s) : float(e);
+                    out.push_back({int(row + i), int(p), eps, {float(rx), float(ry), float(rz)}});
+                });
+            }
+        }
+        const long base = u * plane;
+        for (const Entry& en : out) --slot[size_t(base + en.cell)];
+        for (long c = base; c < base + plane; ++c) {
             if (slot[c] >= -1) continue;
             const int m = -1 - slot[c];
-            ++n_cells[u + 1];
-            n_shares[u + 1] += std::min(m, K);
+            ++n_cells[size_t(u) + 1];
+            n_shares[size_t(u) + 1] += std::min(m, K);
             max_share = std::max(max_share, m);
             if (m > K) ++overflow;
         }
     }
+    stats = CouplingStats{};
+    stats.times.spheres = lap();
+    stats.particles = np;
     stats.max_share = max_share;
     stats.overflow_cells = overflow;
-    stats.times.count = lap();
-    for (int u = 0; u < nr; ++u) {
-        n_cells[u + 1] += n_cells[u];
-        n_shares[u + 1] += n_shares[u];
+    for (long u = 0; u < nz; ++u) {
+        n_cells[size_t(u) + 1] += n_cells[size_t(u)];
+        n_shares[size_t(u) + 1] += n_shares[size_t(u)];
     }
-    if (n_shares[nr] > long(INT_MAX)) {
-        for (const auto& v : local)
-            for (const Entry& en : v) slot[en.cell] = -1;
-        throw ConfigError("particles: " + std::to_string(n_shares[nr]) + " sphere shares of cells, more than the " +
+    if (n_shares[size_t(nz)] > long(INT_MAX)) {
+        for (long u = 0; u < nz; ++u)
+            for (const Entry& en : local[size_t(u)]) slot[size_t(u * plane + en.cell)] = -1;
+        throw ConfigError("particles: " + std::to_string(n_shares[size_t(nz)]) + " sphere shares of cells, more than the " +
                           std::to_string(INT_MAX) + " the coupling can index");
     }
-    // every field is set below: no serial fill of the new sizes
-    cells.resize(static_cast<size_t>(n_cells[nr]));
-    shares.resize(static_cast<size_t>(n_shares[nr]));
-    // per range: fully covered cells and the sum of eps, added in range order below
-    std::vector<long> n_covered(static_cast<size_t>(nr), 0);
-    std::vector<double> range_volume(static_cast<size_t>(nr), 0.0);
-#pragma omp parallel for schedule(static, 1)
-    for (int u = 0; u < nr; ++u) {
-        long k = n_cells[u], total = n_shares[u];
-        for (long c = range_lo(u); c < range_lo(u + 1); ++c) {
+    // Per plane: one record per covered cell, in cell order (the collision sweep visits the
+    // cells in that order, so its reads of the table are sequential), with room for at most K
+    // shares; then the shares, a cell with more than K spheres keeping the K first in the
+    // order of share_before; then the shares put in that order and the weights and solid
+    // velocities, while the plane's records are in the caches. Every field is set here: no
+    // serial fill of the new sizes.
+    cells.resize(static_cast<size_t>(n_cells[size_t(nz)]));
+    shares.resize(static_cast<size_t>(n_shares[size_t(nz)]));
+    // per plane: fully covered cells and the sum of eps, added in plane order below
+    std::vector<long> n_covered(static_cast<size_t>(nz), 0);
+    std::vector<double> plane_volume(static_cast<size_t>(nz), 0.0);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long u = 0; u < nz; ++u) {
+        const long base = u * plane;
+        long k = n_cells[size_t(u)], total = n_shares[size_t(u)];
+        for (long c = base; c < base + plane; ++c) {
             if (slot[c] >= -1) continue;
             const int m = -1 - slot[c];
             slot[c] = int(k);
@@ -338,33 +384,29 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             ++k;
             total += std::min(m, K);
         }
-        for (int t = 0; t < nthreads; ++t)
-            for (const Entry& en : local[static_cast<size_t>(t) * nr + u]) {
-                CoupledCell& c = cells[slot[en.cell]];
-                int at = c.count;
-                if (c.count == K) {
-                    at = 0;
-                    for (int q = 1; q < K; ++q)
-                        if (share_before(shares[c.first + at], shares[c.first + q])) at = q;
-                    Share cand;
-                    cand.pid = en.pid;
-                    cand.eps = en.eps;
-                    for (int q = 0; q < 3; ++q) cand.r[q] = en.r[q];
-                    if (!share_before(cand, shares[c.first + at])) continue;
-                } else {
-                    ++c.count;
-                }
-                Share& sh = shares[c.first + at];
-                sh.pid = en.pid;
-                sh.eps = en.eps;
-                for (int q = 0; q < 3; ++q) sh.r[q] = en.r[q];
+        for (const Entry& en : local[size_t(u)]) {
+            CoupledCell& c = cells[slot[size_t(base + en.cell)]];
+            int at_q = c.count;
+            if (c.count == K) {
+                at_q = 0;
+                for (int q = 1; q < K; ++q)
+                    if (share_before(shares[c.first + at_q], shares[c.first + q])) at_q = q;
+                Share cand;
+                cand.pid = en.pid;
+                cand.eps = en.eps;
+                for (int q = 0; q < 3; ++q) cand.r[q] = en.r[q];
+                if (!share_before(cand, shares[c.first + at_q])) continue;
+            } else {
+                ++c.count;
             }
-        // The threads take the spheres in an order that varies from run to run; each cell's
-        // shares are put in one order (share_before) so that the sums over them do not. Then
-        // the weights and solid velocities, while the range's records are in the caches.
+            Share& sh = shares[c.first + at_q];
+            sh.pid = en.pid;
+            sh.eps = en.eps;
+            for (int q = 0; q < 3; ++q) sh.r[q] = en.r[q];
+        }
         long covered = 0;
         double volume = 0.0;
-        for (long cc = n_cells[u]; cc < n_cells[u + 1]; ++cc) {
+        for (long cc = n_cells[size_t(u)]; cc < n_cells[size_t(u) + 1]; ++cc) {
             Share* const s = shares.data() + cells[cc].first;
             for (int q = 1; q < cells[cc].count; ++q)
                 for (int a = q; a > 0 && share_before(s[a], s[a - 1]); --a) std::swap(s[a], s[a - 1]);
@@ -372,15 +414,15 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             if (cells[cc].eps >= 1.0f) ++covered;
             volume += double(cells[cc].eps);
         }
-        n_covered[static_cast<size_t>(u)] = covered;
-        range_volume[static_cast<size_t>(u)] = volume;
+        n_covered[size_t(u)] = covered;
+        plane_volume[size_t(u)] = volume;
     }
     stats.times.fill = lap();
     long covered = 0;
     double volume = 0.0;
-    for (int u = 0; u < nr; ++u) {
-        covered += n_covered[static_cast<size_t>(u)];
-        volume += range_volume[static_cast<size_t>(u)];
+    for (long u = 0; u < nz; ++u) {
+        covered += n_covered[size_t(u)];
+        volume += plane_volume[size_t(u)];
     }
     stats.covered_cells = covered;
     stats.solid_volume = volume;

@@ -56,12 +56,19 @@ struct CoupledCell {
 // Scratch memory of build_coupled_cells, kept by the caller so repeated updates reuse it.
 struct CouplingWorkspace {
     struct Entry {
-        long cell;
+        int cell;  // the cell's place in its z plane
         int pid;
         float eps;
         float r[3];
     };
-    std::vector<std::vector<Entry>> local;  // per thread and range of cells
+    struct PlaneSphere {
+        long z;   // the plane's z in the sphere's box (unwrapped)
+        int pid;
+    };
+    std::vector<std::vector<Entry>> local;  // per z plane
+    std::vector<long> plane_first;          // per z plane: its first in plane_spheres
+    std::vector<PlaneSphere> plane_spheres; // the spheres of each plane, in sphere order
+    std::vector<double> scale;              // per sphere: the scale of its fractions
 };
 
 // Wall time of the parts of one geometry update (seconds; 0 for a part that did not run).

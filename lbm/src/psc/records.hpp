@@ -47,27 +47,30 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // cells updated, the engine's default), the cells next to walls or flagged solids need
     // no wall entries.
     wall_links = !interior_cells.empty();
-    // In parallel by part of coupled, cut where a block starts (each block in one part):
-    // the blocks of each part that hold a flagged coupled cell are counted, then numbered
-    // from the part's first number, with their entries counted.
-    const auto block_of = [&](long c) { return coupled[c].cell / kLanes; };
+    // The blocks are found from the slot map (slot >= 0: a coupled cell flagged kCoupled), in
+    // parallel by part of the blocks: those of each part that hold such a cell are counted,
+    // then numbered from the part's first number, with their entries counted. A block's
+    // coupled cells start at its first such cell (the flagged solid cells before it, in the
+    // previous block's range, take no part); without closed cells in the block, its shares
+    // are those from its first to its last coupled cell.
+    const long n_blocks = static_cast<long>(block_slot.size());
+    const auto first_last = [&](long k, long& s0, long& s1) {
+        s0 = -1;
+        s1 = -1;
+        for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c)
+            if (slot[size_t(c)] >= 0) {
+                if (s0 < 0) s0 = slot[size_t(c)];
+                s1 = slot[size_t(c)];
+            }
+        return s0 >= 0;
+    };
     const int parts = detail::max_threads();
-    std::vector<long> cut(static_cast<size_t>(parts) + 1), part_first(cut.size(), 0);
-    for (int t = 0; t <= parts; ++t) {
-        long c = long(double(nc) * t / parts);
-        c = std::min(nc, std::max(c, t > 0 ? cut[size_t(t - 1)] : 0L));
-        while (c > 0 && c < nc && block_of(c) == block_of(c - 1)) ++c;
-        cut[size_t(t)] = t == parts ? nc : c;
-    }
-    const auto flagged = [&](long c) { return (links.flags[coupled[c].cell] & kCoupled) != 0; };
+    std::vector<long> part_first(static_cast<size_t>(parts) + 1, 0);
+    const auto part_lo = [&](int t) { return long(double(n_blocks) * t / parts); };
 #pragma omp parallel for schedule(static, 1)
     for (int t = 0; t < parts; ++t) {
-        long n = 0;
-        for (long c = cut[size_t(t)], last = -1; c < cut[size_t(t + 1)]; ++c)
-            if (flagged(c) && block_of(c) != last) {
-                last = block_of(c);
-                ++n;
-            }
+        long n = 0, s0, s1;
+        for (long k = part_lo(t); k < part_lo(t + 1); ++k) n += first_last(k, s0, s1);
         part_first[size_t(t + 1)] = n;
     }
     for (int t = 0; t < parts; ++t) part_first[size_t(t + 1)] += part_first[size_t(t)];
@@ -77,25 +80,25 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     cc_first[size_t(nb)] = nc;
 #pragma omp parallel for schedule(static, 1)
     for (int t = 0; t < parts; ++t) {
-        long b = part_first[size_t(t)] - 1, k_at = -1, c_at = 0;
-        bool numbered = false;  // the block of c has its number b
-        for (long c = cut[size_t(t)]; c < cut[size_t(t + 1)]; ++c) {
-            const CoupledCell& cc = coupled[c];
-            const long k = cc.cell / kLanes;
-            if (k != k_at) {
-                k_at = k;
-                c_at = c;
-                numbered = false;
+        long b = part_first[size_t(t)], s0, s1;
+        for (long k = part_lo(t); k < part_lo(t + 1); ++k) {
+            if (!first_last(k, s0, s1)) continue;
+            block_slot[size_t(k)] = int(b);
+            cc_first[size_t(b)] = s0;
+            block_id[size_t(b)] = k;
+            bool closed = wall_links;
+            for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c) closed = closed || (links.flags[c] & kClosed);
+            if (!closed) {
+                n_share[size_t(b + 1)] = coupled[s1].first + coupled[s1].count - coupled[s0].first;
+            } else {
+                for (long q = s0; q <= s1; ++q) {
+                    const CoupledCell& cc = coupled[q];
+                    if (!updated(cc) || cc.count == 0) continue;
+                    n_share[size_t(b + 1)] += cc.count;
+                    n_wall[size_t(b + 1)] += wall_links && links.has_interior_links(cc.cell);
+                }
             }
-            if (!numbered && flagged(c)) {
-                numbered = true;
-                block_slot[size_t(k)] = int(++b);
-                cc_first[size_t(b)] = c_at;
-                block_id[size_t(b)] = k;
-            }
-            if (!updated(cc) || cc.count == 0) continue;
-            n_share[size_t(b + 1)] += cc.count;
-            n_wall[size_t(b + 1)] += wall_links && links.has_interior_links(cc.cell);
+            ++b;
         }
     }
     if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
