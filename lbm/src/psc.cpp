@@ -16,11 +16,18 @@
 
 namespace lbm {
 
-double weighting(Weighting w, double eps, double tau) {
+namespace {
+
+// weighting, inlined into the table build.
+inline double weight_of(Weighting w, double eps, double tau) {
     if (w == Weighting::Linear) return eps;
     const double t = tau - 0.5;
     return eps * t / ((1.0 - eps) + t);
 }
+
+}  // namespace
+
+double weighting(Weighting w, double eps, double tau) { return weight_of(w, eps, tau); }
 
 namespace {
 
@@ -84,7 +91,7 @@ inline void weigh(CoupledCell& c, Share* s, const ParticleSet& particles, Weight
     for (int q = 0; q < c.count; ++q) sum += s[q].eps;
     const double eps = std::min(1.0, sum);
     c.eps = float(eps);
-    const double B = weighting(wfun, eps, tau);
+    const double B = weight_of(wfun, eps, tau);
     c.B = float(B);
     for (int q = 0; q < c.count; ++q) {
         Share& sh = s[q];

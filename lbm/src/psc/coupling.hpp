@@ -28,6 +28,7 @@ struct Coupling {
     CouplingWorkspace work;
     std::vector<int> slot;        // per cell: index into coupled, -1 if not coupled
     std::vector<long> interior_cells;   // skipped cells inside spheres
+    std::vector<std::uint8_t> full;     // per cell: fully covered (scratch of interior_cells)
     bool wall_links = false;       // interior_cells is not empty: cells with interior links get wall records
     std::vector<double> forces, torques;
     std::vector<int> sphere_rank, rank_sphere;  // see rank_spheres
@@ -38,6 +39,9 @@ struct Coupling {
     static constexpr int kSolidFields = 12;
     static constexpr int kMomentFields = 4;
     std::vector<int> block_slot;  // per SIMD block of cells: its records' index, -1 if none
+    // per block with records: its first coupled cell, its block, its force and wall entries
+    // (solid_sums; kept from one update to the next, not to allocate them again)
+    std::vector<long> block_cc, block_ids, block_shares, block_walls;
     std::vector<float, detail::LineAligned<float>> solid;
     std::vector<T, detail::LineAligned<T>> moments;
     // Per block holding a coupled cell with links from skipped interior cells: its wall record's index

@@ -30,7 +30,7 @@ inline unsigned non_periodic_axes(const LatticeConfig& cfg) {
 // them until the lattice goes unstable).
 template <class T>
 std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg, const Grid& g, const CellLinks& lk,
-                                 const Coupling<T>& cp) {
+                                 Coupling<T>& cp) {
     using L = D3Q19;
     std::vector<std::uint8_t> keeps_interior(static_cast<size_t>(p.size()), 1);
     for (long q = 0; q < p.size(); ++q)
@@ -40,11 +40,23 @@ std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg,
             if (x - r < 0.0 || x + r > double(cfg.shape[k])) keeps_interior[q] = 0;
         }
     const unsigned closed_axes = non_periodic_axes(cfg);
+    const long nc = static_cast<long>(cp.coupled.size());
+    // per cell: fully covered (a coupled cell with eps >= 1), so that the neighbours' test
+    // reads bytes near each other instead of their records
+    std::vector<std::uint8_t>& full = cp.full;
+    full.resize(static_cast<size_t>(g.n));
     // per thread, in cell order: the threads' parts follow each other (static schedule)
     std::vector<std::vector<long>> found(static_cast<size_t>(detail::max_threads()));
-    const long nc = static_cast<long>(cp.coupled.size());
+    // the neighbours' offsets of a cell away from the lattice's faces
+    long offset[L::Q];
+    for (int i = 0; i < L::Q; ++i) offset[i] = L::c[i][0] + long(g.nx) * (L::c[i][1] + long(g.ny) * L::c[i][2]);
 #pragma omp parallel
     {
+#pragma omp for schedule(static)
+        for (long c = 0; c < g.n; ++c) full[size_t(c)] = 0;
+#pragma omp for schedule(static)
+        for (long s = 0; s < nc; ++s)
+            if (cp.slot[size_t(cp.coupled[s].cell)] >= 0 && cp.coupled[s].eps >= 1.0f) full[size_t(cp.coupled[s].cell)] = 1;
         std::vector<long>& mine = found[static_cast<size_t>(detail::thread_num())];
 #pragma omp for schedule(static)
         for (long s = 0; s < nc; ++s) {
@@ -57,14 +69,17 @@ std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg,
             int pos[3];
             g.decode(c, pos);
             bool inner = true;
-            for (int i = 1; i < L::Q && inner; ++i) {
-                int q[3];
-                if (g.neighbour(pos, i, 1, q) & closed_axes) {
-                    inner = false;
-                    break;
+            if (pos[0] > 0 && pos[0] < g.nx - 1 && pos[1] > 0 && pos[1] < g.ny - 1 && pos[2] > 0 && pos[2] < g.nz - 1) {
+                for (int i = 1; i < L::Q && inner; ++i) inner = full[size_t(c + offset[i])] != 0;
+            } else {
+                for (int i = 1; i < L::Q && inner; ++i) {
+                    int q[3];
+                    if (g.neighbour(pos, i, 1, q) & closed_axes) {
+                        inner = false;
+                        break;
+                    }
+                    inner = full[size_t(g.idx(q[0], q[1], q[2]))] != 0;
                 }
-                const int sl = cp.slot[g.idx(q[0], q[1], q[2])];
-                inner = sl >= 0 && cp.coupled[sl].eps >= 1.0;
             }
             if (inner) mine.push_back(c);
         }

@@ -35,7 +35,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // The blocks holding a coupled cell, numbered in cell order, and the coupled cells of
     // each (cc_first[b] .. cc_first[b + 1] of coupled, which is in cell order; flagged solid
     // cells in that range take no part).
-    block_slot.assign(static_cast<size_t>((g.n + kLanes - 1) / kLanes), -1);
+    block_slot.resize(static_cast<size_t>((g.n + kLanes - 1) / kLanes));  // every entry is set below
     // The force reduction's entries: one per sphere of each updated coupled cell (skipped
     // interior cells and flagged solid cells take no part), in cell order; and one per
     // cell with links from skipped interior cells (has_interior_links), which give its
@@ -75,19 +75,28 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     }
     for (int t = 0; t < parts; ++t) part_first[size_t(t + 1)] += part_first[size_t(t)];
     const long nb = part_first[size_t(parts)];
-    std::vector<long> cc_first(static_cast<size_t>(nb) + 1), block_id(static_cast<size_t>(nb));
-    std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
+    std::vector<long>&cc_first = block_cc, &block_id = block_ids, &n_share = block_shares, &n_wall = block_walls;
+    cc_first.resize(static_cast<size_t>(nb) + 1);
+    block_id.resize(static_cast<size_t>(nb));
+    n_share.resize(static_cast<size_t>(nb) + 1);
+    n_wall.resize(n_share.size());
     cc_first[size_t(nb)] = nc;
+    n_share[0] = n_wall[0] = 0;
 #pragma omp parallel for schedule(static, 1)
     for (int t = 0; t < parts; ++t) {
         long b = part_first[size_t(t)], s0, s1;
         for (long k = part_lo(t); k < part_lo(t + 1); ++k) {
-            if (!first_last(k, s0, s1)) continue;
+            if (!first_last(k, s0, s1)) {
+                block_slot[size_t(k)] = -1;
+                continue;
+            }
             block_slot[size_t(k)] = int(b);
             cc_first[size_t(b)] = s0;
             block_id[size_t(b)] = k;
             bool closed = wall_links;
             for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c) closed = closed || (links.flags[c] & kClosed);
+            n_share[size_t(b + 1)] = 0;
+            n_wall[size_t(b + 1)] = 0;
             if (!closed) {
                 n_share[size_t(b + 1)] = coupled[s1].first + coupled[s1].count - coupled[s0].first;
             } else {
