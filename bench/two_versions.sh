@@ -9,7 +9,7 @@ build_two_versions() {
   top=$(git rev-parse --show-toplevel)
   commit=$(git -C "$top" rev-parse --verify "$1^{commit}")
   driver=$2
-  flags="-O3 -march=native -fopenmp -std=c++17 -DNDEBUG $3"
+  flags="-O3 -march=native -fopenmp -fno-math-errno -std=c++17 -DNDEBUG $3"
   work=$(mktemp -d)
   trap 'rm -rf "$work"' EXIT
   mkdir -p "$work/A" "$work/B/bench"

@@ -19,3 +19,6 @@ if(YADELBM_NATIVE)
   target_compile_options(yadelbm_lbm PRIVATE -march=native)
 endif()
 target_compile_options(yadelbm_lbm PRIVATE $<$<CONFIG:Release>:-O3>)
+# The core reads no errno of the math functions: without it, loops with a square root vectorise
+# (the table build's fractions; the results are the same).
+target_compile_options(yadelbm_lbm PRIVATE -fno-math-errno)

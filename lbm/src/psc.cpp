@@ -187,10 +187,45 @@ inline bool sphere_box(const double* xp, double R, const std::array<int, 3>& sha
     return !empty;
 }
 
-// The cells of row (j, k) (unwrapped) of a sphere's box [lo0, hi0) in x that the sphere covers:
-// f(i, e, r) for each in the order of i, with its fraction e > 0 and r = cell centre - centre.
-template <class F>
-inline void covered_row(const double* xp, double R, long lo0, long hi0, long j, long k, F&& f) {
+// The fractions of cells whose farthest corner lies outside a sphere of radius R, the cell
+// centre minus the sphere's centre at (x[q], y[q], z[q]): plane_fraction at each centre's
+// distance, along its direction (the same operations, without branches, over the batch).
+inline void edge_fractions(long n, const double* x, const double* y, const double* z, double R, double* e) {
+    constexpr double half_diag = 0.8660254037844386;  // sqrt(3)/2
+    const double shift = R >= 1.0 ? 1.0 / (12.0 * R) : 0.0;  // see plane_fraction
+#pragma omp simd
+    for (long q = 0; q < n; ++q) {
+        const double dist = std::sqrt(x[q] * x[q] + y[q] * y[q] + z[q] * z[q]);
+        const bool centre = !(dist > 0.0);
+        const double a0 = std::max(std::abs(centre ? 0.0 : x[q] / dist), 1e-3);
+        const double a1 = std::max(std::abs(centre ? 0.0 : y[q] / dist), 1e-3);
+        const double a2 = std::max(std::abs(centre ? 1.0 : z[q] / dist), 1e-3);
+        const double d = dist - R, dc = d + shift;
+        const double t = 0.5 * (a0 + a1 + a2) - dc;
+        // the eight corners in the order of plane_fraction
+        const double s0 = std::max(0.0, t), s1 = std::max(0.0, t - a0), s2 = std::max(0.0, t - a1);
+        const double s3 = std::max(0.0, t - (a0 + a1)), s4 = std::max(0.0, t - a2);
+        const double s5 = std::max(0.0, t - (a0 + a2)), s6 = std::max(0.0, t - (a1 + a2));
+        const double s7 = std::max(0.0, t - (a0 + a1 + a2));
+        double v = s0 * s0 * s0;
+        v -= s1 * s1 * s1;
+        v -= s2 * s2 * s2;
+        v += s3 * s3 * s3;
+        v -= s4 * s4 * s4;
+        v += s5 * s5 * s5;
+        v += s6 * s6 * s6;
+        v -= s7 * s7 * s7;
+        v /= 6.0 * a0 * a1 * a2;
+        const double f = std::min(1.0, std::max(0.0, v));
+        e[q] = d <= -half_diag ? 1.0 : (dc >= half_diag ? 0.0 : f);
+    }
+}
+
+// The cells of row (j, k) (unwrapped) of a sphere's box [lo0, hi0) in x that the sphere can
+// cover, in the order of i, with r = cell centre - centre: full(i, r) for those it covers
+// wholly, edge(i, r) for those it covers in part (fraction by edge_fractions, 0 possible).
+template <class Full, class Edge>
+inline void covered_row(const double* xp, double R, long lo0, long hi0, long j, long k, Full&& full, Edge&& edge) {
     // The row's cells whose nearest point can lie inside the sphere: none where the row's
     // (y, z) distance alone reaches R, else |x - x_p| < 1/2 + the sphere's half chord at that
     // distance (the exact test follows per cell).
@@ -203,31 +238,22 @@ inline void covered_row(const double* xp, double R, long lo0, long hi0, long j, 
     const long i0 = static_cast<long>(std::max(double(lo0), std::floor(xp[0] - 0.5 - half)));
     const long i1 = static_cast<long>(std::min(double(hi0), std::ceil(xp[0] - 0.5 + half) + 1.0));
     // the row's parts of the tests below (per axis, added in axis order)
-    const double r[3] = {0.0, double(j) + 0.5 - xp[1], double(k) + 0.5 - xp[2]};
-    const double ay = std::abs(r[1]), az = std::abs(r[2]);
+    const double ry = double(j) + 0.5 - xp[1], rz = double(k) + 0.5 - xp[2];
+    const double ay = std::abs(ry), az = std::abs(rz);
     const double far_y = (ay + 0.5) * (ay + 0.5), far_z = (az + 0.5) * (az + 0.5);
     const double near_y = ay > 0.5 ? (ay - 0.5) * (ay - 0.5) : 0.0;
     const double near_z = az > 0.5 ? (az - 0.5) * (az - 0.5) : 0.0;
     for (long i = i0; i < i1; ++i) {
         const double rx = double(i) + 0.5 - xp[0], ax = std::abs(rx);
-        // Exact tests first: the cube's nearest point outside the sphere means no cover, its
+        // Exact tests: the cube's nearest point outside the sphere means no cover, its
         // farthest corner inside means full cover.
         const double near2 = (ax > 0.5 ? (ax - 0.5) * (ax - 0.5) : 0.0) + near_y + near_z;
         if (near2 >= R * R) continue;
         const double far2 = (ax + 0.5) * (ax + 0.5) + far_y + far_z;
-        double e = 1.0;
-        if (far2 > R * R) {
-            const double dist = std::sqrt(rx * rx + r[1] * r[1] + r[2] * r[2]);
-            double nrm[3] = {0.0, 0.0, 1.0};
-            if (dist > 0.0) {
-                nrm[0] = rx / dist;
-                nrm[1] = r[1] / dist;
-                nrm[2] = r[2] / dist;
-            }
-            e = plane_fraction(dist - R, nrm, R);
-        }
-        if (e <= 0.0) continue;
-        f(i, e, rx, r[1], r[2]);
+        if (far2 > R * R)
+            edge(i, rx, ry, rz);
+        else
+            full(i, rx, ry, rz);
     }
 }
 
@@ -299,7 +325,13 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
         double sum = 0.0;
         for (long k = lo[2]; k < hi[2]; ++k)
             for (long j = lo[1]; j < hi[1]; ++j)
-                covered_row(xp, R, lo[0], hi[0], j, k, [&](long, double e, double, double, double) { sum += e; });
+                covered_row(
+                    xp, R, lo[0], hi[0], j, k, [&](long, double, double, double) { sum += 1.0; },
+                    [&](long, double rx, double ry, double rz) {
+                        double e;
+                        edge_fractions(1, &rx, &ry, &rz, R, &e);
+                        if (e > 0.0) sum += e;
+                    });
         if (sum > 0.0) scale[size_t(p)] = (4.0 / 3.0) * M_PI * R * R * R / sum;
     }
     auto& local = work.local;  // local[u]: the entries of plane u
@@ -312,7 +344,12 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     std::vector<long> n_cells(static_cast<size_t>(nz) + 1, 0), n_shares(n_cells.size(), 0);
     int max_share = 0;
     long overflow = 0;
-#pragma omp parallel for schedule(dynamic, 1) reduction(max : max_share) reduction(+ : overflow)
+#pragma omp parallel reduction(max : max_share) reduction(+ : overflow)
+    {
+    // a sphere's cells of one plane covered in part: their r and place, then fractions
+    std::vector<double> ex, ey, ez, ee;
+    std::vector<int> ecell;
+#pragma omp for schedule(dynamic, 1)
     for (long u = 0; u < nz; ++u) {
         std::vector<Entry>& out = local[size_t(u)];
         out.clear();
@@ -323,6 +360,14 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             long lo[3], hi[3];
             sphere_box(xp, R, shape, periodic, lo, hi);
             const double s = scale[size_t(p)];
+            const auto add = [&](long c, double e, double rx, double ry, double rz) {
+                const float eps = R < 1.0 ? float(double(float(e)) * s) : float(e);
+                out.push_back({int(c), int(p), eps, {float(rx), float(ry), float(rz)}});
+            };
+            ex.clear();
+            ey.clear();
+            ez.clear();
+            ecell.clear();
             for (long j = lo[1]; j < hi[1]; ++j) {
                 long jw = j;
                 if (jw < 0 || jw >= ny) {
@@ -330,15 +375,29 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                     jw = wrap_index(jw, ny);
                 }
                 const long row = nx * jw;
-                covered_row(xp, R, lo[0], hi[0], j, k, [&](long i, double e, double rx, double ry, double rz) {
-                    if (i < 0 || i >= nx) {
-                        if (!periodic[0]) return;
-                        i = wrap_index(i, nx);
-                    }
-                    const float eps = R < 1.0 ? float(double(float(e)) * s) : float(e);
-                    out.push_back({int(row + i), int(p), eps, {float(rx), float(ry), float(rz)}});
-                });
+                const auto place = [&](long i) {  // the cell's place in the plane, -1 outside
+                    if (i >= 0 && i < nx) return row + i;
+                    return periodic[0] ? row + wrap_index(i, nx) : -1L;
+                };
+                covered_row(
+                    xp, R, lo[0], hi[0], j, k,
+                    [&](long i, double rx, double ry, double rz) {
+                        const long c = place(i);
+                        if (c >= 0) add(c, 1.0, rx, ry, rz);
+                    },
+                    [&](long i, double rx, double ry, double rz) {
+                        const long c = place(i);
+                        if (c < 0) return;
+                        ex.push_back(rx);
+                        ey.push_back(ry);
+                        ez.push_back(rz);
+                        ecell.push_back(int(c));
+                    });
             }
+            ee.resize(ex.size());
+            edge_fractions(long(ex.size()), ex.data(), ey.data(), ez.data(), R, ee.data());
+            for (size_t w = 0; w < ee.size(); ++w)
+                if (ee[w] > 0.0) add(ecell[w], ee[w], ex[w], ey[w], ez[w]);
         }
         const long base = u * plane;
         for (const Entry& en : out) --slot[size_t(base + en.cell)];
@@ -350,6 +409,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             max_share = std::max(max_share, m);
             if (m > K) ++overflow;
         }
+    }
     }
     stats = CouplingStats{};
     stats.times.spheres = lap();
