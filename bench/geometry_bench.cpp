@@ -44,11 +44,9 @@ struct Part {
     const char* name;
     double lbm::GeometryTimes::*field;
 };
-const Part kParts[] = {{"undo", &lbm::GeometryTimes::undo},         {"spheres", &lbm::GeometryTimes::spheres},
-                       {"count", &lbm::GeometryTimes::count},       {"fill", &lbm::GeometryTimes::fill},
-                       {"weights", &lbm::GeometryTimes::weights},   {"flags", &lbm::GeometryTimes::flags},
-                       {"interior", &lbm::GeometryTimes::interior}, {"rank", &lbm::GeometryTimes::rank},
-                       {"sums", &lbm::GeometryTimes::sums}};
+const Part kParts[] = {{"spheres", &lbm::GeometryTimes::spheres},   {"fill", &lbm::GeometryTimes::fill},
+                       {"flags", &lbm::GeometryTimes::flags},       {"interior", &lbm::GeometryTimes::interior},
+                       {"rank", &lbm::GeometryTimes::rank},         {"sums", &lbm::GeometryTimes::sums}};
 constexpr int kNParts = int(sizeof(kParts) / sizeof(kParts[0]));
 
 // Every sphere moved by a random vector shorter than kMove (wrapped into the box).

@@ -771,8 +771,8 @@ void check_rounds(bool skip) {
 TEST(Geometry, UpdateAfterMovesMatchesFreshLattice) { geometry_case::check_rounds(false); }
 TEST(Geometry, UpdateAfterMovesMatchesFreshLatticeSkippingInterior) { geometry_case::check_rounds(true); }
 
-// The coupled-cell table built again into the same slot map, table and workspace after moves
-// equals one built into fresh ones, record for record.
+// The coupled-cell table built again into the same slot map (not reset), table and workspace
+// after moves equals one built into fresh ones, record for record.
 TEST(Geometry, TableBuiltAgainMatchesFreshTable) {
     const lbm::LatticeConfig cfg = geometry_case::config(false);
     const std::array<bool, 3> periodic{true, false, false};
@@ -786,8 +786,7 @@ TEST(Geometry, TableBuiltAgainMatchesFreshTable) {
     lbm::CouplingStats st;
     const int threads = lbm::num_threads();
     for (int r = 0; r < 6; ++r) {
-        for (const auto& c : cells) slot[size_t(c.cell)] = -1;
-        lbm::set_num_threads(1 + r % 3);
+        lbm::set_num_threads(1 + r % 3);  // into the slot map as the last build left it
         lbm::build_coupled_cells(cfg.shape, periodic, p, lbm::Weighting::NobleTorczynski, cfg.tau, slot, cells,
                                  shares, work, st);
         lbm::set_num_threads(2);

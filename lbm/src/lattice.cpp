@@ -286,26 +286,18 @@ public:
             t_lap = t;
             return s;
         };
-        // Undo the previous table; remember which cells were skipped interior cells (they are
-        // coupled cells: the loop over those clears their flags). Each cell once: no two
-        // threads write one entry.
-        const long n_old = static_cast<long>(cp_.coupled.size());
-#pragma omp parallel for schedule(static)
-        for (long s = 0; s < n_old; ++s) {
-            const long c = cp_.coupled[s].cell;
-            cp_.slot[c] = -1;
-            lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
-        }
+        // Remember which cells were skipped interior cells; the build sets the whole slot map
+        // and the flags of the previous table are replaced below.
         std::vector<long> was_interior;
         was_interior.swap(cp_.interior_cells);
-        const double t_undo = lap();
 
         CouplingStats st;
         try {
             build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, cp_.slot,
                                 cp_.coupled, cp_.shares, cp_.work, st);
         } catch (...) {  // a table too large to index: leave the lattice without spheres, consistently
-            for (const auto& c : cp_.coupled) cp_.slot[c.cell] = -1;
+            std::fill(cp_.slot.begin(), cp_.slot.end(), -1);
+            for (long c = 0; c < g_.n; ++c) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
             cp_.coupled.clear();
             cp_.np = 0;
             cp_.forces.clear();
@@ -313,18 +305,20 @@ public:
             cp_.stats = CouplingStats{};
             throw;
         }
-        st.times.undo = t_undo;
         const auto t0 = Clock::now();
         t_lap = t0;
-        const long n_new = static_cast<long>(cp_.coupled.size());
+        // The flags of the new table, in one pass over the cells: coupled where a sphere covers
+        // the cell, unless it is a flagged solid cell (which stays solid, out of the slot map).
 #pragma omp parallel for schedule(static)
-        for (long s = 0; s < n_new; ++s) {
-            const long c = cp_.coupled[s].cell;
-            if (lk_.flags[c] & kSolid) {  // a flagged solid cell stays solid
-                cp_.slot[c] = -1;
-                continue;
+        for (long c = 0; c < g_.n; ++c) {
+            std::uint8_t f = std::uint8_t(lk_.flags[c] & ~(kCoupled | kInterior));
+            if (cp_.slot[c] >= 0) {
+                if (f & kSolid)
+                    cp_.slot[c] = -1;
+                else
+                    f = std::uint8_t(f | kCoupled);
             }
-            lk_.flags[c] |= kCoupled;
+            lk_.flags[c] = f;
         }
         st.times.flags = lap();
         if (cfg_.skip_interior_cells) {
@@ -377,7 +371,7 @@ public:
         cp_.torques.assign(static_cast<size_t>(3 * p.size()), 0.0);
         st.times.sums = lap();
         st.interior_cells = static_cast<long>(cp_.interior_cells.size());
-        st.update_seconds += t_undo + std::chrono::duration<double>(Clock::now() - t0).count();
+        st.update_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
         cp_.stats = st;
     }
 

@@ -400,6 +400,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                 if (ee[w] > 0.0) add(ecell[w], ee[w], ex[w], ey[w], ez[w]);
         }
         const long base = u * plane;
+        std::fill(slot.begin() + base, slot.begin() + base + plane, -1);
         for (const Entry& en : out) --slot[size_t(base + en.cell)];
         for (long c = base; c < base + plane; ++c) {
             if (slot[c] >= -1) continue;

@@ -73,12 +73,9 @@ struct CouplingWorkspace {
 
 // Wall time of the parts of one geometry update (seconds; 0 for a part that did not run).
 struct GeometryTimes {
-    double undo = 0;      // the previous table taken off the slot map and the flags
-    double spheres = 0;   // each sphere's cells and fractions (the build's first pass)
-    double count = 0;     // spheres per cell counted, cells and shares per range
-    double fill = 0;      // the cells' records and shares placed and put in order
-    double weights = 0;   // weights and solid velocities
-    double flags = 0;     // the coupled cells flagged
+    double spheres = 0;   // per z plane: its spheres' cells and fractions, spheres per cell counted
+    double fill = 0;      // per z plane: records and shares placed, put in order, weighed
+    double flags = 0;     // the coupled cells flagged, the others' flags cleared
     double interior = 0;  // interior cells, their restarts and the link rules they change
     double rank = 0;      // rank_spheres
     double sums = 0;      // solid_sums: the records of the sweep and the force entries
@@ -109,8 +106,9 @@ void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool,
 
 // Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
 // periodic wrap spheres around; on other axes the cells outside the domain are left out.
-// `slot` has one entry per lattice cell, all -1 on entry; on return slot[cell] is the index of
-// the cell's record in `cells` (-1 if the cell is not covered). Throws ConfigError for
+// `slot` has one entry per lattice cell (its values on entry are not read); on return slot[cell]
+// is the index of the cell's record in `cells` (-1 if the cell is not covered), all -1 after a
+// table too large to index. Throws ConfigError for
 // non-finite or negative input and for spheres that do not fit (check_particles_fit), naming
 // the particle and the value. The work per sphere is bounded by the lattice's cells whatever
 // its radius: its box is clipped to the lattice on the axes that do not wrap.
