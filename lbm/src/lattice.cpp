@@ -309,7 +309,7 @@ public:
         t_lap = t0;
         // The flags of the new table, in one pass over the cells: coupled where a sphere covers
         // the cell, unless it is a flagged solid cell (which stays solid, out of the slot map).
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 1 << 16)
         for (long c = 0; c < g_.n; ++c) {
             std::uint8_t f = std::uint8_t(lk_.flags[c] & ~(kCoupled | kInterior));
             if (cp_.slot[c] >= 0) {

@@ -64,10 +64,11 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
             }
         return s0 >= 0;
     };
-    const int parts = detail::max_threads();
+    // (parts taken as they come: a thread that the system holds back delays no other)
+    const int parts = 16 * detail::max_threads();
     std::vector<long> part_first(static_cast<size_t>(parts) + 1, 0);
     const auto part_lo = [&](int t) { return long(double(n_blocks) * t / parts); };
-#pragma omp parallel for schedule(static, 1)
+#pragma omp parallel for schedule(dynamic, 1)
     for (int t = 0; t < parts; ++t) {
         long n = 0, s0, s1;
         for (long k = part_lo(t); k < part_lo(t + 1); ++k) n += first_last(k, s0, s1);
@@ -82,7 +83,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     n_wall.resize(n_share.size());
     cc_first[size_t(nb)] = nc;
     n_share[0] = n_wall[0] = 0;
-#pragma omp parallel for schedule(static, 1)
+#pragma omp parallel for schedule(dynamic, 1)
     for (int t = 0; t < parts; ++t) {
         long b = part_first[size_t(t)], s0, s1;
         for (long k = part_lo(t); k < part_lo(t + 1); ++k) {
@@ -138,7 +139,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     const bool spin = cfg.link_velocity;
 #pragma omp parallel
     {
-#pragma omp for schedule(static) nowait
+#pragma omp for schedule(dynamic, 256) nowait
     for (long b = 0; b < nb; ++b) {
         // the block's records are made here, then written out whole (with streaming stores
         // on large lattices: the old records need not be read first)
