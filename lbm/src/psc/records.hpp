@@ -52,15 +52,18 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // then numbered from the part's first number, with their entries counted. A block's
     // coupled cells start at its first such cell (the flagged solid cells before it, in the
     // previous block's range, take no part); without closed cells in the block, its shares
-    // are those from its first to its last coupled cell.
+    // are those from its first to its last coupled cell. Where every coupled cell is updated
+    // and none has a wall entry (no interior cells skipped, no flagged solid cell covered),
+    // each share has its force entry, at its own index: nothing to count.
     const long n_blocks = static_cast<long>(block_slot.size());
-    const auto first_last = [&](long k, long& s0, long& s1) {
+    const auto first_last = [&](long k, long& s0, long& s1, long& n) {
         s0 = -1;
         s1 = -1;
         for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c)
             if (slot[size_t(c)] >= 0) {
                 if (s0 < 0) s0 = slot[size_t(c)];
                 s1 = slot[size_t(c)];
+                ++n;
             }
         return s0 >= 0;
     };
@@ -68,14 +71,16 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     const int parts = 16 * detail::max_threads();
     std::vector<long> part_first(static_cast<size_t>(parts) + 1, 0);
     const auto part_lo = [&](int t) { return long(double(n_blocks) * t / parts); };
-#pragma omp parallel for schedule(dynamic, 1)
+    long n_updated = 0;  // coupled cells in the slot map
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : n_updated)
     for (int t = 0; t < parts; ++t) {
         long n = 0, s0, s1;
-        for (long k = part_lo(t); k < part_lo(t + 1); ++k) n += first_last(k, s0, s1);
+        for (long k = part_lo(t); k < part_lo(t + 1); ++k) n += first_last(k, s0, s1, n_updated);
         part_first[size_t(t + 1)] = n;
     }
     for (int t = 0; t < parts; ++t) part_first[size_t(t + 1)] += part_first[size_t(t)];
     const long nb = part_first[size_t(parts)];
+    const bool dense = !wall_links && n_updated == nc;
     std::vector<long>&cc_first = block_cc, &block_id = block_ids, &n_share = block_shares, &n_wall = block_walls;
     cc_first.resize(static_cast<size_t>(nb) + 1);
     block_id.resize(static_cast<size_t>(nb));
@@ -85,15 +90,19 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     n_share[0] = n_wall[0] = 0;
 #pragma omp parallel for schedule(dynamic, 1)
     for (int t = 0; t < parts; ++t) {
-        long b = part_first[size_t(t)], s0, s1;
+        long b = part_first[size_t(t)], s0, s1, n = 0;
         for (long k = part_lo(t); k < part_lo(t + 1); ++k) {
-            if (!first_last(k, s0, s1)) {
+            if (!first_last(k, s0, s1, n)) {
                 block_slot[size_t(k)] = -1;
                 continue;
             }
             block_slot[size_t(k)] = int(b);
             cc_first[size_t(b)] = s0;
             block_id[size_t(b)] = k;
+            if (dense) {
+                ++b;
+                continue;
+            }
             bool closed = wall_links;
             for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c) closed = closed || (links.flags[c] & kClosed);
             n_share[size_t(b + 1)] = 0;
@@ -127,15 +136,16 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // written by the sweep before it is read: it only grows).
     wall_slot.assign(block_slot.size(), -1);
     long nwb = 0;
-    for (long b = 0; b < nb; ++b) {
-        if (n_wall[b + 1] > 0) wall_slot[block_id[b]] = int(nwb++);
-        n_share[b + 1] += n_share[b];
-        n_wall[b + 1] += n_wall[b];
-    }
+    if (!dense)
+        for (long b = 0; b < nb; ++b) {
+            if (n_wall[b + 1] > 0) wall_slot[block_id[b]] = int(nwb++);
+            n_share[b + 1] += n_share[b];
+            n_wall[b + 1] += n_wall[b];
+        }
     wall_us.resize(static_cast<size_t>(3 * kLanes * nwb));
     if (wall.size() < wall_us.size()) wall.resize(wall_us.size());
-    force_shares.resize(static_cast<size_t>(n_share[nb]));
-    wall_shares.resize(static_cast<size_t>(n_wall[nb]));
+    force_shares.resize(dense ? shares.size() : static_cast<size_t>(n_share[nb]));
+    wall_shares.resize(dense ? 0 : static_cast<size_t>(n_wall[nb]));
     const bool spin = cfg.link_velocity;
 #pragma omp parallel
     {
@@ -146,7 +156,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
         alignas(64) float rec[kSolidFields * kLanes];
         std::fill(rec, rec + kSolidFields * kLanes, 0.0f);
         std::fill(rec + kLanes, rec + 2 * kLanes, 1.0f);
-        long ks = n_share[b], kw = n_wall[b];
+        long ks = dense ? long(coupled[cc_first[b]].first) : n_share[b], kw = dense ? 0 : n_wall[b];
         for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
             const CoupledCell& cc = coupled[c];
             const std::uint8_t fl = links.flags[cc.cell];
