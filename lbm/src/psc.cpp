@@ -318,7 +318,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
 #pragma omp parallel for schedule(dynamic, 64) if (small)
     for (long p = 0; p < np; ++p) {
         const double R = particles.radius[p];
-        if (R >= 1.0) continue;
+        if (!small || R >= 1.0) continue;
         const double* xp = &particles.pos[3 * p];
         long lo[3], hi[3];
         if (!sphere_box(xp, R, shape, periodic, lo, hi)) continue;
