@@ -278,21 +278,26 @@ public:
         check_particles_fit(cfg_.shape, periodic, p);
         check_coupling_memory(p);
         if (cp_.slot.empty()) cp_.slot.assign(static_cast<size_t>(g_.n), -1);
-        // Undo the previous table; remember which cells were skipped interior cells.
-        for (const auto& c : cp_.coupled) {
-            cp_.slot[c.cell] = -1;
-            lk_.flags[c.cell] &= std::uint8_t(~(kCoupled | kInterior));
-        }
+        using Clock = std::chrono::steady_clock;
+        auto t_lap = Clock::now();
+        const auto lap = [&t_lap] {
+            const auto t = Clock::now();
+            const double s = std::chrono::duration<double>(t - t_lap).count();
+            t_lap = t;
+            return s;
+        };
+        // Remember which cells were skipped interior cells; the build sets the whole slot map
+        // and the flags of the previous table are replaced below.
         std::vector<long> was_interior;
         was_interior.swap(cp_.interior_cells);
-        for (long c : was_interior) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
 
         CouplingStats st;
         try {
             build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, cp_.slot,
                                 cp_.coupled, cp_.shares, cp_.work, st);
         } catch (...) {  // a table too large to index: leave the lattice without spheres, consistently
-            for (const auto& c : cp_.coupled) cp_.slot[c.cell] = -1;
+            std::fill(cp_.slot.begin(), cp_.slot.end(), -1);
+            for (long c = 0; c < g_.n; ++c) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
             cp_.coupled.clear();
             cp_.np = 0;
             cp_.forces.clear();
@@ -300,21 +305,30 @@ public:
             cp_.stats = CouplingStats{};
             throw;
         }
-        const auto t0 = std::chrono::steady_clock::now();
-        for (const auto& cc : cp_.coupled) {
-            if (lk_.flags[cc.cell] & kSolid) {  // a flagged solid cell stays solid
-                cp_.slot[cc.cell] = -1;
-                continue;
+        const auto t0 = Clock::now();
+        t_lap = t0;
+        // The flags of the new table, in one pass over the cells: coupled where a sphere covers
+        // the cell, unless it is a flagged solid cell (which stays solid, out of the slot map).
+#pragma omp parallel for schedule(dynamic, 1 << 16)
+        for (long c = 0; c < g_.n; ++c) {
+            std::uint8_t f = std::uint8_t(lk_.flags[c] & ~(kCoupled | kInterior));
+            if (cp_.slot[c] >= 0) {
+                if (f & kSolid)
+                    cp_.slot[c] = -1;
+                else
+                    f = std::uint8_t(f | kCoupled);
             }
-            lk_.flags[cc.cell] |= kCoupled;
+            lk_.flags[c] = f;
         }
+        st.times.flags = lap();
         if (cfg_.skip_interior_cells) {
             cp_.interior_cells = interior_cells(p, cfg_, g_, lk_, cp_);
             for (long c : cp_.interior_cells) lk_.flags[c] |= kInterior;
         }
         // A cell that stops being an interior cell restarts from equilibrium at its stored
         // density and the solid velocity (or rest, if no sphere covers it any more).
-#pragma omp parallel for schedule(static)
+        // (no team started for no cells: on a loaded machine each start can wait for a time slice)
+#pragma omp parallel for schedule(static) if (!was_interior.empty())
         for (long w = 0; w < static_cast<long>(was_interior.size()); ++w) {
             const long c = was_interior[w];
             if (lk_.flags[c] & kInterior) continue;
@@ -332,7 +346,7 @@ public:
         std::vector<long> changed;
         std::set_symmetric_difference(was_interior.begin(), was_interior.end(), cp_.interior_cells.begin(),
                                       cp_.interior_cells.end(), std::back_inserter(changed));
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (!changed.empty())
         for (long w = 0; w < static_cast<long>(changed.size()); ++w)
             if (lk_.flags[changed[w]] & kInterior) pop_.sync_cell(changed[w]);  // it has just closed
         if (!cp_.interior_cells.empty()) lk_.link_masks(g_.n, kLanes);
@@ -348,14 +362,16 @@ public:
             for (int i = 1; i < Q; ++i)
                 if (!(g_.neighbour(pos, i, 1, q) & closed_axes)) lk_.classify_cell(g_, cfg_, g_.idx(q[0], q[1], q[2]));
         }
+        st.times.interior = lap();
         cp_.np = p.size();
         cp_.rank_spheres(p, periodic, g_);
+        st.times.rank = lap();
         cp_.solid_sums(p, cfg_, g_, lk_, pop_.stream);
         cp_.forces.assign(static_cast<size_t>(3 * p.size()), 0.0);
         cp_.torques.assign(static_cast<size_t>(3 * p.size()), 0.0);
+        st.times.sums = lap();
         st.interior_cells = static_cast<long>(cp_.interior_cells.size());
-        st.update_seconds +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        st.update_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
         cp_.stats = st;
     }
 

@@ -56,12 +56,29 @@ struct CoupledCell {
 // Scratch memory of build_coupled_cells, kept by the caller so repeated updates reuse it.
 struct CouplingWorkspace {
     struct Entry {
-        long cell;
+        int cell;  // the cell's place in its z plane
         int pid;
         float eps;
         float r[3];
     };
-    std::vector<std::vector<Entry>> local;  // per thread and range of cells
+    struct PlaneSphere {
+        long z;   // the plane's z in the sphere's box (unwrapped)
+        int pid;
+    };
+    std::vector<std::vector<Entry>> local;  // per z plane
+    std::vector<long> plane_first;          // per z plane: its first in plane_spheres
+    std::vector<PlaneSphere> plane_spheres; // the spheres of each plane, in sphere order
+    std::vector<double> scale;              // per sphere: the scale of its fractions
+};
+
+// Wall time of the parts of one geometry update (seconds; 0 for a part that did not run).
+struct GeometryTimes {
+    double spheres = 0;   // per z plane: its spheres' cells and fractions, spheres per cell counted
+    double fill = 0;      // per z plane: records and shares placed, put in order, weighed
+    double flags = 0;     // the coupled cells flagged, the others' flags cleared
+    double interior = 0;  // interior cells, their restarts and the link rules they change
+    double rank = 0;      // rank_spheres
+    double sums = 0;      // solid_sums: the records of the sweep and the force entries
 };
 
 struct CouplingStats {
@@ -73,6 +90,7 @@ struct CouplingStats {
     int max_share = 0;       // most spheres seen in one cell
     double solid_volume = 0; // sum of eps over the lattice (cells)
     double update_seconds = 0;  // wall time of the last geometry update
+    GeometryTimes times;        // of which its parts
 };
 
 // Throws ConfigError naming the particle and the value unless the arrays have matching sizes,
@@ -88,8 +106,9 @@ void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool,
 
 // Builds the coupled-cell table for the particles on a lattice of the given shape. Axes marked
 // periodic wrap spheres around; on other axes the cells outside the domain are left out.
-// `slot` has one entry per lattice cell, all -1 on entry; on return slot[cell] is the index of
-// the cell's record in `cells` (-1 if the cell is not covered). Throws ConfigError for
+// `slot` has one entry per lattice cell (its values on entry are not read); on return slot[cell]
+// is the index of the cell's record in `cells` (-1 if the cell is not covered), all -1 after a
+// table too large to index. Throws ConfigError for
 // non-finite or negative input and for spheres that do not fit (check_particles_fit), naming
 // the particle and the value. The work per sphere is bounded by the lattice's cells whatever
 // its radius: its box is clipped to the lattice on the axes that do not wrap.

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "detail/simd.hpp"
+#include "detail/threads.hpp"
 #include "lbm/errors.hpp"
 #include "psc/coupling.hpp"
 
@@ -34,33 +35,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // The blocks holding a coupled cell, numbered in cell order, and the coupled cells of
     // each (cc_first[b] .. cc_first[b + 1] of coupled, which is in cell order; flagged solid
     // cells in that range take no part).
-    block_slot.assign(static_cast<size_t>((g.n + kLanes - 1) / kLanes), -1);
-    std::vector<long> cc_first, block_id;
-    long nb = 0;
-    for (long c = 0, k_at = -1, c_at = 0; c < nc; ++c) {
-        const long k = coupled[c].cell / kLanes;
-        if (k != k_at) {
-            k_at = k;
-            c_at = c;
-        }
-        if ((links.flags[coupled[c].cell] & kCoupled) && block_slot[k] < 0) {
-            block_slot[k] = int(nb++);
-            cc_first.push_back(c_at);
-            block_id.push_back(k);
-        }
-    }
-    cc_first.push_back(nc);
-    if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
-        throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
-                          std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
-    // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
-    // The moments and wall are written by the sweep before they are read: they only grow.
-    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
-    const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
-    if (moments.size() < n_mom) moments.resize(n_mom);
-    // Like the populations, moments that do not stay in the caches until the force
-    // reduction reads them are written with streaming stores.
-    stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
+    block_slot.resize(static_cast<size_t>((g.n + kLanes - 1) / kLanes));  // every entry is set below
     // The force reduction's entries: one per sphere of each updated coupled cell (skipped
     // interior cells and flagged solid cells take no part), in cell order; and one per
     // cell with links from skipped interior cells (has_interior_links), which give its
@@ -72,40 +47,116 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     // cells updated, the engine's default), the cells next to walls or flagged solids need
     // no wall entries.
     wall_links = !interior_cells.empty();
-    std::vector<long> n_share(static_cast<size_t>(nb) + 1, 0), n_wall(n_share.size(), 0);
-#pragma omp parallel for schedule(static)
-    for (long b = 0; b < nb; ++b)
-        for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
-            const CoupledCell& cc = coupled[c];
-            if (!updated(cc) || cc.count == 0) continue;
-            n_share[b + 1] += cc.count;
-            n_wall[b + 1] += wall_links && links.has_interior_links(cc.cell);
+    // The blocks are found from the slot map (slot >= 0: a coupled cell flagged kCoupled), in
+    // parallel by part of the blocks: those of each part that hold such a cell are counted,
+    // then numbered from the part's first number, with their entries counted. A block's
+    // coupled cells start at its first such cell (the flagged solid cells before it, in the
+    // previous block's range, take no part); without closed cells in the block, its shares
+    // are those from its first to its last coupled cell. Where every coupled cell is updated
+    // and none has a wall entry (no interior cells skipped, no flagged solid cell covered),
+    // each share has its force entry, at its own index: nothing to count.
+    const long n_blocks = static_cast<long>(block_slot.size());
+    const auto first_last = [&](long k, long& s0, long& s1, long& n) {
+        s0 = -1;
+        s1 = -1;
+        for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c)
+            if (slot[size_t(c)] >= 0) {
+                if (s0 < 0) s0 = slot[size_t(c)];
+                s1 = slot[size_t(c)];
+                ++n;
+            }
+        return s0 >= 0;
+    };
+    // (parts taken as they come: a thread that the system holds back delays no other)
+    const int parts = 16 * detail::max_threads();
+    std::vector<long> part_first(static_cast<size_t>(parts) + 1, 0);
+    const auto part_lo = [&](int t) { return long(double(n_blocks) * t / parts); };
+    long n_updated = 0;  // coupled cells in the slot map
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : n_updated)
+    for (int t = 0; t < parts; ++t) {
+        long n = 0, s0, s1;
+        for (long k = part_lo(t); k < part_lo(t + 1); ++k) n += first_last(k, s0, s1, n_updated);
+        part_first[size_t(t + 1)] = n;
+    }
+    for (int t = 0; t < parts; ++t) part_first[size_t(t + 1)] += part_first[size_t(t)];
+    const long nb = part_first[size_t(parts)];
+    const bool dense = !wall_links && n_updated == nc;
+    std::vector<long>&cc_first = block_cc, &block_id = block_ids, &n_share = block_shares, &n_wall = block_walls;
+    cc_first.resize(static_cast<size_t>(nb) + 1);
+    block_id.resize(static_cast<size_t>(nb));
+    n_share.resize(static_cast<size_t>(nb) + 1);
+    n_wall.resize(n_share.size());
+    cc_first[size_t(nb)] = nc;
+    n_share[0] = n_wall[0] = 0;
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int t = 0; t < parts; ++t) {
+        long b = part_first[size_t(t)], s0, s1, n = 0;
+        for (long k = part_lo(t); k < part_lo(t + 1); ++k) {
+            if (!first_last(k, s0, s1, n)) {
+                block_slot[size_t(k)] = -1;
+                continue;
+            }
+            block_slot[size_t(k)] = int(b);
+            cc_first[size_t(b)] = s0;
+            block_id[size_t(b)] = k;
+            if (dense) {
+                ++b;
+                continue;
+            }
+            bool closed = wall_links;
+            for (long c = k * kLanes, e = std::min(g.n, c + kLanes); c < e; ++c) closed = closed || (links.flags[c] & kClosed);
+            n_share[size_t(b + 1)] = 0;
+            n_wall[size_t(b + 1)] = 0;
+            if (!closed) {
+                n_share[size_t(b + 1)] = coupled[s1].first + coupled[s1].count - coupled[s0].first;
+            } else {
+                for (long q = s0; q <= s1; ++q) {
+                    const CoupledCell& cc = coupled[q];
+                    if (!updated(cc) || cc.count == 0) continue;
+                    n_share[size_t(b + 1)] += cc.count;
+                    n_wall[size_t(b + 1)] += wall_links && links.has_interior_links(cc.cell);
+                }
+            }
+            ++b;
         }
+    }
+    if (size_t(kMomentFields * kLanes) * size_t(nb) > size_t(INT_MAX))
+        throw ConfigError("particles: " + std::to_string(nb) + " blocks of coupled cells, more than the " +
+                          std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
+    // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
+    // The moments and wall are written by the sweep before they are read: they only grow.
+    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
+    const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
+    if (moments.size() < n_mom) moments.resize(n_mom);
+    // Like the populations, moments that do not stay in the caches until the force
+    // reduction reads them are written with streaming stores.
+    stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
     // The blocks holding such a cell get a wall record (wall_slot, in block order): per
     // such cell, its first sphere's u_s (wall_us) and its moving-wall momentum (wall,
     // written by the sweep before it is read: it only grows).
     wall_slot.assign(block_slot.size(), -1);
     long nwb = 0;
-    for (long b = 0; b < nb; ++b) {
-        if (n_wall[b + 1] > 0) wall_slot[block_id[b]] = int(nwb++);
-        n_share[b + 1] += n_share[b];
-        n_wall[b + 1] += n_wall[b];
-    }
+    if (!dense)
+        for (long b = 0; b < nb; ++b) {
+            if (n_wall[b + 1] > 0) wall_slot[block_id[b]] = int(nwb++);
+            n_share[b + 1] += n_share[b];
+            n_wall[b + 1] += n_wall[b];
+        }
     wall_us.resize(static_cast<size_t>(3 * kLanes * nwb));
     if (wall.size() < wall_us.size()) wall.resize(wall_us.size());
-    force_shares.resize(static_cast<size_t>(n_share[nb]));
-    wall_shares.resize(static_cast<size_t>(n_wall[nb]));
+    force_shares.resize(dense ? shares.size() : static_cast<size_t>(n_share[nb]));
+    wall_shares.resize(dense ? 0 : static_cast<size_t>(n_wall[nb]));
     const bool spin = cfg.link_velocity;
 #pragma omp parallel
     {
-#pragma omp for schedule(static) nowait
+#pragma omp for schedule(dynamic, 256) nowait
     for (long b = 0; b < nb; ++b) {
         // the block's records are made here, then written out whole (with streaming stores
         // on large lattices: the old records need not be read first)
         alignas(64) float rec[kSolidFields * kLanes];
         std::fill(rec, rec + kSolidFields * kLanes, 0.0f);
         std::fill(rec + kLanes, rec + 2 * kLanes, 1.0f);
-        long ks = n_share[b], kw = n_wall[b];
+        long ks = dense ? long(coupled[cc_first[b]].first) : n_share[b], kw = dense ? 0 : n_wall[b];
         for (long c = cc_first[b]; c < cc_first[b + 1]; ++c) {
             const CoupledCell& cc = coupled[c];
             const std::uint8_t fl = links.flags[cc.cell];
