@@ -54,6 +54,7 @@ validate: build
 bench: build
 	$(BUILD)/bench/lbm_bench
 	$(PY) bench/speed_vs_error.py $(BUILD) $(BENCH_QUICK)
+	OMP_NUM_THREADS=2 $(BUILD)/bench/geometry_bench paper
 	PYTHONPATH=$(BUILD)/python yade -j2 -n -x bench/coupled_step.py 5
 	PYTHONPATH=$(BUILD)/python yade -n -x bench/exchange_floor.py
 	for m in pwave stiffness; do PYTHONPATH=$(BUILD)/python yade -j1 -n -x bench/suffusion_profile.py dem_dt=$$m || exit 1; done

@@ -2,11 +2,15 @@
 the sphere geometry, the exchange with YADE and the DEM, per lattice step, and YADE's own timing
 of every engine of the suffusion stage.
 
-Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [sample]
-The sample is scripts/suffusion.py's paper-scale sample of case 1 (62 coarse grains of 26 mm and
-about 26,700 fines of 2.6 mm, Table 2's materials, consolidated at 100 kPa and loaded), prepared
-first if missing (scripts/prepare_sample.py scale=paper: progress lines with the time left), or the
-.yade.gz file given. The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
+Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [soft | paper | FILE.yade.gz]
+The sample: "soft" (default), the paper's grains (62 coarse of 26 mm and about 26,700 fines of
+2.6 mm in a 0.11 m cube) prepared as the quick scale, at its Young's modulus of 50 MPa, which gives
+a dense, loaded packing with its contacts (prepared first if missing, about 10 minutes, progress
+lines with the time left; its DEM step is that modulus's); "paper", scripts/suffusion.py's
+paper-scale sample of case 1 at Table 2's 25 GPa (scripts/prepare_sample.py scale=paper), whose
+preparation does not yet give a dense packing (doc/suffusion.md); or a .yade.gz file. The cost of
+a DEM step does not depend on the modulus; its length does (printed, with the Hertzian scaling to
+25 GPa: paper_scale_estimate.py). The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
 the paper scale (permeable walls normal to x, local damping, the DEM step from the contacts'
 stiffness, water, 4 cells per fine diameter: 169^3 cells of 0.65 mm, float, TRT, the paper's 10
 DEM steps per lattice step, the detachment recorder) without the release stage. After one
@@ -28,10 +32,19 @@ if steps < 1:
 case, S = cases.resolve(1, "paper")
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
-f = sys.argv[2] if len(sys.argv) > 2 else sample.path("out/suffusion/samples", "paper", case.sigma_v, 1)
-if len(sys.argv) <= 2:
-    sample.prepare(f, **cases.preparation(S), sigma_v=case.sigma_v, seed=1,
-                   info={"scale": "paper"})
+which = sys.argv[2] if len(sys.argv) > 2 else "soft"
+if which == "soft":
+    # The paper's grains and box at the quick scale's modulus, prepared as the quick scale (its
+    # preparation converges; the paper-stiffness one does not yet give a dense sample).
+    q = cases.scale("quick")
+    f = sample.path("out/suffusion/samples", "paper-E50MPa", case.sigma_v, 1)
+    sample.prepare(f, **dict(cases.preparation(q), n_coarse=S.n_coarse, d_coarse=S.d_coarse),
+                   sigma_v=case.sigma_v, seed=1, info={"scale": "paper grains, quick modulus"})
+elif which == "paper":
+    f = sample.path("out/suffusion/samples", "paper", case.sigma_v, 1)
+    sample.prepare(f, **cases.preparation(S), sigma_v=case.sigma_v, seed=1, info={"scale": "paper"})
+else:
+    f = which
 triax, newton = sample.load(f)
 stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * S.d_coarse)
 stage.calm()

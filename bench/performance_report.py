@@ -5,6 +5,7 @@
     out/bench/speed_vs_error.json   bench/speed_vs_error.py (with out/bench/speed_vs_error.png)
     out/bench/coupled_step.json     bench/coupled_step.py: the paper-scale coupled step
     out/bench/exchange_floor.json   bench/exchange_floor.py (optional)
+    out/bench/geometry.json         build/bench/geometry_bench paper (optional)
     out/bench/suffusion_profile_quick_{pwave,stiffness}.json   bench/suffusion_profile.py (optional)
 
     /usr/bin/python3 bench/performance_report.py [doc/performance.md]    (from the repository root)
@@ -256,6 +257,25 @@ def coupled_section(cs, floor):
     return L
 
 
+def geometry_section(g):
+    """The geometry update after small moves against a lattice step (bench/geometry_bench)."""
+    if g is None:
+        return []
+    parts = g["parts_s"]
+    L = ["## Sphere geometry after small moves", "",
+         f"`OMP_NUM_THREADS={g['threads']} ./build/bench/geometry_bench paper`: {g['N']}³ cells, {g['precision']}, "
+         f"{g['n_coarse']} coarse spheres of radius {g['r_coarse']:.3g} cells and {g['n_fine']:,} fines of radius "
+         f"{g['r_fine']:.3g}, {g['coupled_cells']:,} coupled cells, every sphere moved by under {g['move_cells']:g} cell "
+         f"before each update (best of {g['repetitions']}): the update costs **{g['geometry_per_step']:.2f}** lattice "
+         "steps of the same run. Its parts, in steps:", "",
+         "| part | steps |", "|---|---|"]
+    for k, v in parts.data.items():
+        L.append(f"| {k} | {v / g['step_s']:.2f} |")
+    L += ["", "Every share's solid velocity and fraction change after a move, so every record is written again "
+          "(doc/design/2026-12-17-geometry-update.md).", ""]
+    return L
+
+
 def profile_section(prof):
     """Per-engine profile of the suffusion stage at the quick scale, both DEM time steps."""
     if not prof:
@@ -320,6 +340,7 @@ def main():
         L += lat
         L += psc_section(psc)
         L += speed_section(sve)
+        L += geometry_section(optional("geometry.json"))
         L += coupled_section(cs, optional("exchange_floor.json"))
         prof = [p for p in (optional("suffusion_profile_quick_pwave.json"),
                             optional("suffusion_profile_quick_stiffness.json")) if p is not None]

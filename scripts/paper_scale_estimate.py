@@ -6,7 +6,9 @@ Input: out/bench/coupled_step.json (`yade -j2 -n -x bench/coupled_step.py 5`), m
 prepared paper-scale sample with the suffusion stage's engines: seconds per lattice step of the
 lattice update, the sphere geometry and the exchange with YADE, the DEM seconds of its 10 DEM
 steps per lattice step, and the DEM step from the contacts' stiffness (dem_dt="stiffness") of
-that sample. The preparation is the sample's own measured wall time (its .json).
+that sample; for a sample at another Young's modulus E (the default bench sample is the paper's
+grains at the quick scale's 50 MPa) that step is scaled to 25 GPa as Hertzian contacts at the
+same stress scale, by (E / 25 GPa)^(1/3). The preparation is the sample's own measured wall time (its .json).
 Two lattice steps: "stable" (tau - 1/2 = 1e-4, the paper scale's: dt = 1e-4 dx^2 / (3 nu)) and
 "paper" (Table 2's ratio: 10 DEM steps per lattice step). Prints a Markdown table and writes
 out/suffusion/paper_scale_estimate.json.
@@ -27,11 +29,18 @@ dt_dem = b["dem_dt_s"]
 dx, nu = b["dx_m"], 1.01e-6
 tau_excess = 1e-4  # yadelbm.scenes.cases.SCALES["paper"]
 dt_lbm_stable = tau_excess * dx * dx / (3 * nu)
-prep_s = None
+prep_s, young = None, 25e9
 sample_json = b.get("sample", "").replace(".yade.gz", ".json")
 if sample_json and os.path.exists(sample_json):
     with open(sample_json) as f:
-        prep_s = json.load(f).get("wall_s")
+        sj = json.load(f)
+    prep_s, young = sj.get("wall_s"), sj.get("young_pa", 25e9)
+# A sample at another modulus: Hertzian contacts at the same stress have a stiffness ~ E^(2/3), so
+# the critical step scales as E^(-1/3).
+dt_measured = dt_dem
+dt_dem = dt_measured * (young / 25e9) ** (1.0 / 3.0)
+if young != 25e9:
+    prep_s = None  # that sample's preparation says nothing of one at 25 GPa
 duration = 0.02  # s of suffusion per case (SCALES["paper"].duration)
 rows = []
 for name, sub in (("stable", max(1, round(dt_lbm_stable / dt_dem))), ("paper", 10)):
@@ -46,13 +55,14 @@ for name, sub in (("stable", max(1, round(dt_lbm_stable / dt_dem))), ("paper", 1
                  "preparation_min": None if prep_s is None else 2 * prep_s / 60,
                  "batch_h": (4 * flow + 2 * dry + (2 * prep_s if prep_s else 0.0)) / 3600})
 out = {"input": bench, "seconds_per_lattice_step": lattice_step_s, "seconds_per_dem_step": dem_step_s,
-       "dem_dt_s": dt_dem, "duration_s": duration, "preparation_s_one_sample": prep_s, "rows": rows}
+       "dem_dt_s": dt_dem, "dem_dt_measured_s": dt_measured, "sample_young_pa": young, "duration_s": duration, "preparation_s_one_sample": prep_s, "rows": rows}
 os.makedirs("out/suffusion", exist_ok=True)
 with open("out/suffusion/paper_scale_estimate.json", "w") as f:
     json.dump(out, f, indent=2)
 print(f"measured ({bench}): {lattice_step_s:.3f} s per paper-scale lattice step (lattice {per['lattice']:.3f}, "
       f"geometry {per['geometry']:.3f}, exchange {per['exchange']:.3f}), {1e3 * dem_step_s:.1f} ms per DEM step of "
-      f"{b['bodies']} bodies, DEM step {dt_dem:.3g} s (contacts' stiffness x 0.8)")
+      f"{b['bodies']} bodies, DEM step {dt_dem:.3g} s at 25 GPa (contacts' stiffness x 0.8"
+      + (f"; {dt_measured:.3g} s measured at E = {young:.3g} Pa, scaled by (E / 25 GPa)^(1/3))" if young != 25e9 else ")"))
 print("| lattice step | DEM steps per lattice step | tau | 20 ms of a flow case | of which fluid | one dry case | "
       "preparation (2 samples) | Table 1 batch |")
 print("|---|---|---|---|---|---|---|---|")
