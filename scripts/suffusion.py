@@ -7,8 +7,8 @@ Parameters come from readParamsFromTable (or key=value arguments): case (1-6), s
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
 viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
-step), both 0 = the scale's value, dem_dt ("stiffness": the contacts' critical step x 0.8,
-found on the loaded sample and then fixed; "pwave": 0.5 x the P-wave step) and overwrite (0 or
+step), both 0 = the scale's value, dem_dt ("stiffness": 0.9 x a lower bound of the critical step of
+the loaded sample's contacts, then fixed; "pwave": 0.5 x the P-wave step) and overwrite (0 or
 1). Every parameter is checked before anything runs: a boolean, NaN or an infinite value where
 a number is expected, or one out of its range, stops the script with "suffusion: NAME = VALUE is
 not allowed: ..." (exit status 2).
@@ -50,7 +50,7 @@ except ValueError as e:
 cli.check(PROG, "timesteps", P.timesteps, lambda v: v in cases.TIMESTEPS,
           "choose 'stable' (tau = 0.51, more DEM steps per lattice step) or 'paper' (10)")
 cli.check(PROG, "dem_dt", P.dem_dt, lambda v: v in erosion.DEM_TIME_STEPS,
-          "choose 'stiffness' (the contacts' critical step x 0.8, YADE's GlobalStiffnessTimeStepper) or "
+          "choose 'stiffness' (0.9 x a lower bound of the critical step of the contacts) or "
           "'pwave' (0.5 x the P-wave step of the preparation)")
 cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
 cli.check(PROG, "out", P.out, lambda v: isinstance(v, str) and v,

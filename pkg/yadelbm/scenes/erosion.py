@@ -13,6 +13,7 @@ the run with its eroded-mass history. Runs inside YADE.
 Directions are Table 1's: "x" horizontal, "z" vertical, which is YADE's y (the servo axis), with
 the flow downwards; None: no flow (the stage then only tracks).
 """
+import math
 import resource
 import time
 
@@ -23,11 +24,12 @@ from .cli import log as _log
 # Table 1's flow directions -> YADE axis; the vertical flow runs along y, downwards.
 FLOW_AXES = {"x": 0, "z": 1}
 FLOW_SIGNS = {"x": 1.0, "z": -1.0}
-# The DEM time step of the stage: from the contacts' stiffness (YADE's GlobalStiffnessTimeStepper,
-# times STIFFNESS_SAFETY, computed once on the loaded sample and then fixed) or the preparation's
-# fixed 0.5 x the P-wave step.
+# The DEM time step of the stage: a fraction of a lower bound of the critical step from the
+# contacts' stiffness (critical_step), found on the loaded sample and then fixed, or the
+# preparation's fixed 0.5 x the P-wave step.
 DEM_TIME_STEPS = ("stiffness", "pwave")
-STIFFNESS_SAFETY = 0.8
+STIFFNESS_SAFETY = 0.9
+MAX_OVER_PWAVE = 4.0
 
 
 def _yade():
@@ -94,6 +96,40 @@ def central(ids, lo, hi, fraction=10.0 / 11.0):
     return [i for i in ids if all(abs(O.bodies[i].state.pos[k] - centre[k]) <= half[k] for k in range(3))]
 
 
+def critical_step():
+    """A lower bound of the critical time step of the scene's contacts (s) and the body that sets
+    it: for each free body, K, the sum over its real contacts of max(kn, ks) (translation) and of
+    ks r^2 + kr (rotation: the tangential stiffness at the lever r = the body's contact radius, and
+    the rolling stiffness of YADE's Mindlin moment law); by Gershgorin's bound the largest
+    angular frequency of the linearised system is at most sqrt(2 K / m) (sqrt(2 K_r / I)), so the
+    leapfrog step 2 / omega_max is at least sqrt(2) min(sqrt(m / K), sqrt(I / K_r)). (None, None)
+    when no free body has a contact."""
+    import numpy as np
+    O = _yade().O
+    n = len(O.bodies)
+    kt, kr = np.zeros(n), np.zeros(n)
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        p, g = i.phys, i.geom
+        k_n, k_s = float(p.kn), float(p.ks)
+        k_r = float(getattr(p, "kr", 0.0))
+        for bid, r in ((i.id1, getattr(g, "refR1", 0.0)), (i.id2, getattr(g, "refR2", 0.0))):
+            kt[bid] += max(k_n, k_s)
+            kr[bid] += k_s * r * r + k_r
+    best, body = None, None
+    for b in O.bodies:
+        if b is None or kt[b.id] <= 0 or b.state.blockedDOFs == "xyzXYZ" or b.state.mass <= 0:
+            continue
+        m, inertia = b.state.mass, min(b.state.inertia)
+        d = math.sqrt(m / kt[b.id])
+        if kr[b.id] > 0 and inertia > 0:
+            d = min(d, math.sqrt(inertia / kr[b.id]))
+        if best is None or d < best:
+            best, body = d, b.id
+    return (None, None) if best is None else (math.sqrt(2.0) * best, body)
+
+
 class Stage:
     """The suffusion stage on the loaded sample (triax, newton: its TriaxialStressController and
     NewtonIntegrator). The constructor classifies the grains (fines: radius < fine_limit, m), gives
@@ -146,13 +182,10 @@ class Stage:
         self.triax.max_vel = servo_speed
 
     def set_dem_time_step(self, mode="stiffness", safety=STIFFNESS_SAFETY):
-        """The DEM time step of the run, fixed. "stiffness": `safety` times the critical step of the
-        stiffest body from its contacts' normal, tangential and rotational stiffness, as YADE's
-        GlobalStiffnessTimeStepper finds it on the loaded sample (one DEM step is run with the
-        stepper, which is then taken out of O.engines). Left in, the stepper changes O.dt every few
-        steps, and those runs, with the same mean step, erode in bursts that runs at a fixed step do
-        not show (doc/suffusion.md, "Time steps"). "pwave": 0.5 x utils.PWaveTimeStep(). Returns a
-        dict of the mode, the step before and after (s) and its ratio to 0.5 x the P-wave step."""
+        """The DEM time step of the run, fixed. "stiffness": `safety` times the lower bound of the
+        critical step of the loaded sample's contacts (critical_step); "pwave": 0.5 x
+        utils.PWaveTimeStep(). Returns a dict of the mode, the step before and after (s), its
+        ratio to 0.5 x the P-wave step and, for "stiffness", the bound and the body that sets it."""
         y = _yade()
         from yade import utils
         O = y.O
@@ -162,17 +195,22 @@ class Stage:
             raise ConfigError(f"safety = {safety!r} is not allowed: a factor on the critical step in (0, 1]")
         before = float(O.dt)
         pwave = 0.5 * utils.PWaveTimeStep()
-        O.dt = pwave
+        out = {"mode": mode, "dt_before_s": before, "pwave_half_s": pwave}
         if mode == "stiffness":
-            gst = y.GlobalStiffnessTimeStepper(timestepSafetyCoefficient=safety, timeStepUpdateInterval=1,
-                                               defaultDt=pwave, label="timestepper")
-            dem.insert_before(gst, "NewtonIntegrator")
-            O.run(1, True)  # the stepper sets O.dt from the contacts at its first call
-            O.engines = [e for e in O.engines if e is not gst and getattr(e, "label", "") != "timestepper"]
+            bound, body = critical_step()
+            if bound is None:
+                raise ConfigError("dem_dt = 'stiffness' is not allowed here: no body has a contact to take a "
+                                  "stiffness from; use dem_dt = 'pwave'")
+            # at most MAX_OVER_PWAVE P-wave steps: a sample with few contacts says little of the
+            # contacts grains flying free will make
+            O.dt = min(safety * bound, MAX_OVER_PWAVE * utils.PWaveTimeStep())
+            out.update({"safety": safety, "critical_bound_s": bound, "limiting_body": body})
+        else:
+            O.dt = pwave
         self.dt_dem = float(O.dt)
         self.dem_dt_mode = mode
-        return {"mode": mode, "dt_before_s": before, "dt_s": self.dt_dem, "pwave_half_s": pwave,
-                "over_pwave_half": self.dt_dem / pwave, "safety": safety if mode == "stiffness" else None}
+        out.update({"dt_s": self.dt_dem, "over_pwave_half": self.dt_dem / pwave})
+        return out
 
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", log=_log):
