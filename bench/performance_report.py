@@ -301,16 +301,31 @@ def profile_section(prof):
         parts = p["fluid_engine_parts_per_lattice_step_s"]
         L.append("")
         L.append(f"- {p['dem_dt']}: DEM step {p['dem_dt_s']:.3g} s, {p['substeps']} DEM steps per lattice step, "
-                 f"{p['cpu_seconds_per_simulated_ms']:.2f} CPU s per simulated ms; fluid engine per lattice step: "
+                 f"{p['cpu_seconds_per_simulated_ms']:.2f} CPU s per simulated ms (DEM engines "
+                 f"{p['dem_engines_seconds_per_simulated_ms']:.2f} s); fluid engine per lattice step: "
                  + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in parts.data.items())
                  + f"; the collider ran {p['collider_runs']} times in {p['dem_steps']} DEM steps.")
     if len(prof) == 2:
         a, b = prof
         L.append("")
-        L.append(f"CPU time per simulated ms, {a['dem_dt']} / {b['dem_dt']}: "
-                 f"**{a['cpu_seconds_per_simulated_ms'] / b['cpu_seconds_per_simulated_ms']:.2f}**.")
+        L.append(f"Per simulated ms, {a['dem_dt']} / {b['dem_dt']}: the DEM's engines (all but the fluid engine, "
+                 f"YADE's timing) **{a['dem_engines_seconds_per_simulated_ms'] / b['dem_engines_seconds_per_simulated_ms']:.2f}**"
+                 f", the whole stage's CPU time {a['cpu_seconds_per_simulated_ms'] / b['cpu_seconds_per_simulated_ms']:.2f}.")
     L.append("")
     return L
+
+
+def dem_step_section():
+    """bench/dem_time_step.py's table (out/dem_time_step/table.md), where it was run."""
+    path = "out/dem_time_step/table.md"
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        table = f.read().rstrip()
+    return ["## DEM time step", "",
+            "`/usr/bin/python3 bench/dem_time_step.py` (about an hour: case 1 at the quick scale, seeds 1–3, each "
+            "with `dem_dt=pwave` and `dem_dt=stiffness` on the same prepared sample, `yade -j1`; CPU time of the "
+            "stage per simulated ms):", "", table, ""]
 
 
 def optional(name):
@@ -345,6 +360,7 @@ def main():
         prof = [p for p in (optional("suffusion_profile_quick_pwave.json"),
                             optional("suffusion_profile_quick_stiffness.json")) if p is not None]
         L += profile_section(prof)
+        L += dem_step_section()
         L += bytes_section(lbm, psc, cs)
         L += ["What was tried and not kept, with its measured effect, is in doc/design/.", ""]
     except Missing as e:

@@ -87,6 +87,7 @@ summed = sum(r["seconds"] for r in engines)
 for r in engines:
     r["percent"] = 100.0 * r["seconds"] / summed if summed else 0.0
 steps = lbm.lattice_steps - lat0
+dem_engines_s = sum(r["seconds"] for r in engines if not r["engine"].startswith("LBMEngine"))
 parts = {k: v / max(1, steps) for k, v in lbm.timing_s.items()}
 sim_ms = (O.time - t_sim0) * 1e3
 nint = sum(1 for i in O.interactions if i.isReal)
@@ -96,6 +97,7 @@ rec = {"scale": P.scale, "case": P.case, "dem_dt": P.dem_dt, "dem_dt_s": O.dt, "
        "lattice_shape": list(lbm.shape), "lattice_steps": steps, "dem_steps": O.iter - it0,
        "simulated_ms": sim_ms, "wall_s": wall, "seconds_per_simulated_ms": wall / sim_ms,
        "cpu_s": cpu, "cpu_seconds_per_simulated_ms": cpu / sim_ms,
+       "dem_engines_seconds_per_simulated_ms": dem_engines_s / sim_ms,
        "engines": engines, "engine_seconds_summed": summed,
        "fluid_engine_parts_per_lattice_step_s": parts,
        "collider_runs": collider.numAction - actions0, "collider_verlet_dist": collider.verletDist,

@@ -7,11 +7,11 @@ Parameters come from readParamsFromTable (or key=value arguments): case (1-6), s
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
 viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
-step), both 0 = the scale's value, dem_dt ("stiffness": 0.9 x a lower bound of the critical step of
-the loaded sample's contacts, then fixed; "pwave": 0.5 x the P-wave step) and overwrite (0 or
-1). Every parameter is checked before anything runs: a boolean, NaN or an infinite value where
-a number is expected, or one out of its range, stops the script with "suffusion: NAME = VALUE is
-not allowed: ..." (exit status 2).
+step), both 0 = the scale's value, dem_dt ("stiffness": 0.9 x a lower bound of the critical
+step of the loaded sample's contacts, then fixed; "pwave": 0.5 x the P-wave step) and
+overwrite (0 or 1). Every parameter is checked before anything runs: a boolean, NaN or an
+infinite value where a number is expected, or one out of its range, stops the script with
+"suffusion: NAME = VALUE is not allowed: ..." (exit status 2).
 Results are never replaced without a word: a run folder out/case<N>_<scale> that already holds
 files (an earlier run's) is refused, naming it and what it holds; give another out, or
 overwrite=1 to remove its contents first. Under yade-batch each line of the table writes its own
