@@ -226,9 +226,16 @@ def coupled_section(cs, floor):
     tot = sum(sec.values())
     shape = cs["shape"]
     th = cs["threads"]
+    young = None
+    sj = str(cs["sample"]).replace(".yade.gz", ".json")
+    if os.path.exists(sj):
+        with open(sj) as f:
+            young = json.load(f).get("young_pa")
+    at = f" at E = {young / 1e6:g} MPa" if young and young != 25e9 else ""
     L = ["## Coupled step at the paper scale", "",
-         f"`yade -j{th} -n -x bench/coupled_step.py {cs['lattice_steps']}`: the dense prepared paper-scale sample of "
-         f"case 1 ({cs['bodies']} bodies, {cs['real_interactions']:,} contacts, consolidated and loaded at 100 kPa), the "
+         f"`yade -j{th} -n -x bench/coupled_step.py {cs['lattice_steps']}`: the paper's grains, prepared{at} (a dense "
+         f"sample of case 1: {cs['bodies']} bodies, {cs['real_interactions']:,} contacts, consolidated and loaded at "
+         "100 kPa; the cost of a DEM step does not depend on the modulus), the "
          f"suffusion stage as scripts/suffusion.py builds it, {shape[0]} × {shape[1]} × {shape[2]} = "
          f"{cs['lattice_cells']:,} cells of {cs['dx_m'] * 1e3:.2f} mm (float, TRT), {cs['substeps']} DEM steps of "
          f"{cs['dem_dt_s']:.3g} s per lattice step, {th} threads. Per lattice step:", "",

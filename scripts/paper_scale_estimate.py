@@ -61,7 +61,7 @@ with open("out/suffusion/paper_scale_estimate.json", "w") as f:
     json.dump(out, f, indent=2)
 print(f"measured ({bench}): {lattice_step_s:.3f} s per paper-scale lattice step (lattice {per['lattice']:.3f}, "
       f"geometry {per['geometry']:.3f}, exchange {per['exchange']:.3f}), {1e3 * dem_step_s:.1f} ms per DEM step of "
-      f"{b['bodies']} bodies, DEM step {dt_dem:.3g} s at 25 GPa (contacts' stiffness x 0.8"
+      f"{b['bodies']} bodies, DEM step {dt_dem:.3g} s at 25 GPa (0.9 x the contacts' critical-step bound"
       + (f"; {dt_measured:.3g} s measured at E = {young:.3g} Pa, scaled by (E / 25 GPa)^(1/3))" if young != 25e9 else ")"))
 print("| lattice step | DEM steps per lattice step | tau | 20 ms of a flow case | of which fluid | one dry case | "
       "preparation (2 samples) | Table 1 batch |")
