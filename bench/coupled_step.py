@@ -13,8 +13,8 @@ a DEM step does not depend on the modulus; its length does (printed, with the He
 25 GPa: paper_scale_estimate.py). The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
 the paper scale (permeable walls normal to x, local damping, the DEM step from the contacts'
 stiffness, water, 4 cells per fine diameter: 169^3 cells of 0.65 mm, float, TRT, the paper's 10
-DEM steps per lattice step, the detachment recorder) without the release stage. After one
-lattice step of warm-up, `lattice_steps` (default 5) are timed. Writes out/bench/coupled_step.json.
+DEM steps per lattice step, the detachment recorder) without the release stage. After three
+lattice steps of warm-up, `lattice_steps` (default 5) are timed. Writes out/bench/coupled_step.json.
 """
 import json
 import os
@@ -53,7 +53,10 @@ lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells
                       viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps="paper")
 stage.add_recorder()
 nb = len(O.bodies)
-O.run(stage.substeps, True)  # warm-up: the first lattice step allocates
+# warm-up: the first lattice step allocates the coupling tables at their size, and the first
+# growth past it (a few more coupled cells as the spheres move) reallocates them once (about 1 s
+# at the paper scale, in any of the next few updates); three lattice steps take most of it
+O.run(3 * stage.substeps, True)
 O.timingEnabled = True
 for e in O.engines:
     e.execTime = 0

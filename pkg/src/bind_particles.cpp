@@ -116,6 +116,14 @@ py::dict coupling_stats(Lattice& L) {
     out["max_share"] = s.max_share;
     out["solid_volume"] = s.solid_volume;
     out["update_seconds"] = s.update_seconds;
+    py::dict parts;
+    parts["spheres"] = s.times.spheres;
+    parts["fill"] = s.times.fill;
+    parts["flags"] = s.times.flags;
+    parts["interior"] = s.times.interior;
+    parts["rank"] = s.times.rank;
+    parts["sums"] = s.times.sums;
+    out["update_parts_seconds"] = parts;
     return out;
 }
 
@@ -172,7 +180,10 @@ void bind_particles(py::class_<Lattice>& lattice) {
                 "covered by more spheres than the core keeps, 4; the smallest shares are "
                 "dropped), 'max_share' (most spheres seen in one cell), 'solid_volume' (sum of "
                 "the solid fractions, in cells, i.e. lattice units of volume) and "
-                "'update_seconds' (wall time of that update, in seconds).");
+                "'update_seconds' (wall time of that update, in seconds), with its parts in "
+                "'update_parts_seconds' ('spheres': cells and fractions, 'fill': records and "
+                "shares, 'flags', 'interior', 'rank', 'sums': the sweep's records and force "
+                "entries).");
     lattice.def("solid_fraction", &solid_fraction,
                 "Returns the solid fraction eps (dimensionless, 0 = fluid, 1 = fully solid) of "
                 "every cell as a new float64 array of shape (nx, ny, nz): the volume fraction of "

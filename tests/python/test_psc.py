@@ -87,7 +87,9 @@ class TestGeometry(unittest.TestCase):
         stats = lat.coupling_stats()
         self.assertEqual(set(stats), {"particles", "coupled_cells", "covered_cells",
                                       "interior_cells", "overflow_cells", "max_share",
-                                      "solid_volume", "update_seconds"})
+                                      "solid_volume", "update_seconds", "update_parts_seconds"})
+        self.assertEqual(set(stats["update_parts_seconds"]), {"spheres", "fill", "flags", "interior", "rank", "sums"})
+        self.assertLessEqual(sum(stats["update_parts_seconds"].values()), stats["update_seconds"] * 1.01 + 1e-6)
         self.assertEqual(stats["particles"], 1)
         self.assertEqual(stats["coupled_cells"], int(np.count_nonzero(eps)))
         self.assertEqual(stats["covered_cells"], int(np.count_nonzero(eps == 1.0)))
