@@ -53,10 +53,7 @@ lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells
                       viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps="paper")
 stage.add_recorder()
 nb = len(O.bodies)
-# warm-up: the first lattice step allocates the coupling tables at their size, and the first
-# growth past it (a few more coupled cells as the spheres move) reallocates them once (about 1 s
-# at the paper scale, in any of the next few updates); three lattice steps take most of it
-O.run(3 * stage.substeps, True)
+O.run(3 * stage.substeps, True)  # warm-up: the first lattice step allocates the coupling tables
 O.timingEnabled = True
 for e in O.engines:
     e.execTime = 0

@@ -9,6 +9,7 @@
 
 #include "lbm/errors.hpp"
 #include "lbm/format.hpp"
+#include "detail/memory.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -433,8 +434,8 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     // order of share_before; then the shares put in that order and the weights and solid
     // velocities, while the plane's records are in the caches. Every field is set here: no
     // serial fill of the new sizes.
-    cells.resize(static_cast<size_t>(n_cells[size_t(nz)]));
-    shares.resize(static_cast<size_t>(n_shares[size_t(nz)]));
+    detail::resize_with_headroom(cells, static_cast<size_t>(n_cells[size_t(nz)]));
+    detail::resize_with_headroom(shares, static_cast<size_t>(n_shares[size_t(nz)]));
     // per plane: fully covered cells and the sum of eps, added in plane order below
     std::vector<long> n_covered(static_cast<size_t>(nz), 0);
     std::vector<double> plane_volume(static_cast<size_t>(nz), 0.0);

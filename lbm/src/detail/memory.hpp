@@ -67,4 +67,13 @@ const char* available_memory_source();
 // A byte count for messages: "30500000000 bytes (30.5 GB)".
 std::string bytes_text(double bytes);
 
+// v.resize(n), with room for 1/8 more where it has to grow: a table whose size moves by a few
+// entries from one update to the next is reallocated (and its new pages touched) once, at
+// its first growth, not each time it passes its size by one.
+template <class V>
+void resize_with_headroom(V& v, std::size_t n) {
+    if (n > v.capacity()) v.reserve(n + n / 8);
+    v.resize(n);
+}
+
 }  // namespace lbm::detail

@@ -125,9 +125,9 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
                           std::to_string(INT_MAX / (kMomentFields * kLanes)) + " the force reduction can index");
     // Each block's records are set below, lanes without spheres to B = 0 and force scale 1.
     // The moments and wall are written by the sweep before they are read: they only grow.
-    solid.resize(static_cast<size_t>(kSolidFields * kLanes * nb));
+    detail::resize_with_headroom(solid, static_cast<size_t>(kSolidFields * kLanes * nb));
     const size_t n_mom = static_cast<size_t>(kMomentFields * kLanes * nb);
-    if (moments.size() < n_mom) moments.resize(n_mom);
+    if (moments.size() < n_mom) detail::resize_with_headroom(moments, n_mom);
     // Like the populations, moments that do not stay in the caches until the force
     // reduction reads them are written with streaming stores.
     stream_moments = stream && double(n_mom * sizeof(T)) > 0.5 * double(detail::last_level_cache_bytes());
@@ -144,7 +144,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
         }
     wall_us.resize(static_cast<size_t>(3 * kLanes * nwb));
     if (wall.size() < wall_us.size()) wall.resize(wall_us.size());
-    force_shares.resize(dense ? shares.size() : static_cast<size_t>(n_share[nb]));
+    detail::resize_with_headroom(force_shares, dense ? shares.size() : static_cast<size_t>(n_share[nb]));
     wall_shares.resize(dense ? 0 : static_cast<size_t>(n_wall[nb]));
     const bool spin = cfg.link_velocity;
 #pragma omp parallel
