@@ -26,6 +26,9 @@ from yade import O
 import yadelbm
 from yadelbm.scenes import cases, erosion, sample
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_timing, next to this script
+import yade_timing  # noqa: E402
+
 steps = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 if steps < 1:
     sys.exit(f"lattice_steps = {steps} is not allowed: an integer >= 1")
@@ -54,12 +57,7 @@ lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells
 stage.add_recorder()
 nb = len(O.bodies)
 O.run(3 * stage.substeps, True)  # warm-up: the first lattice step allocates the coupling tables
-O.timingEnabled = True
-for e in O.engines:
-    e.execTime = 0
-    e.execCount = 0
-for k in lbm.timing_s:
-    lbm.timing_s[k] = 0.0
+yade_timing.start(lbm)
 lat0 = lbm.lattice_steps
 t0 = time.perf_counter()
 O.run(stage.substeps * steps, True)
@@ -69,13 +67,7 @@ done = lbm.lattice_steps - lat0
 per = {k: lbm.timing_s[k] / done for k in ("lattice", "geometry", "exchange")}
 per["dem"] = max(0.0, wall / done - sum(per.values()))
 total = sum(per.values())
-engines = []
-for e in O.engines:
-    engines.append({"engine": type(e).__name__ + (f" ({e.label})" if e.label else ""),
-                    "seconds_per_lattice_step": e.execTime * 1e-9 / done, "calls": int(e.execCount)})
-summed = sum(r["seconds_per_lattice_step"] for r in engines)
-for r in engines:
-    r["percent"] = 100.0 * r["seconds_per_lattice_step"] / summed if summed else 0.0
+engines = yade_timing.engines("seconds_per_lattice_step", done)
 cells_n = lbm.lattice.cells
 rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interactions if i.isReal),
        "lattice_cells": cells_n, "shape": list(lbm.shape), "dx_m": lbm.dx,

@@ -18,6 +18,7 @@ process's CPU time over it (with yade -j1 the work done, whatever else the machi
 import json
 import os
 import resource
+import sys
 import time
 
 from yadelbm.scenes import cases, cli
@@ -27,6 +28,8 @@ P = cli.params(dict(scale="quick", case=1, lattice_steps=60, dem_dt="stiffness",
                doc=__doc__, prog=PROG)
 from yadelbm.scenes import erosion, sample  # noqa: E402
 from yade import O  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_timing, next to this script
+import yade_timing  # noqa: E402
 
 try:
     case, S = cases.resolve(P.case, P.scale)
@@ -57,12 +60,7 @@ if P.verlet:
     next(e for e in O.engines if type(e).__name__ == "InsertionSortCollider").verletDist = P.verlet
 O.run(5 * stage.substeps, True)  # warm-up: the first lattice steps allocate
 
-O.timingEnabled = True
-for e in O.engines:
-    e.execTime = 0
-    e.execCount = 0
-for k in lbm.timing_s:
-    lbm.timing_s[k] = 0.0
+yade_timing.start(lbm)
 lat0, it0, t_sim0 = lbm.lattice_steps, O.iter, O.time
 collider = next(e for e in O.engines if type(e).__name__ == "InsertionSortCollider")
 actions0 = collider.numAction
@@ -79,13 +77,8 @@ O.run(P.lattice_steps * stage.substeps, True)
 wall, cpu = time.perf_counter() - t0, cpu_s() - c0
 O.timingEnabled = False
 
-engines = []
-for e in O.engines:
-    name = type(e).__name__ + (f" ({e.label})" if e.label else "")
-    engines.append({"engine": name, "seconds": e.execTime * 1e-9, "calls": int(e.execCount)})
+engines = yade_timing.engines()
 summed = sum(r["seconds"] for r in engines)
-for r in engines:
-    r["percent"] = 100.0 * r["seconds"] / summed if summed else 0.0
 steps = lbm.lattice_steps - lat0
 dem_engines_s = sum(r["seconds"] for r in engines if not r["engine"].startswith("LBMEngine"))
 parts = {k: v / max(1, steps) for k, v in lbm.timing_s.items()}

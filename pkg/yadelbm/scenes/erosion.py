@@ -290,7 +290,7 @@ class Stage:
                 "fines_released_by_permeable_walls_before_flow": len(self.released),
                 "coarse_grains_outside_sample": tr.coarse_outside,
                 "eroded_faces": tr.faces(), "wall_s": self.wall_s, "cpu_s": self.cpu_s, "dem_dt_s": self.dt_dem,
-                "dem_dt_mode": self.dem_dt_mode, "dem_dt_final_s": float(O.dt),
+                "dem_dt_mode": self.dem_dt_mode,
                 "lbm": None if lbm is None else {"shape": lbm.shape, "dx_m": lbm.dx, "dt_s": lbm.conv.dt,
                                                  "tau": lbm.conv.tau, "substeps": lbm.substeps,
                                                  "timing": lbm.timing()}}
