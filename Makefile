@@ -41,6 +41,8 @@ channel: build
 
 validate: build
 	@mkdir -p out/validation
+	@# the report reads every case file there: none left from an earlier run
+	rm -f out/validation/*.json
 	@# a failed case does not stop the others: validation_report.py ends with the failures
 	-$(BUILD)/tests/lbm_validate out/validation
 	for c in "E1 8 10" "E1 8 1" "E1 12 10" "E4 8 10" "E4 12 10"; do \

@@ -181,29 +181,31 @@ def speed_section(sve):
     rows = sve["rows"]
     by = {}
     for r in rows:
-        by[(r["cells_per_diameter"], r["collision"], r["precision"], r.data.get("radius", "geometric"))] = r
+        by[(r["cells_per_diameter"], r["collision"], r["precision"], r.data.get("coupling", "default"))] = r
     sizes = sorted({k[0] for k in by})
     L = ["## Speed against error", "",
          "`/usr/bin/python3 bench/speed_vs_error.py build`: " + sve["case"] + "; the error of the "
          "drag K against Sangani–Acrivos and the wall time to steady state, by cells per "
-         "diameter D, with the calibrated radius (the default) and the geometric one (* marks "
-         "the settings on the Pareto front: none is both faster and more accurate; times are "
-         "the calibrated radius's).", "",
+         "diameter D, with the default coupling (calibrated radius, covered cells relaxed), the "
+         "radius calibrated without relaxing covered cells, and the geometric radius without it "
+         "(* marks the settings on the Pareto front: none is both faster and more accurate; times "
+         "are the default's; two figures where double and float differ).", "",
          "![error against wall time](performance_speed_vs_error.png)", "",
-         "| D | error BGK | error TRT | error BGK, geometric | error TRT, geometric | s BGK double | s TRT double | "
-         "s BGK float | s TRT float |",
-         "|---|---|---|---|---|---|---|---|---|"]
+         "| D | error BGK | error TRT | BGK, no relax | TRT, no relax | BGK, geometric | TRT, geometric | "
+         "s BGK double | s TRT double | s BGK float | s TRT float |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
 
-    def err(D, col, radius):
-        vals = sorted({f"{100 * by[k]['rel_error']:.2f}%" for k in by if k[0] == D and k[1] == col and k[3] == radius})
+    def err(D, col, coupling):
+        vals = sorted({f"{100 * by[k]['rel_error']:.2f}%" for k in by if k[0] == D and k[1] == col and k[3] == coupling})
         return " / ".join(vals) if vals else "–"
 
     def wall(D, col, prec):
-        r = by.get((D, col, prec, "calibrated"))
+        r = by.get((D, col, prec, "default"))
         return "–" if r is None else f"{r['wall_s']:.2f}{'*' if r['pareto'] else ''}"
 
     for D in sizes:
-        L.append(f"| {D} | {err(D, 'bgk', 'calibrated')} | {err(D, 'trt', 'calibrated')} | "
+        L.append(f"| {D} | {err(D, 'bgk', 'default')} | {err(D, 'trt', 'default')} | "
+                 f"{err(D, 'bgk', 'calibrated, no relax')} | {err(D, 'trt', 'calibrated, no relax')} | "
                  f"{err(D, 'bgk', 'geometric')} | {err(D, 'trt', 'geometric')} | {wall(D, 'bgk', 'double')} | "
                  f"{wall(D, 'trt', 'double')} | {wall(D, 'bgk', 'float')} | {wall(D, 'trt', 'float')} |")
     L.append("")
@@ -217,9 +219,11 @@ def speed_section(sve):
         else:
             r = Rec(r, f"{rec.where}['{tol}']")
             L.append(f"- Error ≤ {100 * float(tol):.0f}%: **{r['cells_per_diameter']} cells per diameter, "
-                     f"{r['collision'].upper()}, {r['precision']}, {r.data.get('radius', 'geometric')} radius** "
+                     f"{r['collision'].upper()}, {r['precision']}, {r.data.get('coupling', 'default')} coupling** "
                      f"({100 * r['rel_error']:.2f}%, {r['wall_s']:.1f} s).")
-    L.append("")
+    L += ["", "This case lies close to the calibration's (χ = 0.65, `scripts/calibrate_radius.py`); the "
+          "other solid fractions and relaxation times are the `stokes_array_*` rows of "
+          "doc/validation.md.", ""]
     return L
 
 

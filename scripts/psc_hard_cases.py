@@ -2,7 +2,7 @@
 density range, and is mass conserved?
 
     PYTHONPATH=build/python /usr/bin/python3 scripts/psc_hard_cases.py [--steps N] [--out FILE]
-        [--overlap-weight-cap B] [--relax-covered] [--cases NAME,NAME]
+        [--overlap-weight-cap B] [--relax-covered on|off] [--cases NAME,NAME]
 
 Cases (periodic 24^3 lattice, TRT, every cell updated unless the name says otherwise):
 - overlap_<speed>: 40 spheres of radius 1.5-3 cells at random places (many partly overlapping,
@@ -11,8 +11,8 @@ Cases (periodic 24^3 lattice, TRT, every cell updated unless the name says other
 - spin_<rim>: the overlapping spheres at rest, each spinning at a rim speed of <rim> cells per step;
 - spinone_<R>: one sphere of radius R cells spinning at a rim speed of 0.1 cell per step in a
   periodic 32^3 lattice (its interior and the fluid around it reported apart);
-- uncover: one sphere of radius 2 oscillating by 1.5 cells at 0.1 cell per step (cells uncovered
-  and covered every step);
+- uncover[_<speed>]: one sphere of radius 2 oscillating at <speed> (default 0.1) cell per step,
+  reversing every 15 steps (cells uncovered and covered every step);
 - overlap_<speed>_skip: the overlapping case with skip_interior=True;
 - skiplayers_<speed>: 27 spheres of radius 3.5 on a grid of 8 cells (no overlaps, interior cells),
   layers moving along x at +-speed, skip_interior=True (500 steps);
@@ -38,7 +38,7 @@ def spheres(rng, n=40, size=24):
     return pos, r, d
 
 
-def run(case, tau, radius, steps, size=24, cap=1.0, relax=False):
+def run(case, tau, radius, steps, size=24, cap=1.0, relax=True):
     rng = np.random.default_rng(3)
     pos, r, d = spheres(rng, size=size)
     vel = np.zeros_like(pos)
@@ -82,7 +82,7 @@ def run(case, tau, radius, steps, size=24, cap=1.0, relax=False):
     done, failure = steps, None
     for s in range(steps):
         if kind == "uncover":
-            vel[0, 0] = 0.1 if (s // 15) % 2 == 0 else -0.1
+            vel[0, 0] = v if (s // 15) % 2 == 0 else -v
         lat.set_particles(pos % size, r, vel, om)
         try:
             lat.step(1)
@@ -107,9 +107,14 @@ def main():
     out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv else "out/psc_hard_cases.json"
     cap = float(sys.argv[sys.argv.index("--overlap-weight-cap") + 1]) if "--overlap-weight-cap" in sys.argv else 1.0
     cases = ["overlap_0.03", "overlap_0.05", "overlap_0.1", "layers_0.1", "spin_0.1", "spinone_2.5", "spinone_4",
-             "spinone_8", "uncover", "overlap_0.05_skip",
+             "spinone_8", "uncover", "overlap_0.2", "layers_0.2", "spin_0.2", "uncover_0.2", "overlap_0.05_skip",
              "skiplayers_1e-06", "skiplayers_0.001", "skiplayers_0.01"]
-    relax = "--relax-covered" in sys.argv
+    relax = True  # the lattice's default
+    if "--relax-covered" in sys.argv:
+        choice = sys.argv[sys.argv.index("--relax-covered") + 1]
+        if choice not in ("on", "off"):
+            sys.exit(f"psc_hard_cases: --relax-covered {choice!r} is not allowed: 'on' or 'off'")
+        relax = choice == "on"
     if "--cases" in sys.argv:
         cases = sys.argv[sys.argv.index("--cases") + 1].split(",")
     rows = []

@@ -29,7 +29,8 @@ SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
 # row: (what it changes, the suffusion.py arguments)
 ROWS = {
     "base": ("the defaults (`make demo`): local damping 0.2, elastic contacts, gravity, 10x water, 3 cells, "
-             "calibrated radius", []),
+             "calibrated radius, covered cells relaxed", []),
+    "norelax": ("covered cells not relaxed (relax_covered_cells=0)", ["relax_covered_cells=0"]),
     "geometric": ("the grains at their geometric radius in the fluid", ["solid_radius=geometric"]),
     "damping0_tau025": ("no local damping, half the lattice time step (tau - 1/2 = 0.025)",
                         ["local_damping=0", "tau_excess=0.025"]),

@@ -17,7 +17,10 @@ of restitution during the suffusion stage; -1 = the scale's), cells_per_fine (la
 fine diameter, 2-8; 0 = the scale's), solid_radius ("calibrated": the grains enter the lattice at
 their hydrodynamic radius, the default; "geometric": at their own), overlap_weight_cap (the
 largest solid weight in lattice cells that grains overlap in, in (0, 1]; 1 = no cap, the
-default; experimental), checkpoint_minutes (wall-clock minutes between checkpoints
+default; experimental), relax_covered_cells (1: the solid term relaxes the even non-equilibrium
+part of the fluid in covered cells, the default; 0: not), clamp_speed (the speed, cells per
+lattice step, above which the fluid sees a grain at that speed; 0 = the scenes' default,
+yadelbm.scenes.erosion.CLAMP_SPEED), checkpoint_minutes (wall-clock minutes between checkpoints
 of the suffusion stage in <run folder>/checkpoints; 0: none), resume (1: continue the run whose
 checkpoints the run folder holds, with the same parameters), stop_at (s of suffusion after which
 the script stops as a killed run would; 0: never; for the tests) and overwrite (0 or 1).
@@ -56,7 +59,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    checkpoint_minutes=5.0,
+                    relax_covered_cells=1, clamp_speed=0.0, checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -85,6 +88,11 @@ cli.check(PROG, "solid_radius", P.solid_radius, lambda v: isinstance(v, str) and
           "\"calibrated\" (the hydrodynamic radius) or \"geometric\"")
 cli.check(PROG, "overlap_weight_cap", P.overlap_weight_cap, lambda v: 0 < v <= 1,
           "the largest solid weight in cells that grains overlap in, in (0, 1] (1: no cap)")
+cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0, 1),
+          "1 (covered cells relax their even non-equilibrium part, the default) or 0", allow_bool=True)
+cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
+          "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
+          "or 0 for the scenes' default")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "lattice cells per fine diameter (0 = the scale's)",
            integer=True)
 if 0 < P.cells_per_fine < 2:
@@ -147,7 +155,8 @@ log(f"DEM step {dt_info['dt_s']:.4g} s ({P.dem_dt}: {dt_info['over_pwave_half']:
 if case.flow:
     lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells_per_fine,
                           viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps=P.timesteps,
-                          solid_radius=P.solid_radius, overlap_weight_cap=P.overlap_weight_cap)
+                          solid_radius=P.solid_radius, overlap_weight_cap=P.overlap_weight_cap,
+                          relax_covered_cells=bool(P.relax_covered_cells), clamp_speed=P.clamp_speed or None)
     stage.add_recorder(ids=None if saved is None else saved["recorder_ids"])
     log(f"suffusion case {P.case}: {stage.describe_flow()}")
 else:
@@ -178,7 +187,8 @@ summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_
            "stress_ratio_eta_q_over_p": info["stress_ratio_eta_q_over_p"],
            "young_pa": S.young, "viscosity_factor": S.viscosity_factor, "restitution": S.restitution,
            "cells_per_fine": S.cells_per_fine, "solid_radius": P.solid_radius,
-           "overlap_weight_cap": P.overlap_weight_cap, "sample": info, "dem_time_step": dt_info}
+           "overlap_weight_cap": P.overlap_weight_cap, "relax_covered_cells": bool(P.relax_covered_cells),
+           "clamp_speed": lbm.clamp_speed if lbm is not None else None, "sample": info, "dem_time_step": dt_info}
 summary.update(stage.summary())
 summary["detachment"] = detachment
 summary["findings"] = None if detachment is None else detachment.get("findings")

@@ -14,6 +14,7 @@
 #include "lbm/lattice.hpp"
 #include "memory_limits.hpp"
 #include "lbm/psc.hpp"
+#include "../lbm/src/psc/radius_table.hpp"
 #include "validation/cases.hpp"
 
 namespace {
@@ -104,35 +105,86 @@ TEST(SolidFraction, SphereVolume) {
 TEST(SolidFraction, CalibratedRadius) {
     using lbm::Collision;
     using lbm::Weighting;
+    namespace rt = lbm::radius_table;
+    constexpr auto NT = Weighting::NobleTorczynski;
     auto cal = box(24, {}, lbm::SolidRadius::Calibrated);
     auto geo = box(24);
-    const double R = 2.3, off = lbm::hydrodynamic_radius_offset(R, 0.8, Collision::BGK, Weighting::NobleTorczynski);
+    const bool relax = lbm::LatticeConfig{}.relax_covered_cells;  // the lattice's default
+    const double R = 2.3, off = lbm::hydrodynamic_radius_offset(R, 0.8, Collision::BGK, NT, relax);
     cal->set_particles(spheres({{12.2, 11.9, 12.4, R}}));
     geo->set_particles(spheres({{12.2, 11.9, 12.4, R + off}}));
     EXPECT_EQ(cal->solid_fraction(), geo->solid_fraction());
     std::printf("  offset at R = %.1f, tau 0.8 (BGK): %.4f cells\n", R, off);
     EXPECT_GT(off, 0.05);
-    EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(2.0, 1.0, Collision::TRT, Weighting::NobleTorczynski), 0.2802);
-    EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(8.0, 0.51, Collision::TRT, Weighting::NobleTorczynski), 0.0568);
-    EXPECT_EQ(lbm::hydrodynamic_radius_offset(2.0, 1.0, Collision::TRT, Weighting::Linear), 0.0);
-    // below tau = 0.51 and below R = 1: held
-    EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(2.0, 0.5001, Collision::TRT, Weighting::NobleTorczynski),
-                     lbm::hydrodynamic_radius_offset(2.0, 0.51, Collision::TRT, Weighting::NobleTorczynski));
-    EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(0.4, 1.0, Collision::TRT, Weighting::NobleTorczynski),
-                     lbm::hydrodynamic_radius_offset(1.0, 1.0, Collision::TRT, Weighting::NobleTorczynski));
-    double last_r = 1.0;
-    for (double r : {1.0, 1.3, 2.0, 3.7, 8.0, 20.0, 1e6}) {
-        double last_t = -1.0;
-        const double at = lbm::hydrodynamic_radius_offset(r, 1.0, Collision::TRT, Weighting::NobleTorczynski);
-        EXPECT_LE(at, last_r) << "R = " << r;
-        EXPECT_GE(at, 0.0) << "R = " << r;
-        last_r = at;
-        for (double t : {0.5001, 0.52, 0.6, 0.9, 1.2, 1.5, 3.0}) {
-            const double x = lbm::hydrodynamic_radius_offset(r, t, Collision::TRT, Weighting::NobleTorczynski);
-            EXPECT_GE(x, last_t) << "R = " << r << ", tau = " << t;
-            EXPECT_LT(x, 1.0);
-            last_t = x;
+    // at the table's nodes, the node's value, from the table of the collision and variant
+    for (bool relax : {false, true})
+        for (int i = 0; i < rt::kRadii; ++i)
+            for (int j = 0; j < rt::kTaus; ++j) {
+                const double trt = relax ? rt::trt_relax[i][j] : rt::trt[i][j];
+                const double bgk = relax ? rt::bgk_relax[i][j] : rt::bgk[i][j];
+                EXPECT_NEAR(lbm::hydrodynamic_radius_offset(rt::radius[i], rt::tau[j], Collision::TRT, NT, relax), trt,
+                            1e-12) << "R = " << rt::radius[i] << ", tau = " << rt::tau[j] << ", relax " << relax;
+                EXPECT_NEAR(lbm::hydrodynamic_radius_offset(rt::radius[i], rt::tau[j], Collision::BGK, NT, relax), bgk,
+                            1e-12) << "R = " << rt::radius[i] << ", tau = " << rt::tau[j] << ", relax " << relax;
+            }
+    EXPECT_EQ(lbm::hydrodynamic_radius_offset(2.0, 1.0, Collision::TRT, Weighting::Linear, false), 0.0);
+    for (bool relax : {false, true}) {
+        // below tau = 0.51 and below R = 1: held
+        EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(2.0, 0.5001, Collision::TRT, NT, relax),
+                         lbm::hydrodynamic_radius_offset(2.0, 0.51, Collision::TRT, NT, relax));
+        EXPECT_DOUBLE_EQ(lbm::hydrodynamic_radius_offset(0.4, 1.0, Collision::TRT, NT, relax),
+                         lbm::hydrodynamic_radius_offset(1.0, 1.0, Collision::TRT, NT, relax));
+        double last_r = 1.0;
+        for (double r : {1.0, 1.3, 2.0, 3.7, 8.0, 20.0, 1e6}) {
+            double last_t = -1.0;
+            const double at = lbm::hydrodynamic_radius_offset(r, 1.0, Collision::TRT, NT, relax);
+            EXPECT_LE(at, last_r) << "R = " << r;
+            EXPECT_GE(at, 0.0) << "R = " << r;
+            last_r = at;
+            for (double t : {0.5001, 0.52, 0.6, 0.9, 1.2, 1.5, 3.0}) {
+                const double x = lbm::hydrodynamic_radius_offset(r, t, Collision::TRT, NT, relax);
+                EXPECT_GE(x, last_t) << "R = " << r << ", tau = " << t;
+                EXPECT_LT(x, 1.0);
+                last_t = x;
+            }
         }
+    }
+}
+
+// The forced flow through a periodic array is continuous in the radius where cells become fully
+// covered: at R = 2.4437 (a 6^3 box, the centre on a lattice node) 24 cells' fractions go from
+// 1 - 6e-8 (rounded in float) to exactly 1, and the force scale (1 - eps) / (1 - B) of the body
+// force (0 / 0 there) keeps its limit. (With the quotient set to 0 at eps = 1 the mean velocity
+// jumped by 2.7%.)
+TEST(SolidFraction, ForcedFlowContinuousWhereCellsBecomeCovered) {
+    for (bool relax : {false, true}) {
+        double U[2];
+        long covered[2];
+        const double radius[2] = {2.44370, 2.44380};
+        for (int k = 0; k < 2; ++k) {
+            lbm::LatticeConfig cfg;
+            cfg.shape = {6, 6, 6};
+            cfg.tau = 1.5;
+            cfg.solid_radius = lbm::SolidRadius::Geometric;
+            cfg.relax_covered_cells = relax;
+            cfg.body_force = {1e-6, 0.0, 0.0};
+            auto lat = lbm::make_lattice(cfg);
+            lat->set_particles(spheres({{3.0, 3.0, 3.0, radius[k]}}));
+            covered[k] = lat->coupling_stats().covered_cells;
+            lat->step(1500);
+            const auto eps = lat->solid_fraction();
+            std::vector<double> rho, u;
+            lat->macroscopic(rho, u);
+            double s = 0.0;
+            for (size_t c = 0; c < eps.size(); ++c) s += (1.0 - eps[c]) * u[3 * c];
+            U[k] = s / double(eps.size());
+        }
+        EXPECT_EQ(covered[0], 8);
+        EXPECT_EQ(covered[1], 32);
+        const double jump = std::abs(U[1] / U[0] - 1.0);
+        report(relax ? "mean velocity change across the covered threshold (relax_covered_cells)"
+                     : "mean velocity change across the covered threshold", jump, 1e-3);
+        EXPECT_LT(jump, 1e-3);
     }
 }
 
@@ -580,10 +632,10 @@ TEST(SolidCollision, ForcesFollowTheSpheresWhateverTheirOrder) {
 // The collision of coupled cells against paper Eq. 8 written out per direction, without the
 // closed forms and the expanded per-pair algebra of the lattice: f*_i = f_i + (1 - B) Omega^f_i
 // + B Omega^s_i, Omega^f the TRT (or BGK) collision with Guo's forcing (the force on the fluid
-// part, F (1 - eps) / (1 - B)), Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, v_i) - f_i
+// part, F (1 - eps) / (1 - B), at its limit in fully covered cells), Omega^s_i = f_opp(i) - f^eq_opp(i)(rho, u) + f^eq_i(rho, v_i) - f_i
 // with v_i = u_p + omega x (x + c_i / 2 - x_p) the sphere's velocity at the link midpoint (Eq. 10),
 // plus the isotropic mass correction w_i (rho - sum_k f^eq_k(rho, v_k)) (and, with
-// relax_covered_cells, - om_p eps^16 (f+_i - f^eq+_i)). Every cell starts from
+// relax_covered_cells, - om_p B eps^256 (f+_i - f^eq+_i)). Every cell starts from
 // the same non-equilibrium populations, so streaming leaves them in place and each cell's state
 // after one step is its own collision: cells covered partly, fully and not at all, by a moving,
 // spinning sphere, with a body force.
@@ -636,7 +688,10 @@ void expect_collision_matches_eq8(lbm::Collision col, bool relax_covered = false
                 // B and the force scale as the lattice stores them (in float)
                 const double e = eps[static_cast<size_t>(cell)];
                 const double B = double(float(lbm::weighting(c.weighting, e, c.tau)));
-                const double scale = B < 1.0 ? double(float((1.0 - e) / (1.0 - B))) : 0.0;
+                // (1 - eps) / (1 - B) in its closed form for NT, ((1 - eps) + t) / (1 + t): its
+                // limit where eps = 1
+                const double t = c.tau - 0.5;
+                const double scale = double(float(((1.0 - e) + t) / (1.0 + t)));
                 partly += e > 0.0 && e < 1.0;
                 fully += e >= 1.0;
                 double F[3], u[3];
@@ -668,11 +723,11 @@ void expect_collision_matches_eq8(lbm::Collision col, bool relax_covered = false
                                            (1.0 - 0.5 * om_m) * 0.5 * (S_i - S_o);
                     double omega_s = f0[o] - feq(o, rho, u) + fs[i] + L::w[i] * (rho - msum) - f0[i];
                     // relax_covered_cells: the solid term also relaxes the even non-equilibrium
-                    // part with the weight eps^16, eps recovered from the stored B as the lattice
-                    // does (NT: eps = B (1 + t) / (B + t)): - om_p eps^16 (fp - ep)
+                    // part with the weight eps^256, eps recovered from the stored B as the lattice
+                    // does (NT: eps = B (1 + t) / (B + t)): - om_p eps^256 (fp - ep)
                     if (relax_covered && B > 0.0) {
                         const double t = 1.0 / om_p - 0.5, er = B * (1.0 + t) / (B + t);
-                        omega_s -= om_p * std::pow(er, 16) * (fp - ep);
+                        omega_s -= om_p * std::pow(er, 256) * (fp - ep);
                     }
                     const double want = f0[i] + (1.0 - B) * omega_f + (B > 0.0 ? B * omega_s : 0.0);
                     const double got = out[static_cast<size_t>(i * nc + cell)];

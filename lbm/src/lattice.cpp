@@ -281,7 +281,8 @@ public:
             if (cfg_.boundary[k] == Boundary::Periodic) limit = std::min(limit, 0.5 * double(cfg_.shape[k]));
         for (size_t q = 0; q < p.radius.size(); ++q) {
             const double R = p.radius[q];
-            const double h = R + hydrodynamic_radius_offset(R, cfg_.tau, cfg_.collision, cfg_.weighting);
+            const double h = R + hydrodynamic_radius_offset(R, cfg_.tau, cfg_.collision, cfg_.weighting,
+                                                                cfg_.relax_covered_cells);
             hydro_.radius[q] = h > limit ? std::max(R, limit) : h;
         }
         return hydro_;

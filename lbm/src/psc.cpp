@@ -508,10 +508,12 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
 
 namespace lbm {
 
-double hydrodynamic_radius_offset(double R, double tau, Collision collision, Weighting weighting) {
+double hydrodynamic_radius_offset(double R, double tau, Collision collision, Weighting weighting,
+                                  bool relax_covered) {
     namespace rt = radius_table;
     if (weighting != Weighting::NobleTorczynski) return 0.0;
-    const auto& table = collision == Collision::TRT ? rt::trt : rt::bgk;
+    const auto& table = collision == Collision::TRT ? (relax_covered ? rt::trt_relax : rt::trt)
+                                                    : (relax_covered ? rt::bgk_relax : rt::bgk);
     // the bracketing nodes and the weight of the upper one along a strictly increasing axis,
     // in the coordinate u (clamped to the nodes' range)
     const auto bracket = [](const double* nodes, int n, double x, auto&& u, int& k, double& w) {

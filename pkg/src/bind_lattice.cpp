@@ -181,11 +181,10 @@ overlap_weight_cap : float
     answers to pressure, which keeps overlapping spheres that move apart within the density
     range longer (scripts/psc_hard_cases.py); its effect on drag is not validated.
 relax_covered_cells : bool
-    If True, the solid term also relaxes the even non-equilibrium part of a coupled cell's
-    fluid, at the fluid's rate times B eps^16 (all of it in a fully covered cell).
-    Experimental, off by default: it keeps the fluid inside spinning and overlapping spheres
-    within the density range, and it lowers the drag, for which the radius calibration has not
-    been made (doc/method.md).
+    If True (the default), the solid term also relaxes the even non-equilibrium part of a
+    coupled cell's fluid, at the fluid's rate times B eps^256 (all of it in a fully covered
+    cell): it keeps the fluid inside spinning and overlapping moving spheres within the density
+    range. The calibrated radius has a table for each choice (doc/method.md).
 
 Spheres (partially saturated cells) are placed with set_particles; the hydrodynamic force and
 torque on each of them after every step are in particle_forces() and particle_torques().
@@ -209,7 +208,7 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
                 py::arg("rho_max") = 2.0, py::arg("weighting") = "nt",
                 py::arg("link_velocity") = true, py::arg("skip_interior") = false,
                 py::arg("solid_radius") = "calibrated", py::arg("overlap_weight_cap") = 1.0,
-                py::arg("relax_covered_cells") = false,
+                py::arg("relax_covered_cells") = true,
                 "Creates the lattice; see the class documentation for the parameters (all in "
                 "lattice units).");
     lattice.def_property(

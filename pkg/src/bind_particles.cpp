@@ -224,7 +224,8 @@ void bind_particles(py::class_<Lattice>& lattice) {
                 const auto& c = L.impl().config();
                 return c.solid_radius == lbm::SolidRadius::Geometric
                            ? 0.0
-                           : lbm::hydrodynamic_radius_offset(R, c.tau, c.collision, c.weighting);
+                           : lbm::hydrodynamic_radius_offset(R, c.tau, c.collision, c.weighting,
+                                                                             c.relax_covered_cells);
             };
             const auto bad = [&radius](const std::string& what) {
                 return ConfigError("radius = " + repr_of(radius) + " is not allowed: " + what);

@@ -45,7 +45,7 @@ _PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 
 # The parameters, read from the settings (read-only on the engine).
 _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
-                        "weighting", "solid_radius", "overlap_weight_cap", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
+                        "weighting", "solid_radius", "overlap_weight_cap", "relax_covered_cells", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
                         "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed",
                         "skip_interior", "gradient_force", "substeps", "conv")
 

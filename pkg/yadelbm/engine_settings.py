@@ -76,6 +76,9 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     "geometric" (the grain's own radius).
   overlap_weight_cap: the largest solid weight B in cells that grains overlap in, in (0, 1]
     (default 1: no cap; experimental, see doc/method.md "Moving overlapping spheres").
+  relax_covered_cells: the solid term also relaxes the even non-equilibrium part of the fluid
+    in (nearly) fully covered cells (default True: keeps moving, overlapping and spinning grains
+    within the density range; the calibrated radius has its own table for it; doc/method.md).
   skip_interior: skip the cells deep inside spheres (default False). Safe for spheres
     surrounded by fluid; in dense packings of moving grains the fully covered pockets between
     touching grains have no fluid to refill them and lose mass.
@@ -190,7 +193,8 @@ class EngineSettings:
                  gravity=(0.0, 0.0, -9.81), buoyancy=True, ids=None, mask=None,
                  couple_torques=True, substeps=None, verbose=True, weighting="nt",
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
-                 drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0):
+                 drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
+                 relax_covered_cells=True):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -266,6 +270,8 @@ class EngineSettings:
             _bad("overlap_weight_cap", overlap_weight_cap, "the largest solid weight in cells that grains overlap "
                  "in must be in (0, 1] (1: no cap)")
         self.overlap_weight_cap = cap
+        self.relax_covered_cells = _flag("relax_covered_cells", relax_covered_cells,
+                                         "relax the even non-equilibrium part of covered cells")
         if boundary is None:
             boundary = ("wall", "wall", "wall")
         if isinstance(boundary, str):
@@ -440,7 +446,7 @@ class EngineSettings:
                     precision=self.precision, boundary=self.boundary,
                     rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
                     solid_radius=self.solid_radius, overlap_weight_cap=self.overlap_weight_cap,
-                    skip_interior=self.skip_interior, body_force=self.body_force)
+                    relax_covered_cells=self.relax_covered_cells, skip_interior=self.skip_interior, body_force=self.body_force)
 
     # ------------------------------------------------------------------ conversions
     def positions_to_lattice(self, pos):

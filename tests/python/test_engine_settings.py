@@ -52,7 +52,8 @@ class TestGoodInput(unittest.TestCase):
             "box", "dx", "nu", "rho", "dt", "tau", "collision", "magic", "precision", "boundary",
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
-            "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap"})
+            "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
+            "relax_covered_cells"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -206,6 +207,7 @@ class TestBadInput(unittest.TestCase):
         (dict(overlap_weight_cap=0.0), ["overlap_weight_cap", "(0, 1]"]),
         (dict(overlap_weight_cap=True), ["overlap_weight_cap", "(0, 1]"]),
         (dict(overlap_weight_cap="x"), ["overlap_weight_cap", "'x'"]),
+        (dict(relax_covered_cells="yes"), ["relax_covered_cells", "'yes'", "True or False"]),
         (dict(magic=-1.0), ["magic", "-1.0"]),
         (dict(boundary=("wall", "wall")), ["boundary", "per axis"]),
         (dict(boundary="wall"), ["boundary", "'wall'", "per axis"]),

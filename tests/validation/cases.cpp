@@ -347,7 +347,7 @@ struct ArrayFlow {
 ArrayFlow array_flow(int L, double D, Collision col, double tau, double tol,
                      Weighting weighting = Weighting::NobleTorczynski,
                      Precision precision = Precision::Double, SolidRadius radius = SolidRadius::Calibrated,
-                     double radius_offset = 0.0, double shift = 0.0, bool relax_covered = false,
+                     double radius_offset = 0.0, double shift = 0.0, bool relax_covered = LatticeConfig{}.relax_covered_cells,
                      bool skip_interior = false) {
     // A sphere whose hydrodynamic radius would reach half the period (dense arrays at low
     // resolution) would overlap its own image: such arrays are run as 2 x 2 x 2 spheres on a
@@ -458,7 +458,7 @@ CaseResult stokes_array(const ArraySpec& a) {
     if (a.radius == SolidRadius::Geometric) more("_geometric");
     if (a.radius_offset != 0.0) more("_offset%.4g", a.radius_offset);
     if (a.shift != 0.0) more("_shift%.3g", a.shift);
-    if (a.relax_covered) more("_relaxcovered");
+    if (a.relax_covered != LatticeConfig{}.relax_covered_cells) more(a.relax_covered ? "_relaxcovered" : "_norelax");
     if (a.skip_interior) more("_skip");
     r.name = nm;
     r.quantity = "dimensionless drag K (simple cubic array)";
@@ -652,8 +652,10 @@ std::vector<CaseResult> low_resolution_drag(bool full, void (*progress)(const Ca
     };
     const Array sa3{0.3, false}, sa5{0.5, false}, sa7{0.7, false};
     const Array zh216{0.74442, true}, zh343{0.86845, true};
-    const auto run = [&](Array a, int D, double tau, Collision col, Precision p, SolidRadius radius) {
+    const auto run = [&](Array a, int D, double tau, Collision col, Precision p, SolidRadius radius,
+                         bool relax = LatticeConfig{}.relax_covered_cells) {
         ArraySpec s;
+        s.relax_covered = relax;
         s.L = int(std::lround(D / a.chi));
         s.D = a.exact ? a.chi * s.L : double(D);
         s.tau = tau;
@@ -677,8 +679,12 @@ std::vector<CaseResult> low_resolution_drag(bool full, void (*progress)(const Ca
         for (double tau : {0.6, 1.0})
             for (Array a : {sa5, zh343}) run(a, D, tau, Collision::TRT, Precision::Float, SolidRadius::Calibrated);
         for (double tau : {0.6, 1.0}) run(sa5, D, tau, Collision::BGK, Precision::Double, SolidRadius::Calibrated);
-        // the geometric radius beside it (the coupling before calibration)
-        for (Array a : {sa3, sa5, sa7}) run(a, D, 1.0, Collision::TRT, Precision::Double, SolidRadius::Geometric);
+        // beside it: the calibrated radius without relax_covered_cells, and the geometric radius
+        // without it (the coupling before calibration)
+        for (Array a : {sa3, sa5, sa7}) {
+            run(a, D, 1.0, Collision::TRT, Precision::Double, SolidRadius::Calibrated, false);
+            run(a, D, 1.0, Collision::TRT, Precision::Double, SolidRadius::Geometric, false);
+        }
     }
     return out;
 }

@@ -71,7 +71,7 @@ struct ArraySpec {
     double radius_offset = 0.0;  // cells added to the radius the lattice is given
     double shift = 0.0;
     double tolerance = 0.0;      // 0: the default for the radius model and D
-    bool relax_covered = false;  // LatticeConfig::relax_covered_cells
+    bool relax_covered = LatticeConfig{}.relax_covered_cells;  // LatticeConfig::relax_covered_cells
     bool skip_interior = false;  // LatticeConfig::skip_interior_cells
 };
 

@@ -2,7 +2,7 @@
 // Usage: lbm_validate [--quick] [--low-resolution] [--stokes CHI D | --array L D] [--tau T] [--weighting nt|linear]
 //                     [--precision double|float] [--collision bgk|trt|both]
 //                     [--radius calibrated|geometric] [--radius-offset X] [--shift S]
-//                     [--relax-covered] [--skip-interior] [OUTDIR]
+//                     [--relax-covered on|off] [--skip-interior] [OUTDIR]
 //   (default: full mode, all cases, OUTDIR = out/validation); --stokes runs only the periodic
 //   array drag at solid fraction CHI = D/L and D cells per diameter, for BGK and TRT; --array
 //   the same on an L^3 lattice with a sphere of diameter D (any real D), the radius model and
@@ -62,8 +62,13 @@ int main(int argc, char** argv) {
                 std::fprintf(stderr, "--radius-offset X: X in [-2, 2] cells\n");
                 return 2;
             }
-        } else if (std::strcmp(argv[k], "--relax-covered") == 0) {
-            spec.relax_covered = true;
+        } else if (std::strcmp(argv[k], "--relax-covered") == 0 && k + 1 < argc) {
+            const std::string w = argv[++k];
+            if (w != "on" && w != "off") {
+                std::fprintf(stderr, "--relax-covered: 'on' or 'off', not '%s'\n", w.c_str());
+                return 2;
+            }
+            spec.relax_covered = w == "on";
         } else if (std::strcmp(argv[k], "--skip-interior") == 0) {
             spec.skip_interior = true;
         } else if (std::strcmp(argv[k], "--shift") == 0 && k + 1 < argc) {

@@ -51,11 +51,12 @@ struct LatticeConfig {
     // (scripts/psc_hard_cases.py --overlap-weight-cap); not validated for drag, not the default.
     double overlap_weight_cap = 1.0;
     // The solid term also relaxes the even non-equilibrium part of a coupled cell's fluid, at
-    // the fluid's rate times B eps^16 (all of it in a fully covered cell). Experimental, off by
-    // default: it keeps the fictitious fluid inside spinning and overlapping spheres within the
-    // density range (scripts/psc_hard_cases.py --relax-covered), and it lowers the drag, for
-    // which the radius calibration has not been made. For the Noble-Torczynski weighting only.
-    bool relax_covered_cells = false;
+    // the fluid's rate times B eps^256 (all of it in a fully covered cell): it keeps the
+    // fictitious fluid inside spinning and overlapping moving spheres within the density range
+    // (scripts/psc_hard_cases.py). It lowers the drag at a given radius; the calibrated radius
+    // has its own table for it (hydrodynamic_radius_offset). For the Noble-Torczynski weighting
+    // (eps is recovered from B through it).
+    bool relax_covered_cells = true;
     bool link_velocity = true;
     bool skip_interior_cells = false;
     // How the sweep runs; the flow is the same whatever is chosen.

@@ -41,8 +41,10 @@ enum class SolidRadius {
 // Measured offsets on simple cubic arrays (scripts/calibrate_radius.py, R = 1 to 8 cells, tau
 // = 0.51 to 1.5), interpolated linearly in 1/R and in log(tau - 1/2); beyond R = 8 continued
 // linearly in 1/R towards 1/R = 0, below R = 1 and outside the range of tau held at the
-// nearest value. 0 for the linear weighting, which is not calibrated.
-double hydrodynamic_radius_offset(double R, double tau, Collision collision, Weighting weighting);
+// nearest value. 0 for the linear weighting, which is not calibrated. relax_covered picks the
+// table measured with LatticeConfig::relax_covered_cells.
+double hydrodynamic_radius_offset(double R, double tau, Collision collision, Weighting weighting,
+                                  bool relax_covered);
 
 // Solid fraction of the unit cell whose centre is at `d` (signed distance of the centre to the
 // sphere surface, > 0 outside) with the outward unit normal n (from the sphere centre to the

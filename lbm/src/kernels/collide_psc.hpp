@@ -53,10 +53,15 @@ struct SolidTerm {
 // then costs 6 to 8 operations (8 to 10 flops) instead of about 35, and the per-lane terms
 // about 130 flops per cell. The result differs from the unexpanded form by round-off only.
 // With relax_full = 1 (LatticeConfig::relax_covered_cells) the solid term also relaxes the even
-// non-equilibrium part, - om_p B eps^16 (fp - eqp) more (a = om_p in a fully covered cell; mass
+// non-equilibrium part, - om_p B eps^256 (fp - eqp) more (a = om_p in a fully covered cell; mass
 // and momentum unchanged). eps is recovered from B through the Noble-Torczynski weighting.
 // Returns the number of lanes whose density is outside (lo, hi) or not finite; st.drho and st.j
 // receive the cell's rho - 1 and sum c_i f_i before collision.
+// relax_covered_cells weighs the relaxation of the even non-equilibrium part by eps^256
+// (2^kRelaxSquarings): nearly all of it in cells within 0.3% of full cover, little in the cells
+// at a sphere's surface, whose drag it would lower (measured with eps^16 and eps^65536 beside:
+// doc/design/2026-12-17-moving-overlaps.md).
+constexpr int kRelaxSquarings = 8;
 template <class T, bool Forced, int W>
 __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo,
                                                           T hi, SolidTerm<T, W>& st, T relax_full = T(0)) {
@@ -84,15 +89,16 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         const T B = st.B[l];
         const T ob = T(1) - B;
         // relax_full = 1 (LatticeConfig::relax_covered_cells): the solid term also relaxes the
-        // even non-equilibrium part with the weight B eps^16, eps = B (1 + t) / (B + t) (the
+        // even non-equilibrium part with the weight B eps^256, eps = B (1 + t) / (B + t) (the
         // inverse of the Noble-Torczynski weighting, t = tau - 1/2): a = om_p in a fully covered
         // cell, and a weight that grows continuously towards it as the cell fills
         T a = ob * om_p;
         if (relax_full != T(0)) {
             const T t = T(1) / om_p - T(0.5);
             const T e = B * (T(1) + t) / (B + t);
-            const T e2 = e * e, e4 = e2 * e2, e8 = e4 * e4;
-            a += relax_full * om_p * B * e8 * e8;
+            T w = e;
+            for (int q = 0; q < kRelaxSquarings; ++q) w *= w;  // eps^(2^kRelaxSquarings)
+            a += relax_full * om_p * B * w;
         }
         const T P2 = a - B;
         const T r = rho[l];

@@ -10,6 +10,7 @@
 #include "detail/simd.hpp"
 #include "detail/threads.hpp"
 #include "lbm/errors.hpp"
+#include "lbm/psc.hpp"
 #include "psc/coupling.hpp"
 
 namespace lbm {
@@ -25,6 +26,20 @@ namespace lbm {
 // is solid[(b * kSolidFields + q) * kLanes + l], and its moments are laid out the same way
 // in moments. A block's records are thus whole vectors, loaded without gathers; lanes
 // without spheres hold B = 0 and force scale 1 (the plain fluid collision).
+// The force scale (1 - eps) / (1 - B) of a coupled cell, in the closed form of the weighting
+// where B is the weighting's own (for NT ((1 - eps) + t) / (1 + t), t = tau - 1/2; 1 for the
+// linear weighting): continuous as eps reaches 1, where the quotient is 0 / 0 (a cell whose
+// float eps rounds to 1 would otherwise take another scale than its neighbour at 1 - 6e-8,
+// and the drag would jump with the radius). Cells whose B the overlap cap lowered take the
+// quotient, 1 - B >= 1 - cap > 0 there.
+inline double force_scale(const CoupledCell& cc, const LatticeConfig& cfg) {
+    const double eps = double(cc.eps), B = double(cc.B);
+    const double own = cfg.weighting == Weighting::Linear ? 1.0 : ((1.0 - eps) + (cfg.tau - 0.5)) / (cfg.tau + 0.5);
+    const double own_B = weighting(cfg.weighting, eps, cfg.tau);
+    if (B < own_B - 1e-6 && B < 1.0) return (1.0 - eps) / (1.0 - B);
+    return own;
+}
+
 template <class T>
 void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, const Grid& g, const CellLinks& links,
                          bool stream) {
@@ -172,8 +187,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
             const int mom = entries ? int(record_offset(cc.cell, kMomentFields)) : 0;
             double acc[kSolidFields] = {};
             acc[0] = double(cc.B);
-            const double one_b = 1.0 - double(cc.B);
-            acc[1] = one_b > 1e-12 ? (1.0 - double(cc.eps)) / one_b : 0.0;
+            acc[1] = force_scale(cc, cfg);
             for (int q = 0; q < cc.count; ++q) {
                 const Share& sh = shares[cc.first + q];
                 const double bs = sh.Bs;

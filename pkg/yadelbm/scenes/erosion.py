@@ -26,6 +26,10 @@ from .cli import log as _log
 # Table 1's flow directions -> YADE axis; the vertical flow runs along y, downwards.
 FLOW_AXES = {"x": 0, "z": 1}
 FLOW_SIGNS = {"x": 1.0, "z": -1.0}
+# The speed (cells per lattice step, centre or rim) above which the fluid sees a grain at that
+# speed (LBMEngine fast_particles="clamp"): the hard cases of scripts/psc_hard_cases.py hold up
+# to it with the default coupling (doc/method.md).
+CLAMP_SPEED = 0.1
 # The DEM time step of the stage: a fraction of a lower bound of the critical step from the
 # contacts' stiffness (critical_step), found on the loaded sample and then fixed, or the
 # preparation's fixed 0.5 x the P-wave step.
@@ -66,8 +70,8 @@ def lattice_substeps(timesteps, d_fine, cells_per_fine, viscosity, tau_excess, d
 
 
 def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, viscosity, substeps, dt_dem,
-                   solid_radius="calibrated", overlap_weight_cap=1.0,
-                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm"):
+                   solid_radius="calibrated", overlap_weight_cap=1.0, relax_covered_cells=True,
+                   clamp_speed=CLAMP_SPEED, rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm"):
     """The LBMEngine of the seepage flow over the box [lo, hi] (m): cells of d_fine / cells_per_fine,
     viscosity (m^2/s), the pressure drop dp = rho g h I along Table 1's direction imposed as the
     equivalent body force, no-slip walls elsewhere, TRT in single precision, the lattice step
@@ -88,8 +92,8 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
                             precision="float", boundary=("wall", "wall", "wall"), flow_axis="xyz"[axis],
                             pressure_drop=FLOW_SIGNS[direction] * dp, drive="body_force", buoyancy=bool(buoyancy),
                             gravity=(0, -g, 0), label=label, report_at_exit=False,
-                            fast_particles="clamp", clamp_speed=0.1, solid_radius=solid_radius,
-                            overlap_weight_cap=overlap_weight_cap)
+                            fast_particles="clamp", clamp_speed=clamp_speed, solid_radius=solid_radius,
+                            overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells)
     return lbm, dp, h
 
 
@@ -275,7 +279,7 @@ class Stage:
 
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", solid_radius="calibrated",
-                  overlap_weight_cap=1.0, log=_log):
+                  overlap_weight_cap=1.0, relax_covered_cells=True, clamp_speed=None, log=_log):
         """Adds the seepage flow (seepage_engine) before the integrator, with buoyancy where the
         stage has gravity (set_gravity); returns the LBMEngine."""
         O = _yade().O
@@ -285,7 +289,8 @@ class Stage:
             self.lo, self.hi, direction=self.direction, gradient=gradient, d_fine=d_fine,
             cells_per_fine=cells_per_fine, viscosity=viscosity, substeps=self.substeps, dt_dem=self.dt_dem,
             rho=rho, g=g, buoyancy=self.gravity, label=label, solid_radius=solid_radius,
-            overlap_weight_cap=overlap_weight_cap)
+            overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
+            clamp_speed=CLAMP_SPEED if clamp_speed is None else clamp_speed)
         self.solid_radius = solid_radius
         dem.insert_before(self.lbm, "NewtonIntegrator")
         self.gradient = gradient
