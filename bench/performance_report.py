@@ -150,8 +150,8 @@ def psc_section(psc):
             f"{psc['geometry_update_s']:.3f} s ({psc['geometry_update_per_step_fraction']:.1f} packed steps) | "
             f"{psc['geometry_table_build_s']:.3f} s |", "",
             "Skipping interior cells pays where the skipped column is the faster of the two packing "
-            "columns; the lattice API skips by default (`skip_interior_cells`), the YADE engine, whose "
-            "packings are dense, updates every cell unless `skip_interior=True`. The geometry update "
+            "columns; the lattice API and the YADE engine update every cell unless asked to skip "
+            "(`skip_interior_cells`, `skip_interior=True`). The geometry update "
             "is `set_particles` after every sphere moved by under 0.1 cell; packed steps are those "
             "of the skipping lattice.", ""]
 
