@@ -13,7 +13,9 @@ Cases (periodic 24^3 lattice, TRT, every cell updated unless the name says other
   periodic 32^3 lattice (its interior and the fluid around it reported apart);
 - uncover[_<speed>]: one sphere of radius 2 oscillating at <speed> (default 0.1) cell per step,
   reversing every 15 steps (cells uncovered and covered every step);
-- overlap_<speed>_skip: the overlapping case with skip_interior=True;
+- overlapbig_<speed>: 12 spheres of radius 3.5-5 cells, with interior cells, overlapping and
+  moving as in overlap_<speed>;
+- <case>_skip: the case with skip_interior=True;
 - skiplayers_<speed>: 27 spheres of radius 3.5 on a grid of 8 cells (no overlaps, interior cells),
   layers moving along x at +-speed, skip_interior=True (500 steps);
 each for tau = 0.51, 0.6 and 1.0 and both radius models. Prints, per case, the steps run (or the
@@ -49,6 +51,10 @@ def run(case, tau, radius, steps, size=24, cap=1.0, relax=True):
     v = float(value) if value else 0.1
     if kind == "overlap":
         vel = v * d
+    elif kind == "overlapbig":
+        # 12 spheres of radius 3.5-5 (interior cells of their own), overlapping, each moving
+        pos, r, d = pos[:12], rng.uniform(3.5, 5.0, 12), d[:12]
+        vel, om = v * d, np.zeros((12, 3))
     elif kind == "layers":
         # four layers along z, radius <= 2.5, one row of spheres per layer spaced 6 cells apart
         xs = np.arange(0, size, 6.0) + 3.0
@@ -107,7 +113,7 @@ def main():
     out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv else "out/psc_hard_cases.json"
     cap = float(sys.argv[sys.argv.index("--overlap-weight-cap") + 1]) if "--overlap-weight-cap" in sys.argv else 1.0
     cases = ["overlap_0.03", "overlap_0.05", "overlap_0.1", "layers_0.1", "spin_0.1", "spinone_2.5", "spinone_4",
-             "spinone_8", "uncover", "overlap_0.2", "layers_0.2", "spin_0.2", "uncover_0.2", "overlap_0.05_skip",
+             "spinone_8", "uncover", "overlap_0.2", "layers_0.2", "spin_0.2", "uncover_0.2", "overlap_0.05_skip", "overlapbig_0.05_skip",
              "skiplayers_1e-06", "skiplayers_0.001", "skiplayers_0.01"]
     relax = True  # the lattice's default
     if "--relax-covered" in sys.argv:

@@ -188,13 +188,21 @@ public:
 
     // Moments of the state after the last step: the stored post-collision populations have the
     // density and momentum of the cell's last collision input, rho = 1 + sum f~*, and
-    // rho u = sum c f~* - F/2 (Guo forcing adds F to the momentum in the collision).
+    // rho u = sum c f~* - F/2 (Guo forcing adds F to the momentum in the collision). A skipped
+    // interior cell has the density it keeps (f~_0 = rho - 1) and its sphere's velocity; a
+    // flagged solid cell rho = 1 and u = 0.
     void macroscopic(std::vector<double>& rho, std::vector<double>& u) const override {
         rho.assign(static_cast<size_t>(g_.n), 1.0);
         u.assign(static_cast<size_t>(3 * g_.n), 0.0);
 #pragma omp parallel for schedule(static)
         for (long c = 0; c < g_.n; ++c) {
-            if (lk_.flags[c] & kClosed) continue;
+            if (lk_.flags[c] & kSolid) continue;
+            if (lk_.flags[c] & kInterior) {
+                rho[c] = 1.0 + double(pop_.a[pop_.at(0, c)]);
+                if (cp_.slot[c] >= 0)
+                    for (int k = 0; k < 3; ++k) u[3 * c + k] = cp_.shares[cp_.coupled[cp_.slot[c]].first].us[k];
+                continue;
+            }
             double m[4];
             pop_.stored_moments(c, cfg_.body_force, m);
             rho[c] = 1.0 + m[0];
@@ -205,11 +213,16 @@ public:
     Diagnostics diagnostics() const override {
         Diagnostics d;
         double dmass = 0, px = 0, py = 0, pz = 0, umax2 = 0;
-        long fluid = 0;
-#pragma omp parallel for schedule(static) reduction(+ : dmass, px, py, pz, fluid) \
+        long fluid = 0, kept = 0;
+#pragma omp parallel for schedule(static) reduction(+ : dmass, px, py, pz, fluid, kept) \
     reduction(max : umax2)
         for (long c = 0; c < g_.n; ++c) {
-            if (lk_.flags[c] & kClosed) continue;
+            if (lk_.flags[c] & kSolid) continue;
+            if (lk_.flags[c] & kInterior) {  // the mass a skipped interior cell keeps
+                dmass += double(pop_.a[pop_.at(0, c)]);
+                ++kept;
+                continue;
+            }
             double m[4];
             pop_.stored_moments(c, cfg_.body_force, m);
             const double rho = 1.0 + m[0];
@@ -220,7 +233,7 @@ public:
             umax2 = std::max(umax2, m[1] * m[1] + m[2] * m[2] + m[3] * m[3]);
             ++fluid;
         }
-        d.mass = double(fluid) + dmass;
+        d.mass = double(fluid + kept) + dmass;
         d.momentum = {px, py, pz};
         d.max_speed = std::sqrt(umax2);
         d.max_mach = d.max_speed / std::sqrt(L::cs2);

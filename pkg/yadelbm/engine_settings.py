@@ -79,9 +79,9 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
   relax_covered_cells: the solid term also relaxes the even non-equilibrium part of the fluid
     in (nearly) fully covered cells (default True: keeps moving, overlapping and spinning grains
     within the density range; the calibrated radius has its own table for it; doc/method.md).
-  skip_interior: skip the cells deep inside spheres (default False). Safe for spheres
-    surrounded by fluid; in dense packings of moving grains the fully covered pockets between
-    touching grains have no fluid to refill them and lose mass.
+  skip_interior: skip the cells deep inside spheres, covered by one sphere alone (default
+    False: the drag changes by up to 17% where a growing sphere first gets interior cells; mass
+    is conserved either way; doc/method.md).
   fast_particles: "refuse" (default: the lattice refuses a sphere moving a cell or more per
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that

@@ -58,9 +58,18 @@ class TestHardCases(unittest.TestCase):
         self.check("layers_0.1", 0.6, relax=False, band=(0.9, 1.1))
         self.check("overlap_0.1", 0.6, cap=0.7, relax=False)
 
-    def test_skip_interior_conserves_mass_while_the_interior_stays(self):
-        # spheres with interior cells, moving too little for any cell to enter or leave the interior
+    def test_skip_interior_conserves_mass(self):
+        # spheres with interior cells: moving too little for any cell to enter or leave the
+        # interior, moving so that cells enter and leave it, and overlapping large spheres moving
+        # through each other (mass counted with what the skipped cells keep)
         self.check("skiplayers_1e-06", 0.6, steps=500, mass=1e-15, band=(0.999, 1.001))
+        self.check("skiplayers_0.01", 0.6, steps=500, mass=1e-13, band=(0.99, 1.01))
+        row = psc_hard_cases.run("overlapbig_0.05_skip", 0.6, "calibrated", 300)
+        print(f"\n    overlapbig_0.05_skip: {row['interior_cells']} interior cells at the end, mass change "
+              f"{row['mass_change']:+.2e} (tolerance 1e-13)", end="")
+        self.assertIsNone(row["failure"], row["failure"])
+        self.assertGreater(row["interior_cells"], 50)
+        self.assertLessEqual(abs(row["mass_change"]), 1e-13)
 
 
 if __name__ == "__main__":

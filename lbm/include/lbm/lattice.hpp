@@ -36,11 +36,11 @@
 namespace lbm {
 
 struct Diagnostics {
-    double mass = 0.0;                     // sum of rho over fluid cells
-    std::array<double, 3> momentum{0, 0, 0};  // sum of rho u over fluid cells
-    double max_speed = 0.0;                // max |u| over fluid cells
+    double mass = 0.0;  // sum of rho over fluid cells and the skipped interior cells' kept density
+    std::array<double, 3> momentum{0, 0, 0};  // sum of rho u over the updated fluid cells
+    double max_speed = 0.0;                // max |u| over the updated fluid cells
     double max_mach = 0.0;                 // max_speed / cs
-    long fluid_cells = 0;
+    long fluid_cells = 0;                  // the updated fluid cells
 };
 
 // Precision-independent interface. Virtual calls happen once per sweep or per query, never

@@ -1,7 +1,10 @@
 // The skipped interior cells of the partially saturated cells: fully covered cells whose 18
-// neighbours are all fully covered. Their fluid never reaches the outside (links from them
-// bounce back at fully covered cells), so they are not updated; the spheres' force comes from
-// the cells that are.
+// neighbours are all fully covered, the cell and its neighbours by one and the same sphere
+// alone. Their fluid never reaches the outside (links from them bounce back at fully covered
+// cells), so they are not updated; the spheres' force comes from the cells that are. With one
+// sphere around an interior, the moving-wall terms of the two links where a lattice line enters
+// and leaves it cancel (the same c . u_s at both), so mass is conserved to round-off; where
+// overlapping spheres met at the links, they did not.
 #pragma once
 
 #include <algorithm>
@@ -61,16 +64,23 @@ std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg,
 #pragma omp for schedule(static)
         for (long s = 0; s < nc; ++s) {
             const CoupledCell& cc = cp.coupled[s];
-            if (cc.eps < 1.0 || (lk.flags[cc.cell] & kSolid)) continue;
+            if (cc.eps < 1.0 || cc.count != 1 || (lk.flags[cc.cell] & kSolid)) continue;
             bool skippable = true;
             for (int q = 0; q < cc.count; ++q) skippable = skippable && keeps_interior[cp.shares[cc.first + q].pid];
             if (!skippable) continue;
             const long c = cc.cell;
+            const int pid = cp.shares[cc.first].pid;
+            // a neighbour fully covered by this cell's sphere alone
+            const auto same = [&](long n) {
+                if (!full[size_t(n)]) return false;
+                const CoupledCell& nc = cp.coupled[size_t(cp.slot[size_t(n)])];
+                return nc.count == 1 && cp.shares[nc.first].pid == pid;
+            };
             int pos[3];
             g.decode(c, pos);
             bool inner = true;
             if (pos[0] > 0 && pos[0] < g.nx - 1 && pos[1] > 0 && pos[1] < g.ny - 1 && pos[2] > 0 && pos[2] < g.nz - 1) {
-                for (int i = 1; i < L::Q && inner; ++i) inner = full[size_t(c + offset[i])] != 0;
+                for (int i = 1; i < L::Q && inner; ++i) inner = same(c + offset[i]);
             } else {
                 for (int i = 1; i < L::Q && inner; ++i) {
                     int q[3];
@@ -78,7 +88,7 @@ std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg,
                         inner = false;
                         break;
                     }
-                    inner = full[size_t(g.idx(q[0], q[1], q[2]))] != 0;
+                    inner = same(g.idx(q[0], q[1], q[2]));
                 }
             }
             if (inner) mine.push_back(c);
