@@ -184,7 +184,7 @@ relax_covered_cells : bool
     If True (the default), the solid term also relaxes the even non-equilibrium part of a
     coupled cell's fluid, at the fluid's rate times B eps^256 (all of it in a fully covered
     cell): it keeps the fluid inside spinning and overlapping moving spheres within the density
-    range. The calibrated radius has a table for each choice (doc/method.md).
+    range. The calibrated radius has a table for each choice (doc/coupling.md).
 
 Spheres (partially saturated cells) are placed with set_particles; the hydrodynamic force and
 torque on each of them after every step are in particle_forces() and particle_torques().

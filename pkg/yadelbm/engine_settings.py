@@ -72,16 +72,16 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     default) or "linear" (B = solid fraction).
   solid_radius: the radius at which grains enter the solid fractions: "calibrated" (default:
     the hydrodynamic radius, the grain's radius plus a calibrated fraction of a cell that makes
-    the Noble-Torczynski drag match Stokes flow at low resolution; doc/method.md) or
+    the Noble-Torczynski drag match Stokes flow at low resolution; doc/coupling.md) or
     "geometric" (the grain's own radius).
   overlap_weight_cap: the largest solid weight B in cells that grains overlap in, in (0, 1]
-    (default 1: no cap; experimental, see doc/method.md "Moving overlapping spheres").
+    (default 1: no cap; experimental, see doc/coupling.md "Moving overlapping spheres").
   relax_covered_cells: the solid term also relaxes the even non-equilibrium part of the fluid
     in (nearly) fully covered cells (default True: keeps moving, overlapping and spinning grains
-    within the density range; the calibrated radius has its own table for it; doc/method.md).
+    within the density range; the calibrated radius has its own table for it; doc/coupling.md).
   skip_interior: skip the cells deep inside spheres, covered by one sphere alone (default
     False: the drag changes by up to 17% where a growing sphere first gets interior cells; mass
-    is conserved either way; doc/method.md).
+    is conserved either way; doc/coupling.md).
   fast_particles: "refuse" (default: the lattice refuses a sphere moving a cell or more per
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that

@@ -28,7 +28,7 @@ FLOW_AXES = {"x": 0, "z": 1}
 FLOW_SIGNS = {"x": 1.0, "z": -1.0}
 # The speed (cells per lattice step, centre or rim) above which the fluid sees a grain at that
 # speed (LBMEngine fast_particles="clamp"): the hard cases of scripts/psc_hard_cases.py hold up
-# to it with the default coupling (doc/method.md).
+# to it with the default coupling (doc/coupling.md).
 CLAMP_SPEED = 0.1
 # The DEM time step of the stage: a fraction of a lower bound of the critical step from the
 # contacts' stiffness (critical_step), found on the loaded sample and then fixed, or the
