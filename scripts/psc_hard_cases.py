@@ -40,7 +40,8 @@ def spheres(rng, n=40, size=24):
     return pos, r, d
 
 
-def run(case, tau, radius, steps, size=24, cap=1.0, relax=True):
+def run(case, tau, radius, steps, size=24, cap=1.0, relax=None):
+    """One case; relax: relax_covered_cells (None: the lattice's default)."""
     rng = np.random.default_rng(3)
     pos, r, d = spheres(rng, size=size)
     vel = np.zeros_like(pos)
@@ -83,7 +84,7 @@ def run(case, tau, radius, steps, size=24, cap=1.0, relax=True):
         pos, r = np.array([[12.0, 12.0, 12.0]]), np.array([2.0])
         vel, om = np.zeros((1, 3)), np.zeros((1, 3))
     lat = yadelbm.Lattice((size,) * 3, tau=tau, collision="trt", skip_interior=skip, solid_radius=radius,
-                          overlap_weight_cap=cap, relax_covered_cells=relax)
+                          overlap_weight_cap=cap, **({} if relax is None else {"relax_covered_cells": relax}))
     m0 = None
     done, failure = steps, None
     for s in range(steps):
@@ -100,7 +101,7 @@ def run(case, tau, radius, steps, size=24, cap=1.0, relax=True):
         pos = pos + vel
     rho = lat.density()
     fluid = lat.solid_fraction() == 0.0
-    return {"case": case, "tau": tau, "radius": radius, "overlap_weight_cap": cap, "relax_covered_cells": relax,
+    return {"case": case, "tau": tau, "radius": radius, "overlap_weight_cap": cap, "relax_covered_cells": lat.relax_covered_cells,
             "fluid_rho_min": float(rho[fluid].min()), "fluid_rho_max": float(rho[fluid].max()),
             "steps": done, "asked": steps, "failure": failure,
             "interior_cells": lat.coupling_stats()["interior_cells"],
@@ -115,7 +116,7 @@ def main():
     cases = ["overlap_0.03", "overlap_0.05", "overlap_0.1", "layers_0.1", "spin_0.1", "spinone_2.5", "spinone_4",
              "spinone_8", "uncover", "overlap_0.2", "layers_0.2", "spin_0.2", "uncover_0.2", "overlap_0.05_skip", "overlapbig_0.05_skip",
              "skiplayers_1e-06", "skiplayers_0.001", "skiplayers_0.01"]
-    relax = True  # the lattice's default
+    relax = None  # the lattice's default
     if "--relax-covered" in sys.argv:
         choice = sys.argv[sys.argv.index("--relax-covered") + 1]
         if choice not in ("on", "off"):

@@ -198,7 +198,7 @@ public:
         for (long c = 0; c < g_.n; ++c) {
             if (lk_.flags[c] & kSolid) continue;
             if (lk_.flags[c] & kInterior) {
-                rho[c] = 1.0 + double(pop_.a[pop_.at(0, c)]);
+                rho[c] = 1.0 + pop_.closed_drho(c);
                 if (cp_.slot[c] >= 0)
                     for (int k = 0; k < 3; ++k) u[3 * c + k] = cp_.shares[cp_.coupled[cp_.slot[c]].first].us[k];
                 continue;
@@ -219,7 +219,7 @@ public:
         for (long c = 0; c < g_.n; ++c) {
             if (lk_.flags[c] & kSolid) continue;
             if (lk_.flags[c] & kInterior) {  // the mass a skipped interior cell keeps
-                dmass += double(pop_.a[pop_.at(0, c)]);
+                dmass += pop_.closed_drho(c);
                 ++kept;
                 continue;
             }

@@ -71,6 +71,9 @@ struct Populations {
     // arrays: the sweep can then write a SIMD block with closed lanes whole or leave the cell
     // alone. This puts cell c's state in that form (its density unchanged; a second call
     // changes nothing).
+    // rho - 1 that closed cell c keeps (the state sync_cell puts it in)
+    double closed_drho(long c) const { return double(a[at(0, c)]); }
+
     void sync_cell(long c) {
         double drho = 0.0;
         for (int i = 0; i < Q; ++i) drho += double(a[at(i, c)]);

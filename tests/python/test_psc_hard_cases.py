@@ -22,9 +22,9 @@ import psc_hard_cases  # noqa: E402
 
 
 class TestHardCases(unittest.TestCase):
-    def check(self, case, tau, steps=1000, cap=1.0, mass=1e-13, band=(0.5, 2.0), relax=True):
+    def check(self, case, tau, steps=1000, cap=1.0, mass=1e-13, band=(0.5, 2.0), relax=None):
         row = psc_hard_cases.run(case, tau, "calibrated", steps, cap=cap, relax=relax)
-        print(f"\n    {case} tau {tau} cap {cap} relax {relax}: {row['steps']} of {steps} steps, mass change "
+        print(f"\n    {case} tau {tau} cap {cap} relax {row['relax_covered_cells']}: {row['steps']} of {steps} steps, mass change "
               f"{row['mass_change']:+.2e} (tolerance {mass:.0e}), density {row['rho_min']:.3f} .. {row['rho_max']:.3f} "
               f"(allowed {band[0]} .. {band[1]})", end="")
         self.assertIsNone(row["failure"], row["failure"])

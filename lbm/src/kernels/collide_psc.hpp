@@ -35,6 +35,12 @@ struct SolidTerm {
     T drho[W], j[3][W];
 };
 
+// relax_covered_cells weighs the relaxation of the even non-equilibrium part by eps^256
+// (2^kRelaxSquarings): nearly all of it in cells within 0.3% of full cover, little in the cells
+// at a sphere's surface, whose drag it would lower (eps^16, with kRelaxSquarings = 4, and
+// eps^65536, with 16, measured beside it: doc/design/2026-12-17-covered-cells.md).
+constexpr int kRelaxSquarings = 8;
+
 // The collision of a block of W partially saturated cells: the same update as collide<>
 // followed by the solid term (paper Eq. 8 with SolidTerm), in a form with fewer operations per
 // direction. Per direction pair (i, o = opp(i)), with fp, fm the pair's symmetric and
@@ -57,11 +63,6 @@ struct SolidTerm {
 // and momentum unchanged). eps is recovered from B through the Noble-Torczynski weighting.
 // Returns the number of lanes whose density is outside (lo, hi) or not finite; st.drho and st.j
 // receive the cell's rho - 1 and sum c_i f_i before collision.
-// relax_covered_cells weighs the relaxation of the even non-equilibrium part by eps^256
-// (2^kRelaxSquarings): nearly all of it in cells within 0.3% of full cover, little in the cells
-// at a sphere's surface, whose drag it would lower (measured with eps^16 and eps^65536 beside:
-// doc/design/2026-12-17-moving-overlaps.md).
-constexpr int kRelaxSquarings = 8;
 template <class T, bool Forced, int W>
 __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo,
                                                           T hi, SolidTerm<T, W>& st, T relax_full = T(0)) {
@@ -79,6 +80,7 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         for (int k = 0; k < 3; ++k) u[k][l] = (Forced ? st.j[k][l] + T(0.5) * F[k][l] : st.j[k][l]) * inv_rho;
     }
     const T sp = T(1) - T(0.5) * om_p;
+    const T t = T(1) / om_p - T(0.5), t1 = T(1) + t;  // tau - 1/2 and tau + 1/2 (relax_full)
     const T sm = T(1) - T(0.5) * om_m;
     const T w0 = T(L::w[0]), w1 = T(L::w[1]), w2 = T(L::w[7]);
     // Per lane: the factors of fp and fm, K_0, and, premultiplied by the directions' weight,
@@ -94,8 +96,7 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         // cell, and a weight that grows continuously towards it as the cell fills
         T a = ob * om_p;
         if (relax_full != T(0)) {
-            const T t = T(1) / om_p - T(0.5);
-            const T e = B * (T(1) + t) / (B + t);
+            const T e = B * t1 / (B + t);
             T w = e;
             for (int q = 0; q < kRelaxSquarings; ++q) w *= w;  // eps^(2^kRelaxSquarings)
             a += relax_full * om_p * B * w;

@@ -65,16 +65,14 @@ std::vector<long> interior_cells(const ParticleSet& p, const LatticeConfig& cfg,
         for (long s = 0; s < nc; ++s) {
             const CoupledCell& cc = cp.coupled[s];
             if (cc.eps < 1.0 || cc.count != 1 || (lk.flags[cc.cell] & kSolid)) continue;
-            bool skippable = true;
-            for (int q = 0; q < cc.count; ++q) skippable = skippable && keeps_interior[cp.shares[cc.first + q].pid];
-            if (!skippable) continue;
-            const long c = cc.cell;
             const int pid = cp.shares[cc.first].pid;
+            if (!keeps_interior[size_t(pid)]) continue;
+            const long c = cc.cell;
             // a neighbour fully covered by this cell's sphere alone
             const auto same = [&](long n) {
                 if (!full[size_t(n)]) return false;
-                const CoupledCell& nc = cp.coupled[size_t(cp.slot[size_t(n)])];
-                return nc.count == 1 && cp.shares[nc.first].pid == pid;
+                const CoupledCell& other = cp.coupled[size_t(cp.slot[size_t(n)])];
+                return other.count == 1 && cp.shares[other.first].pid == pid;
             };
             int pos[3];
             g.decode(c, pos);
