@@ -490,5 +490,52 @@ def critical_step_pair():
           not stable and unstable, f"largest speed {top_s:.3g} m/s at 0.9 x bound, {top_u:.3g} m/s at 1.3 x critical")
 
 
+def stiffened_sample():
+    """prepare with prep_young: grown and consolidated at 50 MPa, stiffened to 5 GPa under 100 kPa
+    (sample.stiffen), then to eta = 0.7 at 150 kPa: the materials and every contact as YADE makes
+    them at 5 GPa (Hertz-Mindlin kno = 4/3 E* sqrt(R*), the rolling stiffness at 5 GPa), the
+    stresses at their goals, and the consolidated sample reused by a second stress state."""
+    folder = tempfile.mkdtemp(prefix="yadelbm_stiff_")
+    try:
+        iso = sample.consolidated_path(folder, "unit", 3)
+        lines = []
+        kw = dict(n_coarse=1, d_coarse=6e-3, young=5e9, prep_young=5e7, seed=3, consolidated_file=iso,
+                  gravity=cases.submerged_gravity(), info={"scale": "unit"}, log=lines.append)
+        info = sample.prepare(sample.path(folder, "unit", 1.5e5, 3, eta=0.7), sigma_v=1.5e5, eta=0.7, **kw)
+        sv, eta = info["stresses_pa_x_vertical_z"][1], info["stress_ratio_eta_q_over_p"]
+        check("stiffened: sigma_v within 2%, eta within 0.05 of 0.7",
+              abs(sv - 1.5e5) <= 0.02 * 1.5e5 and abs(eta - 0.7) <= 0.05 and info["equilibrium_reached"],
+              f"{sv / 1e3:.2f} kPa, eta {eta:.3f}, {info['equilibrium']}")
+        youngs = [m.young for m in O.materials]
+        check("stiffened: every material at 5 GPa, the JSON says from 50 MPa",
+              all(abs(e - 5e9) <= 1e-6 * 5e9 for e in youngs) and info["young_pa"] == 5e9
+              and info["prep_young_pa"] == 5e7, f"{youngs}, {info['young_pa']:g} from {info['prep_young_pa']:g}")
+        m = O.materials[dem.grain_material()]
+        e_star = m.young / (2 * (1 - m.poisson ** 2))
+        krot = dem.rolling_stiffness(m.young, m.poisson, 6e-4)
+        worst, n = 0.0, 0
+        for i in O.interactions:
+            if not i.isReal or O.bodies[i.id1].material.label != "grains" or O.bodies[i.id2].material.label != "grains":
+                continue
+            r1, r2 = i.geom.refR1, i.geom.refR2
+            kno = 4.0 / 3.0 * e_star * math.sqrt(r1 * r2 / (r1 + r2))
+            worst = max(worst, abs(i.phys.kno / kno - 1), abs(i.phys.kr / krot - 1))
+            n += 1
+        check("stiffened: grain contacts' kno and kr those of a 5 GPa contact", n > 0 and worst < 1e-9,
+              f"{n} contacts, largest relative difference {worst:.2e} (allowed 1e-9)")
+        made = len(lines)
+        i2 = sample.prepare(sample.path(folder, "unit", 5e5, 3, eta=1.1), sigma_v=5e5, eta=1.1, **kw)
+        check("stiffened: a second stress state reuses the consolidated sample",
+              any("reusing the consolidated sample" in x for x in lines[made:])
+              and not any("radius expansion" in x for x in lines[made:])
+              and abs(i2["stress_ratio_eta_q_over_p"] - 1.1) <= 0.05,
+              f"eta {i2['stress_ratio_eta_q_over_p']:.3f} (goal 1.1), {len(lines) - made} log lines")
+        refused("prepare: prep_young above young refused",
+                lambda: sample.prepare(os.path.join(folder, "x.yade.gz"), n_coarse=1, d_coarse=6e-3, young=5e7,
+                                       prep_young=5e8, sigma_v=1e5), ["prep_young = 500000000", "young = 5e+07"])
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 run_all((critical_step_pair, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
-         prepared_sample), failures, "scene component checks")
+         prepared_sample, stiffened_sample), failures, "scene component checks")

@@ -70,6 +70,7 @@ class Scale:
     restitution: object = None          # grain contacts' coefficient of restitution in the suffusion stage (None: elastic)
     gravity: bool = True                # gravity and buoyancy (submerged weight in the preparation)
     flow_damping: float = 0.2           # Cundall's local damping while the fluid acts
+    prep_young: object = None           # Young's modulus of the growth and consolidation, then stiffened to `young` (None: `young`)
 
 
 SCALES = {
@@ -81,15 +82,12 @@ SCALES = {
     "tiny": Scale("tiny", n_coarse=2, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.004,
                   viscosity_factor=10.0, tau_excess=0.05),
     # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (doc/suffusion.md),
-    # with the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, 4.8 M cells).
-    # Grown without friction in a box near the final density, at rest after each growth increment,
-    # consolidated without friction, contacts with a restitution of 0.3: grown as the quick scale
-    # (in a loose box, Table 2's friction, elastic contacts), the stiff grains leave the growth as a
-    # granular gas that the servo walls keep hot and that holds 100 kPa at a porosity of 0.48-0.57
-    # (a 113-125 mm cube, 500-900 contacts for 26,600 grains) instead of the paper's 0.11 m cube.
+    # with the paper's stiffness; fines with 4 cells per diameter (0.65 mm cells, ~4.9 M cells).
+    # Grown and consolidated as the quick scale at its 50 MPa, then stiffened to 25 GPa under the
+    # 100 kPa consolidation (sample.stiffen) before Table 1's loading: grown at 25 GPa, the stiff
+    # grains leave the growth as a granular gas that the servo walls keep hot.
     "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
-                   viscosity_factor=1.0, tau_excess=1e-4, compaction_friction=0.0, cloud_fraction=0.6,
-                   cool_growth=True, plateau_window=3, prep_restitution=0.3, flow_damping=0.0),
+                   viscosity_factor=1.0, tau_excess=1e-4, plateau_window=3, flow_damping=0.0, prep_young=5e7),
 }
 
 
@@ -121,6 +119,7 @@ def preparation(s):
     return {"n_coarse": s.n_coarse, "d_coarse": s.d_coarse, "young": s.young,
             "compaction_friction": s.compaction_friction, "cloud_fraction": s.cloud_fraction,
             "cool_growth": s.cool_growth, "plateau_window": s.plateau_window, "restitution": s.prep_restitution,
+            "prep_young": s.prep_young,
             "gravity": submerged_gravity() if s.gravity else 0.0}
 
 

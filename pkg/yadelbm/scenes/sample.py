@@ -47,6 +47,13 @@ def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=Non
     return os.path.join(folder, f"sample3_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}_seed{seed}{tag}.yade.gz")
 
 
+def consolidated_path(folder, scale, seed, consolidation=1e5, gravity=True):
+    """The file of a scale's consolidated sample, before any vertical loading (prepare's
+    consolidated_file): folder/sample3_<scale>_iso<kPa>kPa[_nog]_seed<seed>.yade.gz."""
+    g = "" if gravity else "_nog"
+    return os.path.join(folder, f"sample3_{scale}_iso{int(consolidation / 1e3)}kPa{g}_seed{seed}.yade.gz")
+
+
 def grain_counts(n_coarse, d_coarse, size_ratio=10.0, fines_mass=0.30):
     """(n_fine, solid volume in m^3): the number of fines of diameter d_coarse / size_ratio that
     make `fines_mass` of the solid mass with n_coarse coarse grains of diameter d_coarse (m)."""
@@ -168,12 +175,12 @@ class Equilibrium:
         return False
 
 
-def _servo_to(triax, walls, goals, what, tolerance, unbalanced, chunk, max_steps, window, log):
+def _servo_to(triax, walls, goals, what, tolerance, unbalanced, chunk, max_steps, window, log, each_chunk=None):
     """The walls named in `walls` servo-controlled (the others fixed) to the compressive goals
     (x, vertical, z) in Pa, None for an axis left alone, until equilibrium: the unbalanced force
     below `unbalanced` and every goal's stress within `tolerance` (relative), or a plateau
-    (Equilibrium over `window` chunks). Returns the Equilibrium, with ok set (false after
-    max_steps)."""
+    (Equilibrium over `window` chunks). each_chunk: called before each chunk's check (e.g. to
+    set the DEM step). Returns the Equilibrium, with ok set (false after max_steps)."""
     from yade import utils
     set_walls(triax, walls)
     triax.stressMask = sum(1 << k for k, g in enumerate(goals) if g is not None)
@@ -183,6 +190,8 @@ def _servo_to(triax, walls, goals, what, tolerance, unbalanced, chunk, max_steps
     eq = Equilibrium(unbalanced, window)
 
     def done():
+        if each_chunk is not None:
+            each_chunk()
         s = dem.stresses(triax)
         return eq.reached(utils.unbalancedForce(),
                           all(abs(x - g) < tolerance * g for x, g in zip(s, goals) if g is not None))
@@ -206,12 +215,12 @@ def consolidate(triax, stress=1e5, tolerance=0.01, unbalanced=0.01, chunk=500, m
 
 
 def load_vertical(triax, sigma_v, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
-                  log=_log):
+                  log=_log, each_chunk=None):
     """The top wall servo-controlled to sigma_v (Pa, compressive) along YADE's y; lateral and bottom
     walls rigid. Runs to equilibrium (as consolidate, which see for the result)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     return _servo_to(triax, ("top",), (None, sigma_v, None), "vertical loading", tolerance, unbalanced, chunk,
-                     max_steps, window, log)
+                     max_steps, window, log, each_chunk)
 
 
 def lateral_stress(sigma_v, eta):
@@ -221,7 +230,7 @@ def lateral_stress(sigma_v, eta):
 
 
 def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
-                     eta_tolerance=0.02, hold_steps=2000, attempts=4, log=_log):
+                     eta_tolerance=0.02, hold_steps=2000, attempts=4, log=_log, each_chunk=None):
     """Table 1's stress state: the top wall servo-controlled to sigma_v (Pa, compressive, along
     YADE's y) and the four lateral walls to sigma_h = lateral_stress(sigma_v, eta), the bottom wall
     fixed, until equilibrium (as consolidate, which see for the result); then the lateral walls
@@ -229,7 +238,8 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     boundary conditions) for `hold_steps` steps, the grains set at rest first. Held walls let the
     stresses relax a little; while the measured eta is then more than eta_tolerance from the goal,
     the lateral walls are servo-controlled again (at most `attempts` times). eta = q/p in [0, 1.5).
-    The Equilibrium returned has `eta` (the last measured) and `attempts` (rounds run)."""
+    The Equilibrium returned has `eta` (the last measured) and `attempts` (rounds run). each_chunk:
+    as _servo_to's (e.g. the DEM step of a stiff sample, contact_step)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
     O = _yade().O
@@ -240,7 +250,7 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     eq = None
     for attempt in range(1, attempts + 1):
         eq = _servo_to(triax, ("left", "right", "front", "back", "top"), goals, f"loading to eta = {eta:g}",
-                       tolerance, unbalanced, chunk, max_steps, window, log)
+                       tolerance, unbalanced, chunk, max_steps, window, log, each_chunk)
         hold_lateral(triax, sigma_v)
         dem.at_rest()
         O.run(hold_steps, True)
@@ -296,6 +306,78 @@ def describe(triax, d_coarse, size_ratio=10.0, fine_limit=None):
             "d_coarse_m": d_coarse, "d_fine_m": d_coarse / size_ratio}
 
 
+def scale_modulus(factor, d_fine, stress=1e5):
+    """Every material's Young's modulus times `factor`, and the contacts made stiffer to match: a
+    Hertz-Mindlin contact's kno and kso are proportional to the modulus (the materials share one
+    Poisson ratio), so they are scaled with it, and the rolling stiffness, an absolute value
+    (dem.rolling_stiffness at the new modulus for fines of diameter d_fine, m), is set on the
+    functor and on every contact. Returns the new modulus of the grains (Pa)."""
+    y = _yade()
+    O = y.O
+    for m in O.materials:
+        m.young *= factor
+    grains = O.materials[dem.grain_material()]
+    krot = dem.rolling_stiffness(grains.young, grains.poisson, d_fine, stress)
+    for f in dem.find("InteractionLoop").physDispatcher.functors:
+        if isinstance(f, y.Ip2_FrictMat_FrictMat_MindlinPhys):
+            f.krot = krot
+    for i in O.interactions:
+        if i.isReal and isinstance(i.phys, y.MindlinPhys):
+            i.phys.kno *= factor
+            i.phys.kso *= factor
+            i.phys.kr = krot
+    return grains.young
+
+
+def contact_step(safety=0.5):
+    """safety x the contacts' critical step (erosion.critical_step), at least half the P-wave step
+    (which it is where no body has a contact): the DEM step of the stages run at a stiff modulus,
+    where the P-wave step, which assumes contacts as stiff as the material, is several times
+    shorter."""
+    from yade import utils
+    from .erosion import critical_step
+    bound, _ = critical_step()
+    pwave = 0.5 * utils.PWaveTimeStep()
+    return pwave if bound is None else max(pwave, safety * bound)
+
+
+def stiffen(triax, young, d_fine, stress=1e5, ratio=1.25, chunk=500, tolerance=0.01, unbalanced=0.01,
+            max_steps=200000, window=3, log=_log):
+    """From the grains' current Young's modulus up to `young` (Pa) while all six walls are
+    servo-controlled to the isotropic `stress` (Pa): the modulus times `ratio` (scale_modulus,
+    fines of diameter d_fine, m) after each chunk of DEM steps, with the DEM step set to
+    contact_step() each time; then the consolidation run to equilibrium at `young` (as consolidate,
+    which see for the result; its DEM step follows the contacts too). A sample grown and
+    consolidated at a low modulus keeps its density and fabric; grown at a high one, stiff grains
+    leave the growth as a granular gas."""
+    _check("young", young, lambda v: v > 0, "Young's modulus in Pa, > 0")
+    _check("ratio", ratio, lambda v: 1 < v <= 10, "the factor per chunk, in (1, 10]")
+    O = _yade().O
+    walls = ("left", "right", "front", "back", "top", "bottom")
+    set_walls(triax, walls)
+    triax.stressMask = 7
+    triax.goal1 = triax.goal2 = triax.goal3 = -stress
+    e0 = O.materials[dem.grain_material()].young
+    n = max(0, math.ceil(math.log(young / e0) / math.log(ratio) - 1e-9)) if young > e0 else 0
+    t0 = time.time()
+    log(f"stiffening: Young's modulus {e0 / 1e6:g} MPa to {young / 1e6:g} MPa in {n} chunks of {chunk} steps "
+        f"(x{ratio:g} each), all walls servo-controlled to {stress / 1e3:g} kPa")
+    for k in range(n):
+        e = O.materials[dem.grain_material()].young
+        scale_modulus(min(ratio, young / e), d_fine, stress)
+        O.dt = contact_step()
+        O.run(chunk, True)
+        took = time.time() - t0
+        if (k + 1) % 5 == 0 or k + 1 == n:
+            log(f"  stiffening {k + 1}/{n}: E = {O.materials[dem.grain_material()].young / 1e6:.4g} MPa, DEM step "
+                f"{O.dt:.3g} s, {_status(triax)}, {took:.0f} s (about {took / (k + 1) * (n - k - 1):.0f} s more)")
+    eq = _servo_to(triax, walls, (stress, stress, stress), "consolidation at the stiff modulus", tolerance,
+                   unbalanced, chunk, max_steps, window, log, each_chunk=lambda: setattr(O, "dt", contact_step()))
+    log(f"stiffened to {young / 1e6:g} MPa: stresses {tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, "
+        f"porosity {dem.porosity():.3f}, DEM step {O.dt:.3g} s, {O.iter} steps, {eq.how}")
+    return eq
+
+
 def set_friction(mu):
     """The sliding friction coefficient of the grains' material and of every existing contact."""
     import math
@@ -312,7 +394,8 @@ def set_friction(mu):
 
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
             consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, plateau_window=10,
-            restitution=None, eta=None, gravity=0.0, info=None, reuse=True, log=_log):
+            restitution=None, eta=None, gravity=0.0, prep_young=None, consolidated_file=None, info=None, reuse=True,
+            log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -331,7 +414,12 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     state sigma_v with q/p = eta by servo-controlled lateral walls (load_anisotropic), which are then
     held rigid; None: the top wall alone to sigma_v with rigid lateral walls (load_vertical, the
     paper's text). gravity: m/s^2 along -y (cases.submerged_gravity for a saturated sample), 0
-    for none. `info`: entries
+    for none. prep_young: the Young's modulus (Pa) the grains are grown and consolidated at, then
+    stiffened to `young` under the consolidation stress (stiffen; the stages after it take their
+    DEM step from the contacts, contact_step); None: `young` throughout. consolidated_file: where
+    the consolidated (and stiffened) sample is saved, with its state in its .json, and reused by a
+    later call (another stress path or sigma_v from the same consolidation; a killed preparation
+    goes on from there). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -353,26 +441,47 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     O = y.O
     t0 = time.time()
     mu0 = t2.friction if compaction_friction is None else compaction_friction
-    insert_cloud(n_coarse=n_coarse, d_coarse=d_coarse, young=young, size_ratio=size_ratio, fines_mass=fines_mass,
-                 seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=mu0, solid_fraction=cloud_fraction,
-                 log=log)
     d_f = d_coarse / size_ratio
     _check("gravity", gravity, lambda v: 0 <= v <= 100, "m/s^2 along -y, in [0, 100]")
     if eta is not None:
         _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
-    O.engines = dem.engines(dem.rolling_stiffness(young, t2.poisson, d_f), t2.rolling, restitution=restitution,
-                            gravity=gravity)
-    triax = O.engines[3]
-    O.dt = 0.5 * utils.PWaveTimeStep()
-    grow(triax, cool=cool_growth, log=log)
-    iso = consolidate(triax, consolidation, window=plateau_window, log=log)
+    if prep_young is not None:
+        _check("prep_young", prep_young, lambda v: 0 < v <= young, f"Young's modulus in Pa, in (0, young = {young:g}]")
+    e_prep = young if prep_young is None else prep_young
+    iso_info = consolidated_file.replace(".yade.gz", ".json") if consolidated_file else None
+    stiff_step = None
+    if iso_info and os.path.exists(consolidated_file) and os.path.exists(iso_info):
+        triax, _ = load(consolidated_file)
+        with open(iso_info) as f:
+            iso_state = json.load(f)
+        iso = Equilibrium(0.01)
+        iso.ok, iso.how = iso_state["ok"], iso_state["how"]
+        log(f"reusing the consolidated sample {consolidated_file} ({iso.how})")
+    else:
+        insert_cloud(n_coarse=n_coarse, d_coarse=d_coarse, young=e_prep, size_ratio=size_ratio,
+                     fines_mass=fines_mass, seed=seed, density=t2.rho_s, poisson=t2.poisson, friction=mu0,
+                     solid_fraction=cloud_fraction, log=log)
+        O.engines = dem.engines(dem.rolling_stiffness(e_prep, t2.poisson, d_f), t2.rolling,
+                                restitution=restitution, gravity=gravity)
+        triax = O.engines[3]
+        O.dt = 0.5 * utils.PWaveTimeStep()
+        grow(triax, cool=cool_growth, log=log)
+        iso = consolidate(triax, consolidation, window=plateau_window, log=log)
+        if e_prep < young:
+            iso = stiffen(triax, young, d_f, consolidation, window=plateau_window, log=log)
+        if consolidated_file:
+            _save(consolidated_file, {"ok": bool(iso), "how": iso.how, "young_pa": young, "prep_young_pa": e_prep,
+                                      "steps": O.iter, "wall_s": time.time() - t0})
+    if e_prep < young:
+        def stiff_step():
+            O.dt = contact_step()
     if mu0 != t2.friction:
         set_friction(t2.friction)
         log(f"  friction {mu0:g} during radius expansion and consolidation, {t2.friction:g} (Table 2) from here on")
     if eta is None:
-        vert = load_vertical(triax, sigma_v, window=plateau_window, log=log)
+        vert = load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=stiff_step)
     else:
-        vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log)
+        vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=stiff_step)
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
     escaped = settle() if eta is None else settle(steps=0)
@@ -388,7 +497,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                 "equilibrium": {"isotropic": iso.how, "vertical": vert.how,
                                 "eta_rounds": getattr(vert, "attempts", None)}})
     out.update({k: state[k] for k in ("fines_mass_fraction", "n_coarse", "n_fine", "d_coarse_m", "d_fine_m")})
-    out.update({"young_pa": young, "compaction_friction": mu0, "cloud_fraction": cloud_fraction,
+    out.update({"young_pa": young, "prep_young_pa": e_prep, "compaction_friction": mu0, "cloud_fraction": cloud_fraction,
                 "cool_growth": cool_growth, "plateau_window": plateau_window,
                 "restitution": restitution, "gravity_m_s2": gravity, "dem_dt_s": O.dt, "steps": O.iter,
                 "wall_s": time.time() - t0})
@@ -397,30 +506,39 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     sx, sv, sz = out["stresses_pa_x_vertical_z"]
     log(f"prepared: sigma (x, vertical, z) = {tuple(round(x / 1e3, 1) for x in (sx, sv, sz))} kPa, eta = q/p = "
         f"{out['stress_ratio_eta_q_over_p']:.3f}, porosity {out['porosity']:.3f} ({out['wall_s']:.0f} s)")
+    _save(file, out)
+    return out
+
+
+def _save(file, state):
+    """O.save(file), read back, and `state` in file's .json (written whole or not at all)."""
     os.makedirs(os.path.dirname(os.path.abspath(file)), exist_ok=True)
-    O.save(file)
+    _yade().O.save(file)
     problem = checkpoint.scene_problem(file)  # read back: O.save on a full disk leaves a 0-byte file
     if problem:
         os.remove(file)
         raise ConfigError(f"prepared sample {file}: O.save wrote a bad file ({problem}); removed, nothing reused")
+    info_file = file.replace(".yade.gz", ".json")
     tmp = info_file + ".tmp"
     with open(tmp, "w") as f:
-        json.dump(out, f, indent=2)
-    os.replace(tmp, info_file)  # the state file appears whole or not at all
-    return out
+        json.dump(state, f, indent=2)
+    os.replace(tmp, info_file)
 
 
 def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", info=None, log=_log):
     """prepare() of the sample of Table 1's `case` at the scale `scale` (cases.Scale, named
     scale_name in the file name) in `folder`: sigma_v of the case, and eta = q/p of the case
     (stress_path "eta") or the top wall alone with rigid lateral walls ("rigid"). Returns (file,
-    the sample's dict)."""
+    the sample's dict). A scale with prep_young keeps its consolidated sample (consolidated_path)
+    for the other cases and for a preparation killed after it."""
     if stress_path not in cases.STRESS_PATHS:
         raise ConfigError(f"stress_path = {stress_path!r} is not allowed: choose "
                           + " or ".join(repr(k) for k in cases.STRESS_PATHS))
     eta = case.stress_ratio if stress_path == "eta" else None
     f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity)
-    out = prepare(f, **cases.preparation(scale), sigma_v=case.sigma_v, eta=eta, seed=seed,
+    # a scale grown at a low modulus keeps its stiffened consolidated sample for its other cases
+    iso = consolidated_path(folder, scale_name, seed, gravity=scale.gravity) if scale.prep_young else None
+    out = prepare(f, **cases.preparation(scale), sigma_v=case.sigma_v, eta=eta, seed=seed, consolidated_file=iso,
                   size_ratio=cases.TABLE2.size_ratio, fines_mass=cases.TABLE2.fines_mass,
                   info={"scale": scale_name} if info is None else info, log=log)
     return f, out
