@@ -230,36 +230,46 @@ def lateral_stress(sigma_v, eta):
 
 
 def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
-                     eta_tolerance=0.02, hold_steps=2000, attempts=4, log=_log, each_chunk=None):
+                     eta_tolerance=0.02, hold_steps=2000, attempts=8, log=_log, each_chunk=None):
     """Table 1's stress state: the top wall servo-controlled to sigma_v (Pa, compressive, along
-    YADE's y) and the four lateral walls to sigma_h = lateral_stress(sigma_v, eta), the bottom wall
-    fixed, until equilibrium (as consolidate, which see for the result); then the lateral walls
-    are held rigid where they stand and the top wall alone keeps sigma_v (the suffusion stage's
-    boundary conditions) for `hold_steps` steps, the grains set at rest first. Held walls let the
-    stresses relax a little; while the measured eta is then more than eta_tolerance from the goal,
-    the lateral walls are servo-controlled again (at most `attempts` times). eta = q/p in [0, 1.5).
-    The Equilibrium returned has `eta` (the last measured) and `attempts` (rounds run). each_chunk:
-    as _servo_to's (e.g. the DEM step of a stiff sample, contact_step)."""
+    YADE's y) and the four lateral walls to a goal f sigma_h, sigma_h = lateral_stress(sigma_v,
+    eta), the bottom wall fixed, until equilibrium (as consolidate, which see for the result); then
+    the lateral walls are held rigid where they stand and the top wall alone keeps sigma_v (the
+    suffusion stage's boundary conditions) for `hold_steps` steps, the grains set at rest first.
+    Held walls let the lateral stresses move (on a sample stiffened to 25 GPa, up by 5-20 kPa at
+    case 1's 52.3 kPa, and ringing by several kPa: its walls touch few coarse grains), so while
+    the held eta is more than eta_tolerance from the goal the round is run
+    again (at most `attempts` rounds) with f from the held stress (f - (held sigma_h - sigma_h) /
+    sigma_h, in [0.3, 1.5]), bisected between the rounds that gave an eta below and above the goal
+    (eta falls as f rises). eta = q/p in [0, 1.5). The Equilibrium returned has `eta` (the last
+    measured), `attempts` (rounds run) and `factor` (the last f)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
     O = _yade().O
     sh = lateral_stress(sigma_v, eta)
-    goals = (sh, sigma_v, sh)
     log(f"stress path: sigma_v {sigma_v / 1e3:g} kPa, sigma_h {sh / 1e3:.1f} kPa (eta = q/p = {eta:g}), lateral "
         "walls servo-controlled")
     eq = None
+    f, f_low_eta, f_high_eta = 1.0, None, None  # f_low_eta: the smallest f with eta below the goal
     for attempt in range(1, attempts + 1):
-        eq = _servo_to(triax, ("left", "right", "front", "back", "top"), goals, f"loading to eta = {eta:g}",
-                       tolerance, unbalanced, chunk, max_steps, window, log, each_chunk)
+        eq = _servo_to(triax, ("left", "right", "front", "back", "top"), (f * sh, sigma_v, f * sh),
+                       f"loading to eta = {eta:g}", tolerance, unbalanced, chunk, max_steps, window, log, each_chunk)
         hold_lateral(triax, sigma_v)
         dem.at_rest()
         O.run(hold_steps, True)
         st = dem.stress_state(triax)
-        eq.eta, eq.attempts = st["eta"], attempt
-        log(f"eta {eta:g}, round {attempt}: stresses {tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, "
-            f"eta = q/p = {st['eta']:.3f} with the lateral walls held {hold_steps} steps, {eq.how}")
+        eq.eta, eq.attempts, eq.factor = st["eta"], attempt, f
+        log(f"eta {eta:g}, round {attempt}: lateral goals {f * sh / 1e3:.1f} kPa, held {hold_steps} steps: stresses "
+            f"{tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, eta = q/p = {st['eta']:.3f}, {eq.how}")
         if not eq.ok or abs(st["eta"] - eta) <= eta_tolerance:
             break
+        if st["eta"] < eta:
+            f_low_eta = f if f_low_eta is None else min(f_low_eta, f)
+        else:
+            f_high_eta = f if f_high_eta is None else max(f_high_eta, f)
+        f = min(1.5, max(0.3, f - (st["sh"] - sh) / sh))
+        if f_low_eta is not None and f_high_eta is not None and not f_high_eta < f < f_low_eta:
+            f = 0.5 * (f_low_eta + f_high_eta)
     return eq
 
 
