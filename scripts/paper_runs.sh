@@ -3,14 +3,19 @@
 # after the other, each continued from its newest checkpoint when a run was killed (resume=1),
 # then the small result files copied to doc/results/case<N>_paper/.
 #
-#   bash scripts/paper_runs.sh [cases...]        (default: 1 4; build first: make build)
+#   bash scripts/paper_runs.sh [cases...] [key=value...]   (default: 1 4; build first: make build)
 #
+# key=value arguments go to scripts/suffusion.py for every case (e.g. local_damping=0.2).
 # The samples are prepared on first use in out/paper/samples (the consolidated, stiffened sample
 # is shared by the cases); each case's log is out/paper/case<N>.log (appended on resume).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=out/paper
-CASES=("$@")
+CASES=()
+EXTRA=()
+for a in "$@"; do
+  case "$a" in *=*) EXTRA+=("$a");; *) CASES+=("$a");; esac
+done
 [ ${#CASES[@]} -gt 0 ] || CASES=(1 4)
 mkdir -p "$OUT"
 for c in "${CASES[@]}"; do
@@ -19,7 +24,7 @@ for c in "${CASES[@]}"; do
   if [ -f "$run/summary.json" ]; then
     echo "case $c: $run/summary.json exists; not run again"
   else
-    args=(case="$c" scale=paper out="$OUT")
+    args=(case="$c" scale=paper out="$OUT" "${EXTRA[@]}")
     if [ -f "$run/checkpoints/LATEST" ]; then
       args+=(resume=1)
       echo "case $c: continuing from $(cat "$run/checkpoints/LATEST")"
