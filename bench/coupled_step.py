@@ -2,15 +2,15 @@
 the sphere geometry, the exchange with YADE and the DEM, per lattice step, and YADE's own timing
 of every engine of the suffusion stage.
 
-Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [soft | paper | FILE.yade.gz]
-The sample: "soft" (default), the paper's grains (62 coarse of 26 mm and about 26,700 fines of
-2.6 mm in a 0.11 m cube) prepared as the quick scale, at its Young's modulus of 50 MPa, which gives
-a dense, loaded packing with its contacts (prepared first if missing, about 10 minutes, progress
-lines with the time left; its DEM step is that modulus's); "paper", scripts/suffusion.py's
-paper-scale sample of case 1 at Table 2's 25 GPa (scripts/prepare_sample.py scale=paper), whose
-preparation does not yet give a dense packing (doc/suffusion.md); or a .yade.gz file. The cost of
-a DEM step does not depend on the modulus; its length does (printed, with the Hertzian scaling to
-25 GPa: paper_scale_estimate.py). The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
+Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [paper | soft | FILE.yade.gz]
+The sample: "paper" (default), scripts/suffusion.py's paper-scale sample of case 1 (62 coarse of
+26 mm and about 26,500 fines of 2.6 mm in a 0.11 m cube, Table 2's 25 GPa, grown at 50 MPa and
+stiffened, loaded to eta = 0.7; prepared in out/suffusion/samples first if missing, about 8
+minutes, progress lines with the time left); "soft", the same grains prepared at the quick
+scale's 50 MPa and not stiffened (denser, more contacts; its DEM step is that modulus's); or a
+.yade.gz file (e.g. out/paper/samples/sample3_paper_sv100kPa_eta0.70_seed1.yade.gz of
+scripts/paper_runs.sh). The cost of a DEM step depends on the contacts, not on the modulus; its
+length does (printed). The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
 the paper scale (permeable walls normal to x, local damping, the DEM step from the contacts'
 stiffness, water, 4 cells per fine diameter: 169^3 cells of 0.65 mm, float, TRT, the paper's 10
 DEM steps per lattice step, the detachment recorder) without the release stage. After three
@@ -36,10 +36,9 @@ if steps < 1:
 case, S = cases.resolve(1, "paper")
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
-which = sys.argv[2] if len(sys.argv) > 2 else "soft"
+which = sys.argv[2] if len(sys.argv) > 2 else "paper"
 if which == "soft":
-    # The paper's grains and box at the quick scale's modulus, prepared as the quick scale (its
-    # preparation converges; the paper-stiffness one does not yet give a dense sample).
+    # The paper's grains and box at the quick scale's modulus, prepared as the quick scale.
     q = cases.scale("quick")
     soft = replace(q, n_coarse=S.n_coarse, d_coarse=S.d_coarse)
     f, _ = sample.prepare_case("out/suffusion/samples", "paper-E50MPa", soft, case,
