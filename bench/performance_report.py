@@ -369,6 +369,24 @@ def dem_step_physics():
     return physics_note(physics)
 
 
+def paper_run_section(path="doc/results/case1_paper/summary.json"):
+    """The committed paper-scale run's own timing (scripts/paper_runs.sh), where it exists."""
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        r = json.load(f)
+    t = r["lbm"]["timing"]
+    shape = r["lbm"]["shape"]
+    return ["## The paper-scale run, whole", "",
+            f"Case {r['case']} at the paper scale (`bash scripts/paper_runs.sh`, {path}, the engine's own "
+            f"timing `lbm.timing`): {r['duration_s'] * 1e3:.1f} ms of suffusion, {t['lattice_steps']:,} lattice "
+            f"steps of {t['substeps']} DEM steps on {shape[0]}×{shape[1]}×{shape[2]} cells and "
+            f"{r['fines_initial'] + r['sample']['n_coarse']:,} grains, in **{r['wall_s'] / 60:.1f} min** of wall "
+            f"time: lattice {t['lattice_pct']:.1f}%, sphere geometry {t['geometry_pct']:.1f}% "
+            f"({t['geometry_s'] / t['lattice_s']:.1f} × the lattice update), exchange with YADE "
+            f"{t['exchange_pct']:.1f}%, DEM and the rest {t['dem_pct']:.1f}%.", ""]
+
+
 def optional(name):
     try:
         return load(name)
@@ -397,6 +415,7 @@ def main():
         L += psc_section(psc)
         L += speed_section(sve)
         L += geometry_section(optional("geometry.json"))
+        L += paper_run_section()
         L += coupled_section(cs, optional("exchange_floor.json"))
         prof = [p for p in (optional("suffusion_profile_quick_pwave.json"),
                             optional("suffusion_profile_quick_stiffness.json")) if p is not None]
