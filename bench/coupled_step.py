@@ -70,7 +70,8 @@ engines = yade_timing.engines("seconds_per_lattice_step", done)
 cells_n = lbm.lattice.cells
 rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interactions if i.isReal),
        "lattice_cells": cells_n, "shape": list(lbm.shape), "dx_m": lbm.dx,
-       "cells_per_fine_diameter": S.cells_per_fine, "substeps": lbm.substeps, "dem_dt_s": O.dt,
+       "cells_per_fine_diameter": S.cells_per_fine, "viscosity_m2_s": T2.nu_f * S.viscosity_factor,
+       "scale_tau_excess": S.tau_excess, "substeps": lbm.substeps, "dem_dt_s": O.dt,
        "dem_time_step": dt_info, "lattice_steps": done,
        "seconds_per_coupled_step": per, "percent": {k: 100 * v / total for k, v in per.items()},
        "exchange_percent": 100 * per["exchange"] / total,

@@ -1,5 +1,5 @@
 #!/bin/bash
-# The paper-scale runs of Table 1's cases 1 and 4 (doc/suffusion.md, "Paper scale, run"), one
+# The paper-scale runs of Table 1's cases 1 and 4 (doc/paper_scale.md), one
 # after the other, each continued from its newest checkpoint when a run was killed (resume=1),
 # then the small result files copied to doc/results/case<N>_paper/.
 #

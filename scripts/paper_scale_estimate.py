@@ -9,7 +9,7 @@ steps per lattice step, and the DEM step from the contacts' stiffness (dem_dt="s
 that sample; for a sample at another Young's modulus E (the default bench sample is the paper's
 grains at the quick scale's 50 MPa) that step is scaled to 25 GPa as Hertzian contacts at the
 same stress scale, by (E / 25 GPa)^(1/3). The preparation is the sample's own measured wall time (its .json).
-Two lattice steps: "stable" (tau - 1/2 = 1e-3 at 10x water's viscosity, the paper scale's: dt = 1e-3 dx^2 / (3 nu)) and
+Two lattice steps: "stable" (the paper scale's tau - 1/2 and viscosity, from the bench: dt = (tau - 1/2) dx^2 / (3 nu)) and
 "paper" (Table 2's ratio: 10 DEM steps per lattice step). Prints a Markdown table and writes
 out/suffusion/paper_scale_estimate.json.
 """
@@ -26,8 +26,9 @@ per = b["seconds_per_coupled_step"]
 lattice_step_s = per["lattice"] + per["geometry"] + per["exchange"]
 dem_step_s = per["dem"] / b["substeps"]
 dt_dem = b["dem_dt_s"]
-dx, nu = b["dx_m"], 1.01e-5  # 10x water's, yadelbm.scenes.cases.SCALES["paper"]
-tau_excess = 1e-3  # SCALES["paper"]
+if "viscosity_m2_s" not in b:
+    sys.exit(f"paper_scale_estimate: {bench} has no viscosity_m2_s (written by an older bench/coupled_step.py); run it again")
+dx, nu, tau_excess = b["dx_m"], b["viscosity_m2_s"], b["scale_tau_excess"]  # the paper scale's
 dt_lbm_stable = tau_excess * dx * dx / (3 * nu)
 prep_s, young = None, 25e9
 sample_json = b.get("sample", "").replace(".yade.gz", ".json")

@@ -11,18 +11,14 @@ from yadelbm.scenes import cases, cli
 
 PROG = "prepare_sample"
 P = cli.params(dict(case=1, scale="quick", seed=1, stress_path="eta", out="out/suffusion"), doc=__doc__, prog=PROG)
-from yadelbm import ConfigError  # noqa: E402
 from yadelbm.scenes import outputs, sample  # noqa: E402
 
+cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
 try:
     case, S = cases.resolve(P.case, P.scale)
     folder = outputs.run_folder(P.out, "samples")
-except ValueError as e:
-    cli.fail(PROG, str(e))
-cli.number(PROG, "seed", P.seed, 0, 2 ** 31 - 2, "the random insertion of the grains", integer=True)
-try:
     f, info = sample.prepare_case(folder, P.scale, S, case, P.seed, P.stress_path)
-except ConfigError as e:
+except ValueError as e:  # ConfigError included
     cli.fail(PROG, str(e))
 cli.log(f"{PROG}: {f}: {info['n_coarse']} coarse + {info['n_fine']} fine grains, porosity {info['porosity']:.3f}, "
         f"eta = {info['stress_ratio_eta_q_over_p']:.3f}, {info['steps']} DEM steps, {info['wall_s']:.0f} s")

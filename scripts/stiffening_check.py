@@ -1,5 +1,5 @@
 """What stiffening to Table 2's 25 GPa leaves of a sample grown and consolidated at a lower modulus
-(doc/suffusion.md, "Scales"): the quick scale's grains (10 coarse, ~4,300 fines) grown and
+(doc/paper_scale.md): the quick scale's grains (10 coarse, ~4,300 fines) grown and
 consolidated at 100 kPa at each modulus given (Pa), stiffened to 25 GPa under 100 kPa
 (sample.stiffen), then loaded to case 1's state (sigma_v 100 kPa, eta = q/p 0.7). Prints and
 writes, per preparation modulus, the porosity before and after, the contacts, the fines with a

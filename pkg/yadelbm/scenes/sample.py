@@ -236,12 +236,11 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     eta), the bottom wall fixed, until equilibrium (as consolidate, which see for the result); then
     the lateral walls are held rigid where they stand and the top wall alone keeps sigma_v (the
     suffusion stage's boundary conditions) for `hold_steps` steps, the grains set at rest first.
-    Held walls let the lateral stresses move (on a sample stiffened to 25 GPa, up by 5-20 kPa at
-    case 1's 52.3 kPa, and ringing by several kPa: its walls touch few coarse grains), so while
-    the held eta is more than eta_tolerance from the goal the round is run
-    again (at most `attempts` rounds) with f from the held stress (f - (held sigma_h - sigma_h) /
-    sigma_h, in [0.3, 1.5]), bisected between the rounds that gave an eta below and above the goal
-    (eta falls as f rises). eta = q/p in [0, 1.5). The Equilibrium returned has `eta` (the last
+    Held walls let the lateral stresses move (on the paper scale's sample stiffened to 25 GPa, to
+    64.9 and 71.5 kPa from a goal of 52.3 kPa), so while the held eta is more than eta_tolerance
+    from the goal the round is run again (at most `attempts` rounds) with f from the held stress
+    (f - (held sigma_h - sigma_h) / sigma_h, in [0.3, 1.5]), bisected between the rounds that gave
+    an eta below and above the goal (eta falls as f rises). eta = q/p in [0, 1.5). The Equilibrium returned has `eta` (the last
     measured), `attempts` (rounds run) and `factor` (the last f)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
