@@ -20,7 +20,9 @@ largest solid weight in lattice cells that grains overlap in, in (0, 1]; 1 = no 
 default; experimental), relax_covered_cells (1: the solid term relaxes the even non-equilibrium
 part of the fluid in covered cells, the default; 0: not), clamp_speed (the speed, cells per
 lattice step, above which the fluid sees a grain at that speed; 0 = the scenes' default,
-yadelbm.scenes.erosion.CLAMP_SPEED), checkpoint_minutes (wall-clock minutes between checkpoints
+yadelbm.scenes.erosion.CLAMP_SPEED), record (the fines the detachment analyzers follow: "central",
+the ones that start in the paper's central volume, the default; "all": every fine, with the
+findings of the central volume's also given apart), checkpoint_minutes (wall-clock minutes between checkpoints
 of the suffusion stage in <run folder>/checkpoints; 0: none), resume (1: continue the run whose
 checkpoints the run folder holds, with the same parameters), stop_at (s of suffusion after which
 the script stops as a killed run would; 0: never; for the tests) and overwrite (0 or 1).
@@ -43,8 +45,8 @@ Stages (built from yadelbm.scenes, doc/suffusion.md):
     (horizontal) or z (vertical, downwards); the other faces are no-slip walls. The walls normal
     to the flow become permeable: their mask lets coarse grains interact with them and fines pass
     (YADE interaction masks). The servo keeps sigma_v; gravity acts with the fluid's buoyancy;
-    the contacts are elastic; Cundall's local damping is the scale's (quick and tiny 0.2, paper
-    none). Fines beyond the outlet (or back through the inlet) are recorded (id, time, mass, exit
+    the contacts are damped by their restitution; Cundall's local damping is the scale's (0.2 at
+    every scale, doc/scene_choices.md). Fines beyond the outlet (or back through the inlet) are recorded (id, time, mass, exit
     face) and erased. The stage checkpoints itself (checkpoint_minutes) and resume=1 continues it.
 Outputs in out/suffusion/case<N>_<scale>/: eroded.csv, eroded.png, eroded_grains.csv,
 particles_before.vtu/after (VTK), fluid.vti, summary.json, progress on stdout.
@@ -59,7 +61,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    relax_covered_cells=1, clamp_speed=0.0, checkpoint_minutes=5.0,
+                    relax_covered_cells=1, clamp_speed=0.0, record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -93,6 +95,8 @@ cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0,
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
+cli.check(PROG, "record", P.record, lambda v: isinstance(v, str) and v in erosion.RECORD_REGIONS,
+          "\"central\" (the fines that start in the paper's central volume) or \"all\" (every fine)")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "lattice cells per fine diameter (0 = the scale's)",
            integer=True)
 if 0 < P.cells_per_fine < 2:
@@ -157,7 +161,8 @@ if case.flow:
                           viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps=P.timesteps,
                           solid_radius=P.solid_radius, overlap_weight_cap=P.overlap_weight_cap,
                           relax_covered_cells=bool(P.relax_covered_cells), clamp_speed=P.clamp_speed or None)
-    stage.add_recorder(ids=None if saved is None else saved["recorder_ids"])
+    stage.add_recorder(ids=None if saved is None else saved["recorder_ids"], region=P.record,
+                       central_ids=None if saved is None else saved.get("central_ids"))
     log(f"suffusion case {P.case}: {stage.describe_flow()}")
 else:
     lbm = None
@@ -177,7 +182,8 @@ detachment = None
 if lbm is not None:
     lbm.write_vti(os.path.join(run_dir, "fluid.vti"))
     detachment = stage.recorder.save(run_dir, t0=stage.time0, title=f"(case {P.case}, {P.scale} scale)",
-                                     flow_direction=case.direction)
+                                     flow_direction=case.direction,
+                                     subsets={"the central volume": stage.central_ids} if P.record == "all" else None)
 outputs.plot_history(os.path.join(run_dir, "eroded.png"), stage.rows,
                      f"case {P.case} ({P.scale} scale): sigma_v = {case.sigma_v / 1e6:.1f} MPa, I = {case.gradient}, "
                      f"flow {case.direction or 'none'}")
@@ -192,6 +198,9 @@ summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_
 summary.update(stage.summary())
 summary["detachment"] = detachment
 summary["findings"] = None if detachment is None else detachment.get("findings")
+summary["recorded_fines"] = P.record if lbm is not None else None
+summary["findings_central_volume"] = (None if detachment is None else
+                                      detachment["findings_of"].get("the central volume", summary["findings"]))
 summary["simplifications"] = cases.simplifications(S)
 summary["files"] = (["eroded.csv", "eroded.png", "eroded_grains.csv", "particles_before", "particles_after",
                      "fluid.vti", "summary.json"] + (detachment["files"] if detachment else []))

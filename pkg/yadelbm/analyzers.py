@@ -376,9 +376,11 @@ def make_recorder_class():
                 out.append(e)
             return out
 
-        def save(self, folder, t0=0.0, title="", flow_direction=None):
+        def save(self, folder, t0=0.0, title="", flow_direction=None, subsets=None):
             """Writes detachment.npz, detachment_grains.csv, the figures and a text report into
-            folder; returns the report's figures as a dict. t0: the time the flow started."""
+            folder; returns the report's figures as a dict. t0: the time the flow started.
+            subsets: {name: ids}, the findings also over the eroded grains among those ids
+            (e.g. the ones that start in the paper's central volume), under "findings_of"."""
             from . import detachment_report
             os.makedirs(folder, exist_ok=True)
             arr = self.arrays()
@@ -398,7 +400,7 @@ def make_recorder_class():
                                 c.get("cn", ""), c.get("delta", ""), c.get("cr", ""), c.get("p_neg", ""),
                                 c.get("p_pos", ""), c.get("fluid_force", "")])
             return detachment_report.write(folder, arr, crit, t0=t0, title=title,
-                                           flow_direction=flow_direction, cost=self.cost())
+                                           flow_direction=flow_direction, cost=self.cost(), subsets=subsets)
 
     return DetachmentRecorder
 

@@ -147,7 +147,24 @@ def delta_bars(ax, with_critical):
     ax.legend(fontsize=7)
 
 
-def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None):
+def finding_lines(fd, heading):
+    """The report's lines for one findings() dict, under a heading."""
+    fmt = lambda v: "n/a" if v is None else f"{100 * v:.1f}%"  # noqa: E731
+    num = lambda v, f: "n/a" if v is None else f.format(v)  # noqa: E731
+    return [heading,
+            f"  Fig. 2a fluid force rises before detachment: median |F| at critical / before = "
+            f"{num(fd['fluid_force_rise']['median_ratio_at_critical_over_before'], '{:.2f}')} over "
+            f"{fd['fluid_force_rise']['grains']} grains, holds {fd['fluid_force_rise']['holds']}",
+            f"  Fig. 2b TMSD starts with slope > 4: first third {num(fd['tmsd_start_slope']['slope_first_third'], '{:.2f}')}, "
+            f"holds {fd['tmsd_start_slope']['holds']}",
+            f"  Fig. 3 CR trends down before the critical time: median slope "
+            f"{num(fd['cr_trend']['median_slope_per_s'], '{:.3g}')} /s over {fd['cr_trend']['grains']} grains, "
+            f"holds {fd['cr_trend']['holds']}",
+            f"  Fig. 4 Delta mostly negative: {fmt(fd['delta_negative']['share_negative'])} of "
+            f"{fd['delta_negative']['grains']} grains, holds {fd['delta_negative']['holds']}"]
+
+
+def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None, subsets=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -225,6 +242,11 @@ def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None):
     files.append("fig4_delta.png")
     s["tmsd_loglog_slope"] = slope
     s["findings"] = findings(arr, crit, t0, slope)
+    s["findings_of"] = {}
+    for name, ids in (subsets or {}).items():
+        ids = set(int(i) for i in ids)
+        sub = [c for c in crit if c["id"] in ids]
+        s["findings_of"][name] = dict(findings(arr, sub, t0), eroded_grains=len(sub))
     if cost is not None:
         s["recording_cost"] = cost
     s["files"] = files + ["detachment.npz", "detachment_grains.csv", "detachment_report.txt"]
@@ -239,19 +261,9 @@ def write(folder, arr, crit, t0=0.0, title="", flow_direction=None, cost=None):
              f"{fmt(s['fraction_delta_zero'])}, Delta > 0: {fmt(s['fraction_delta_positive'])}",
              f"TMSD log-log slope of eroded grains: {'n/a' if slope is None else f'{slope:.2f}'} "
              "(2: constant velocity, 4: constant force)"]
-    fd = s["findings"]
-    num = lambda v, f: "n/a" if v is None else f.format(v)  # noqa: E731
-    lines += ["the paper's findings as measured (holds: True/False/None = too few grains):",
-              f"  Fig. 2a fluid force rises before detachment: median |F| at critical / before = "
-              f"{num(fd['fluid_force_rise']['median_ratio_at_critical_over_before'], '{:.2f}')} over "
-              f"{fd['fluid_force_rise']['grains']} grains, holds {fd['fluid_force_rise']['holds']}",
-              f"  Fig. 2b TMSD starts with slope > 4: first third {num(fd['tmsd_start_slope']['slope_first_third'], '{:.2f}')}, "
-              f"holds {fd['tmsd_start_slope']['holds']}",
-              f"  Fig. 3 CR trends down before the critical time: median slope "
-              f"{num(fd['cr_trend']['median_slope_per_s'], '{:.3g}')} /s over {fd['cr_trend']['grains']} grains, "
-              f"holds {fd['cr_trend']['holds']}",
-              f"  Fig. 4 Delta mostly negative: {fmt(fd['delta_negative']['share_negative'])} of "
-              f"{fd['delta_negative']['grains']} grains, holds {fd['delta_negative']['holds']}"]
+    lines += finding_lines(s["findings"], "the paper's findings as measured (holds: True/False/None = too few grains):")
+    for name, fd in s["findings_of"].items():
+        lines += finding_lines(fd, f"the same over the {fd['eroded_grains']} eroded grains of {name}:")
     if cost is not None:
         lines.append(f"recording cost: {cost['record_s']:.2f} s of {cost['wall_s']:.1f} s "
                      f"({100 * cost['share']:.1f}% of the run since the first record)")

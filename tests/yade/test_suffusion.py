@@ -45,7 +45,8 @@ def main():
         # The tiny sample (2 coarse grains) is denser than the quick one: I = 5 makes it erode
         # within 10 ms.
         print("case 1, tiny scale, I = 5 (preparation and a short suffusion run)", flush=True)
-        rc, log = yade(["case=1", "scale='tiny'", f"out='{out}'", "duration=0.01", "gradient=5"], work)
+        # record='all': the analyzers follow every fine, and give the central volume's apart.
+        rc, log = yade(["case=1", "scale='tiny'", f"out='{out}'", "duration=0.01", "gradient=5", "record='all'"], work)
         check("case 1 tiny: exit code", rc == 0, f"rc {rc}")
         if rc != 0:
             return
@@ -75,10 +76,17 @@ def main():
         z = np.load(os.path.join(out, "case1_tiny", "detachment.npz"))
         with open(os.path.join(out, "case1_tiny", "eroded_grains.csv")) as f:
             tracked = {int(r["id"]) for r in csv.DictReader(f)}
-        expected = tracked & set(int(i) for i in z["ids"])  # eroded candidates (central cube)
-        check("detachment: every eroded candidate recorded", set(int(i) for i in z["eroded_ids"]) == expected,
+        expected = tracked & set(int(i) for i in z["ids"])  # eroded candidates (every fine)
+        check("detachment: every eroded fine recorded (record='all')",
+              set(int(i) for i in z["eroded_ids"]) == expected == tracked,
               f"recorder {len(z['eroded_ids'])}, eroded candidates {len(expected)} (of {n_er} eroded, "
               f"{len(z['ids'])} candidates)")
+        fc_ = s["findings_central_volume"]
+        n_c = fc_["eroded_grains"] if fc_ else -1
+        check("detachment: the central volume's findings apart, over its eroded fines only",
+              s["recorded_fines"] == "all" and 0 <= n_c <= len(tracked)
+              and fc_["delta_negative"]["grains"] <= s["findings"]["delta_negative"]["grains"],
+              f"recorded {s['recorded_fines']}, {n_c} of {len(tracked)} eroded fines from the central volume")
         check("detachment: critical times found", d["with_critical_time"] >= 1,
               f"{d['with_critical_time']} of {d['eroded_grains']} with a critical time")
         for name in ("fig2a_fluid_force.png", "fig2b_tmsd.png", "fig3_cr.png", "fig4_delta.png",

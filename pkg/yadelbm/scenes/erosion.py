@@ -97,6 +97,9 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
     return lbm, dp, h
 
 
+RECORD_REGIONS = ("central", "all")  # the fines the detachment analyzers follow (Stage.add_recorder)
+
+
 def central(ids, lo, hi, fraction=10.0 / 11.0):
     """The ids whose centre lies in the central box of edge `fraction` times the box [lo, hi]'s
     (the paper analyses the central 0.10 m of its 0.11 m sample)."""
@@ -194,7 +197,7 @@ class Stage:
         self.tracker = scenes.ErosionTracker(fines=self.fines, coarse=self.coarse, lo=self.lo.copy(),
                                              hi=self.hi.copy(), iterPeriod=tracker_period, label=label)
         O.engines = O.engines + [self.tracker]
-        self.released, self.lbm, self.recorder = [], None, None
+        self.released, self.lbm, self.recorder, self.central_ids = [], None, None, None
         self.substeps, self.dp, self.h, self.dt_dem = 1, 0.0, 0.0, O.dt
         self.dem_dt_mode = "pwave"  # the preparation's step until set_dem_time_step
         self.gravity = any(float(x) != 0.0 for x in newton.gravity)
@@ -297,18 +300,30 @@ class Stage:
         self.timesteps = timesteps
         return self.lbm
 
-    def add_recorder(self, fraction=10.0 / 11.0, lattice_steps=5, label="detach", ids=None, log=_log):
+    def add_recorder(self, fraction=10.0 / 11.0, lattice_steps=5, label="detach", ids=None, region="central",
+                     central_ids=None, log=_log):
         """Adds a DetachmentRecorder (doc/detachment.md), every lattice_steps lattice steps, on the
-        fines that start in the central box (central()) or on `ids` (a resumed run's), and tells
-        the tracker to report eroded fines to it. Returns the recorder."""
+        fines that start in the central box (central(); region="central", the paper's analysed
+        volume) or on all fines (region="all"), or on `ids` (a resumed run's), and tells the tracker
+        to report eroded fines to it. self.central_ids keeps the central box's fines (`central_ids`
+        on resume), whose findings the report gives apart. Returns the recorder."""
         import yadelbm
         O = _yade().O
+        if region not in RECORD_REGIONS:
+            raise ValueError(f"region = {region!r} is not allowed: one of {', '.join(RECORD_REGIONS)}")
         fines = self.tracker.fines
-        candidates = central(fines, self.lo, self.hi, fraction) if ids is None else list(ids)
+        self.central_ids = (central(fines, self.lo, self.hi, fraction) if central_ids is None
+                            else [int(i) for i in central_ids])
+        if ids is not None:
+            candidates = list(ids)
+        else:
+            candidates = self.central_ids if region == "central" else list(fines)
         self.recorder = yadelbm.DetachmentRecorder(ids=candidates, lbm=self.lbm,
                                                    iterPeriod=lattice_steps * self.substeps, label=label)
-        log(f"detachment analyzers: {len(candidates)} of {len(fines)} fines start in the central cube "
-            f"(edge 10/11 of the sample's), recorded every {lattice_steps * self.substeps} DEM steps")
+        where = ("start in the central cube (edge 10/11 of the sample's)" if len(candidates) == len(self.central_ids)
+                 else f"are recorded (all fines; {len(self.central_ids)} start in the central cube)")
+        log(f"detachment analyzers: {len(candidates)} of {len(fines)} fines {where}, recorded every "
+            f"{lattice_steps * self.substeps} DEM steps")
         O.engines = O.engines + [self.recorder]
         self.tracker.recorder = self.recorder
         return self.recorder
@@ -350,7 +365,8 @@ class Stage:
             state = {"time0": self.time0, "rows": self.rows, "wall_s": self.wall_s, "cpu_s": self.cpu_s,
                      "released": self.released, "duration": duration, "dem_dt": self.dt_dem,
                      "dt_info": self.dt_info, "substeps": self.substeps,
-                     "recorder_ids": None if self.recorder is None else [int(i) for i in self.recorder.ids]}
+                     "recorder_ids": None if self.recorder is None else [int(i) for i in self.recorder.ids],
+                     "central_ids": self.central_ids}
             # written before the checkpoint it belongs to (ckpt-<iteration>), so that LATEST never
             # names a checkpoint without its stage state
             os.makedirs(checkpoint, exist_ok=True)
