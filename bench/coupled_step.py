@@ -8,7 +8,7 @@ The sample: "paper" (default), scripts/suffusion.py's paper-scale sample of case
 stiffened, loaded to eta = 0.7; prepared in out/suffusion/samples first if missing, about 8
 minutes, progress lines with the time left); "soft", the same grains prepared at the quick
 scale's 50 MPa and not stiffened (denser, more contacts; its DEM step is that modulus's); or a
-.yade.gz file (e.g. out/paper/samples/sample3_paper_sv100kPa_eta0.70_seed1.yade.gz of
+.yade.gz file (e.g. out/paper/samples/sample4_paper_sv100kPa_eta0.70_seed1.yade.gz of
 scripts/paper_runs.sh). The cost of a DEM step depends on the contacts, not on the modulus; its
 length does (printed). The suffusion stage is built as scripts/suffusion.py builds it for case 1 at
 the paper scale (permeable walls normal to x, local damping, the DEM step from the contacts'

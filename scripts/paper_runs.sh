@@ -10,7 +10,7 @@
 # is shared by the cases); each case's log is out/paper/case<N>.log (appended on resume).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=out/paper
+OUT=${PAPER_OUT:-out/paper}  # another folder: PAPER_OUT=out/other bash scripts/paper_runs.sh
 CASES=()
 EXTRA=()
 for a in "$@"; do

@@ -12,7 +12,7 @@ import sys
 
 from yade import O, Sphere, NewtonIntegrator, InteractionLoop
 
-path = sys.argv[1] if len(sys.argv) > 1 else "out/suffusion/samples/sample3_quick_sv100kPa_eta0.70_seed1.yade.gz"
+path = sys.argv[1] if len(sys.argv) > 1 else "out/suffusion/samples/sample4_quick_sv100kPa_eta0.70_seed1.yade.gz"
 
 
 def ratios():

@@ -106,9 +106,9 @@ def cases_lookup():
     p0 = sample.path("s", "tiny", 1e5, 1)
     p1 = sample.path("s", "tiny", 1e5, 1, size_ratio=5, fines_mass=0.2)
     p2 = sample.path("s", "tiny", 5e5, 2, eta=1.1, gravity=False)
-    check("sample file names", p0 == os.path.join("s", "sample3_tiny_sv100kPa_rigid_seed1.yade.gz")
-          and p1 == os.path.join("s", "sample3_tiny_sv100kPa_rigid_seed1_r5_fc20.yade.gz")
-          and p2 == os.path.join("s", "sample3_tiny_sv500kPa_eta1.10_nog_seed2.yade.gz"), f"{p0}, {p1}, {p2}")
+    check("sample file names", p0 == os.path.join("s", "sample4_tiny_sv100kPa_rigid_seed1.yade.gz")
+          and p1 == os.path.join("s", "sample4_tiny_sv100kPa_rigid_seed1_r5_fc20.yade.gz")
+          and p2 == os.path.join("s", "sample4_tiny_sv500kPa_eta1.10_nog_seed2.yade.gz"), f"{p0}, {p1}, {p2}")
 
 
 def stops(call):
@@ -490,6 +490,73 @@ def critical_step_pair():
           not stable and unstable, f"largest speed {top_s:.3g} m/s at 0.9 x bound, {top_u:.3g} m/s at 1.3 x critical")
 
 
+def critical_step_chain():
+    """erosion.critical_step where a sphere's tangential mode moves and turns it together: two
+    free spheres pressed between two fixed ones (a, b, c, d in a row). The exact largest angular
+    frequency comes from the linearised contacts (normal kn, tangential ks at the levers r,
+    rotation about the contact's axis free), as numpy's eigenvalues of M^-1/2 K M^-1/2; the bound
+    must lie below 2 / omega_max and within a factor 2 of it. A bound that treats translation and
+    rotation apart (omega^2 <= 2 K / m and 2 K_r / I, the two equal spheres' tangential mode 7 ks/m
+    left out) lies above it; and the chain runs steadily at 0.9 x the bound, blows up at 1.15 x the
+    exact step."""
+    import math
+    import numpy as np
+    O.reset()
+    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=1.5, label="grains"))
+    r, d = 1e-3, 2e-6
+    ids = [O.bodies.append(utils.sphere(((2 * r - d) * k, 0, 0), r, material=mat, fixed=k in (0, 3)))
+           for k in range(4)]
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
+                 InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],
+                                 [Law2_ScGeom_MindlinPhys_Mindlin()]),
+                 NewtonIntegrator(damping=0.0)]
+    O.dt = 1e-9
+    O.step()
+    phys = O.interactions[ids[0], ids[1]].phys
+    kn, ks = phys.kn, phys.ks
+    st = [O.bodies[i].state for i in ids]
+    m, inertia = st[1].mass, st[1].inertia[0]
+    # The in-plane (x, y, rotation z) motion of the free spheres 1, 2; contacts 0-1, 1-2, 2-3 along +x.
+    # Relative tangential displacement of a contact (i left, j right): y_j - y_i - r (th_i + th_j).
+    K = np.zeros((6, 6))
+    for i, j in ((0, 1), (1, 2), (2, 3)):
+        gn = np.zeros(6)
+        gt = np.zeros(6)
+        for body, sign in ((i, -1.0), (j, 1.0)):
+            if body in (1, 2):
+                o = 3 * (body - 1)
+                gn[o] += sign
+                gt[o + 1] += sign
+                gt[o + 2] -= r
+        K += kn * np.outer(gn, gn) + ks * np.outer(gt, gt)
+    M = np.array([m, m, inertia] * 2)
+    w_max = math.sqrt(np.linalg.eigvalsh(K / np.sqrt(np.outer(M, M))).max())
+    exact = 2.0 / w_max
+    bound, body = erosion.critical_step()
+    apart = math.sqrt(2.0) * min(math.sqrt(m / (2 * max(kn, ks))), math.sqrt(inertia / (2 * ks * r * r)))
+    check("critical_step (chain): a lower bound within a factor 2 of the exact step",
+          body in (ids[1], ids[2]) and 0.5 * exact <= bound <= exact,
+          f"bound {bound:.4e} s, exact {exact:.4e} s (ratio {bound / exact:.4f}, allowed [0.5, 1]); translation and "
+          f"rotation apart would give {apart:.4e} s ({apart / exact:.3f} x the exact step)")
+
+    def blows_up(dt):
+        for k in (1, 2):
+            st[k].pos = ((2 * r - d) * k, 1e-7 * k, 0)
+            st[k].vel, st[k].angVel = (1e-4, 1e-4 * (-1) ** k, 0), (0, 0, 0.1 * k)
+        O.dt = dt
+        top = 0.0
+        for _ in range(6000):
+            O.step()
+            top = max(top, max(s.angVel.norm() * r + s.vel.norm() for s in st[1:3]))
+            if top > 1e3:
+                break
+        return top
+    top_s, top_u = blows_up(0.9 * bound), blows_up(1.15 * exact)
+    # the initial overlaps' energy alone gives speeds of a few cm/s
+    check("critical_step (chain): steady at 0.9 x the bound (< 0.1 m/s), blows up at 1.15 x the exact step (> 1 m/s)",
+          top_s < 0.1 and top_u > 1.0, f"largest speed {top_s:.3g} m/s at 0.9 x bound, {top_u:.3g} m/s at 1.15 x exact")
+
+
 def stiffened_sample():
     """prepare with prep_young: grown and consolidated at 50 MPa, stiffened to 5 GPa under 100 kPa
     (sample.stiffen), then to eta = 0.7 at 150 kPa: the materials and every contact as YADE makes
@@ -537,5 +604,5 @@ def stiffened_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-run_all((critical_step_pair, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
+run_all((critical_step_pair, critical_step_chain, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
          prepared_sample, stiffened_sample), failures, "scene component checks")

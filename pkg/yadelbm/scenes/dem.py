@@ -35,13 +35,14 @@ def rolling_stiffness(young, poisson, d_fine, stress=1e5):
 
 def engines(krot, eta, damping=0.3, restitution=None, gravity=0.0):
     """[ForceResetter, collider, InteractionLoop (Hertz-Mindlin with rolling resistance: YADE's
-    moment law, plastic limit eta |Fn| R_mean, rolling stiffness krot in N m/rad; with
+    moment law, plastic limit eta |Fn| R_mean, rolling and twisting stiffness krot in N m/rad
+    (set_twist_stiffness says why the twist); with
     `restitution`, the contacts' viscous damping of that normal and tangential coefficient of
     restitution, else none), TriaxialStressController (label "triax", walls of zero thickness, all
     six servo-controlled), NewtonIntegrator (label "newton", Cundall damping `damping`, gravity
     `gravity` m/s^2 along -y, the vertical axis)]."""
     y = _yade()
-    ip = y.Ip2_FrictMat_FrictMat_MindlinPhys(krot=krot, eta=eta)
+    ip = y.Ip2_FrictMat_FrictMat_MindlinPhys(krot=krot, ktwist=krot, eta=eta)
     if restitution is not None:
         ip.en, ip.es = restitution_makers(restitution)
     return [y.ForceResetter(),
@@ -117,6 +118,25 @@ def set_restitution(e):
             continue
         if O.bodies[i.id1].material.id == g and O.bodies[i.id2].material.id == g:
             i.phys.betan, i.phys.betas = bn, bs
+            n += 1
+    return n
+
+
+def set_twist_stiffness():
+    """The twisting stiffness of YADE's Mindlin moment law equal to the rolling one, on the
+    functor (ktwist = krot) and on every existing contact (ktw = kr); returns the number of
+    contacts changed. Without it (YADE's default ktwist = 0) nothing resists a grain's spin about
+    a contact normal, and a fine held between two loaded contacts was driven up to rim speeds of
+    10 m/s within a millisecond at 500 kPa (doc/design/2026-12-24-twisting-stiffness.md)."""
+    y = _yade()
+    O = y.O
+    for f in find("InteractionLoop").physDispatcher.functors:
+        if isinstance(f, y.Ip2_FrictMat_FrictMat_MindlinPhys):
+            f.ktwist = f.krot
+    n = 0
+    for i in O.interactions:
+        if i.isReal and isinstance(i.phys, y.MindlinPhys):
+            i.phys.ktw = i.phys.kr
             n += 1
     return n
 

@@ -118,40 +118,61 @@ def damped_step_factor(beta):
 
 def critical_step():
     """A lower bound of the critical time step of the scene's contacts (s) and the body that sets
-    it: for each free body, K, the sum over its real contacts of max(kn, ks) (translation) and of
-    ks r^2 + kr (rotation: the tangential stiffness at the lever r = the body's contact radius, and
-    the rolling stiffness of YADE's Mindlin moment law); by Gershgorin's bound the largest
-    angular frequency of the linearised system is at most sqrt(2 K / m) (sqrt(2 K_r / I)), so the
-    leapfrog step 2 / omega_max is at least sqrt(2) min(sqrt(m / K), sqrt(I / K_r)); with viscous
-    contacts (MindlinPhys betan, betas), times damped_step_factor of the largest damping ratio of
-    the body's contacts. (None, None) when no free body has a contact."""
+    it. A real contact couples the translations and rotations of its two bodies a, b through its
+    normal and tangential stiffness kn, ks (the tangential one at the levers r_a, r_b, the bodies'
+    contact radii: a sphere's tangential mode moves and turns it together) and the rolling and
+    twisting stiffness of YADE's Mindlin moment law (kr below: the larger of kr and ktw). By the block Gershgorin bound on M^-1/2 K M^-1/2
+    (3 x 3 blocks, their spectral norms), the largest squared angular frequency of the linearised
+    system is at most the largest, over the free bodies, of the row sums
+      translation: sum over contacts of max(kn, ks) (1/m_a + 1/sqrt(m_a m_b))
+                   + ks (r_a / sqrt(m_a I_a) + r_b / sqrt(m_a I_b)),
+      rotation:    sum over contacts of (ks r_a^2 + kr) / I_a + (ks r_a r_b + kr) / sqrt(I_a I_b)
+                   + ks r_a (1 / sqrt(I_a m_a) + 1 / sqrt(I_a m_b)),
+    a fixed body's terms (walls) left out; the leapfrog's step 2 / omega_max, for each body from its
+    own rows, times damped_step_factor of the largest damping ratio of its contacts (MindlinPhys
+    betan, betas). Two equal spheres in one contact: rotation row 8.2 ks/m, above the exact 7 ks/m
+    of their tangential mode. (None, None) when no free body has a contact."""
     import numpy as np
     O = _yade().O
     n = len(O.bodies)
-    kt, kr, beta = np.zeros(n), np.zeros(n), np.zeros(n)
+    m, inertia, free = np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool)
+    for b in O.bodies:
+        if b is None:
+            continue
+        m[b.id], inertia[b.id] = b.state.mass, min(b.state.inertia)
+        free[b.id] = b.state.blockedDOFs != "xyzXYZ" and b.state.mass > 0 and min(b.state.inertia) > 0
+    rows_t, rows_r, beta = np.zeros(n), np.zeros(n), np.zeros(n)
     for i in O.interactions:
         if not i.isReal:
             continue
         p, g = i.phys, i.geom
         k_n, k_s = float(p.kn), float(p.ks)
-        k_r = float(getattr(p, "kr", 0.0))
-        b = max(float(getattr(p, "betan", 0.0)), float(getattr(p, "betas", 0.0)))
-        for bid, r in ((i.id1, getattr(g, "refR1", 0.0)), (i.id2, getattr(g, "refR2", 0.0))):
-            kt[bid] += max(k_n, k_s)
-            kr[bid] += k_s * r * r + k_r
-            beta[bid] = max(beta[bid], b)
-    best, body = None, None
-    for b in O.bodies:
-        if b is None or kt[b.id] <= 0 or b.state.blockedDOFs == "xyzXYZ" or b.state.mass <= 0:
-            continue
-        m, inertia = b.state.mass, min(b.state.inertia)
-        d = math.sqrt(m / kt[b.id])
-        if kr[b.id] > 0 and inertia > 0:
-            d = min(d, math.sqrt(inertia / kr[b.id]))
-        d *= damped_step_factor(beta[b.id])
-        if best is None or d < best:
-            best, body = d, b.id
-    return (None, None) if best is None else (math.sqrt(2.0) * best, body)
+        k_r = max(float(getattr(p, "kr", 0.0)), float(getattr(p, "ktw", 0.0)))
+        bt = max(float(getattr(p, "betan", 0.0)), float(getattr(p, "betas", 0.0)))
+        ends = ((i.id1, getattr(g, "refR1", 0.0), i.id2, getattr(g, "refR2", 0.0)),
+                (i.id2, getattr(g, "refR2", 0.0), i.id1, getattr(g, "refR1", 0.0)))
+        for a, ra, b, rb in ends:
+            if not free[a]:
+                continue
+            ma, ia = m[a], inertia[a]
+            t = max(k_n, k_s) / ma + k_s * ra / math.sqrt(ma * ia)
+            r = (k_s * ra * ra + k_r) / ia + k_s * ra / math.sqrt(ia * ma)
+            if free[b]:
+                mb, ib = m[b], inertia[b]
+                t += max(k_n, k_s) / math.sqrt(ma * mb) + k_s * rb / math.sqrt(ma * ib)
+                r += (k_s * ra * rb + k_r) / math.sqrt(ia * ib) + k_s * ra / math.sqrt(ia * mb)
+            rows_t[a] += t
+            rows_r[a] += r
+            beta[a] = max(beta[a], bt)
+    w2 = np.maximum(rows_t, rows_r)
+    ok = free & (w2 > 0)
+    if not ok.any():
+        return None, None
+    step = np.full(n, np.inf)
+    factors = np.sqrt(1.0 + beta[ok] ** 2) - beta[ok]  # damped_step_factor, per body
+    step[ok] = 2.0 / np.sqrt(w2[ok]) * factors
+    body = int(np.argmin(step))
+    return float(step[body]), body
 
 
 def saved_stage(checkpoint):
@@ -228,12 +249,14 @@ class Stage:
 
     def set_physics(self, scale, flow=True, log=_log):
         """The scale's physics of the run (cases.Scale): Cundall's local damping
-        scale.flow_damping (calm), the grain contacts' coefficient of restitution
+        scale.flow_damping (calm), the twisting stiffness of the contacts
+        (dem.set_twist_stiffness), the grain contacts' coefficient of restitution
         scale.restitution (dem.set_restitution; None: as prepared) and, where scale.gravity,
         gravity: g with the fluid (which adds the buoyancy), the submerged weight without it (flow
         False: the sample saturated, the water at rest). Call it before set_dem_time_step: the
         contacts' damping shortens the critical step."""
         self.calm(scale.flow_damping)
+        self.twisted_contacts = dem.set_twist_stiffness()  # also on samples saved without it
         self.restitution = scale.restitution
         if scale.restitution is not None:
             n = dem.set_restitution(scale.restitution)

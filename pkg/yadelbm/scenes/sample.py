@@ -32,7 +32,7 @@ def _yade():
 
 def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=None, gravity=True):
     """The file of a prepared sample:
-    folder/sample3_<scale>_sv<kPa>kPa_<path>_seed<seed>.yade.gz, <path> eta<goal> (eta = q/p reached
+    folder/sample4_<scale>_sv<kPa>kPa_<path>_seed<seed>.yade.gz, <path> eta<goal> (eta = q/p reached
     by servo-controlled lateral walls, load_anisotropic) or rigid (eta None: the top wall alone,
     rigid lateral walls, load_vertical); _nog after it without gravity; _r<ratio>_fc<percent>
     before .yade.gz for a grading other than Table 2's (ratio 10, 30%)."""
@@ -44,14 +44,14 @@ def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=Non
         tag = f"_r{r:g}_fc{100 * fc:g}"
     route = "rigid" if eta is None else f"eta{eta:.2f}"
     g = "" if gravity else "_nog"
-    return os.path.join(folder, f"sample3_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}_seed{seed}{tag}.yade.gz")
+    return os.path.join(folder, f"sample4_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}_seed{seed}{tag}.yade.gz")
 
 
 def consolidated_path(folder, scale, seed, consolidation=1e5, gravity=True):
     """The file of a scale's consolidated sample, before any vertical loading (prepare's
-    consolidated_file): folder/sample3_<scale>_iso<kPa>kPa[_nog]_seed<seed>.yade.gz."""
+    consolidated_file): folder/sample4_<scale>_iso<kPa>kPa[_nog]_seed<seed>.yade.gz."""
     g = "" if gravity else "_nog"
-    return os.path.join(folder, f"sample3_{scale}_iso{int(consolidation / 1e3)}kPa{g}_seed{seed}.yade.gz")
+    return os.path.join(folder, f"sample4_{scale}_iso{int(consolidation / 1e3)}kPa{g}_seed{seed}.yade.gz")
 
 
 def grain_counts(n_coarse, d_coarse, size_ratio=10.0, fines_mass=0.30):
@@ -230,12 +230,14 @@ def lateral_stress(sigma_v, eta):
 
 
 def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
-                     eta_tolerance=0.02, hold_steps=2000, attempts=8, log=_log, each_chunk=None):
+                     eta_tolerance=0.02, hold_steps=2000, hold_chunks=6, steady=0.005, attempts=8, log=_log,
+                     each_chunk=None):
     """Table 1's stress state: the top wall servo-controlled to sigma_v (Pa, compressive, along
     YADE's y) and the four lateral walls to a goal f sigma_h, sigma_h = lateral_stress(sigma_v,
     eta), the bottom wall fixed, until equilibrium (as consolidate, which see for the result); then
     the lateral walls are held rigid where they stand and the top wall alone keeps sigma_v (the
-    suffusion stage's boundary conditions) for `hold_steps` steps, the grains set at rest first.
+    suffusion stage's boundary conditions), the grains set at rest first, in chunks of `hold_steps`
+    steps until eta moves by less than `steady` over a chunk (at most `hold_chunks` chunks).
     Held walls let the lateral stresses move (on the paper scale's sample stiffened to 25 GPa, to
     64.9 and 71.5 kPa from a goal of 52.3 kPa), so while the held eta is more than eta_tolerance
     from the goal the round is run again (at most `attempts` rounds) with f from the held stress
@@ -255,11 +257,23 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
                        f"loading to eta = {eta:g}", tolerance, unbalanced, chunk, max_steps, window, log, each_chunk)
         hold_lateral(triax, sigma_v)
         dem.at_rest()
-        O.run(hold_steps, True)
-        st = dem.stress_state(triax)
+        held, last, t_hold = 0, None, time.time()
+        for k in range(hold_chunks):
+            O.run(hold_steps, True)
+            held += hold_steps
+            st = dem.stress_state(triax)
+            moved = None if last is None else abs(st["eta"] - last)
+            if k + 1 < hold_chunks and (moved is None or moved >= steady):
+                log(f"  round {attempt}: held {held} steps, eta = q/p = {st['eta']:.3f}"
+                    + ("" if moved is None else f" (moved {moved:.4f}; steady below {steady:g})")
+                    + f", {time.time() - t_hold:.0f} s (at most {(hold_chunks - k - 1) * (time.time() - t_hold) / (k + 1):.0f} s more)")
+            if moved is not None and moved < steady:
+                break
+            last = st["eta"]
         eq.eta, eq.attempts, eq.factor = st["eta"], attempt, f
-        log(f"eta {eta:g}, round {attempt}: lateral goals {f * sh / 1e3:.1f} kPa, held {hold_steps} steps: stresses "
-            f"{tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, eta = q/p = {st['eta']:.3f}, {eq.how}")
+        log(f"eta {eta:g}, round {attempt}: lateral goals {f * sh / 1e3:.1f} kPa, held {held} steps: stresses "
+            f"{tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, eta = q/p = {st['eta']:.3f}, "
+            f"unbalanced force {unbalanced_force():.3g}; loading: {eq.how}")
         if not eq.ok or abs(st["eta"] - eta) <= eta_tolerance:
             break
         if st["eta"] < eta:
@@ -270,6 +284,12 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
         if f_low_eta is not None and f_high_eta is not None and not f_high_eta < f < f_low_eta:
             f = 0.5 * (f_low_eta + f_high_eta)
     return eq
+
+
+def unbalanced_force():
+    """YADE's unbalanced force (utils.unbalancedForce)."""
+    from yade import utils
+    return utils.unbalancedForce()
 
 
 def hold_lateral(triax, sigma_v):
@@ -320,7 +340,7 @@ def scale_modulus(factor, d_fine, stress=1e5):
     Hertz-Mindlin contact's kno and kso are proportional to the modulus (the materials share one
     Poisson ratio), so they are scaled with it, and the rolling stiffness, an absolute value
     (dem.rolling_stiffness at the new modulus for fines of diameter d_fine, m), is set on the
-    functor and on every contact. Returns the new modulus of the grains (Pa)."""
+    functor and on every contact, as the twisting stiffness (dem.set_twist_stiffness). Returns the new modulus of the grains (Pa)."""
     y = _yade()
     O = y.O
     for m in O.materials:
@@ -329,12 +349,12 @@ def scale_modulus(factor, d_fine, stress=1e5):
     krot = dem.rolling_stiffness(grains.young, grains.poisson, d_fine, stress)
     for f in dem.find("InteractionLoop").physDispatcher.functors:
         if isinstance(f, y.Ip2_FrictMat_FrictMat_MindlinPhys):
-            f.krot = krot
+            f.krot = f.ktwist = krot
     for i in O.interactions:
         if i.isReal and isinstance(i.phys, y.MindlinPhys):
             i.phys.kno *= factor
             i.phys.kso *= factor
-            i.phys.kr = krot
+            i.phys.kr = i.phys.ktw = krot
     return grains.young
 
 
