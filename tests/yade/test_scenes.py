@@ -557,6 +557,49 @@ def critical_step_chain():
           top_s < 0.1 and top_u > 1.0, f"largest speed {top_s:.3g} m/s at 0.9 x bound, {top_u:.3g} m/s at 1.15 x exact")
 
 
+def twist_resisted():
+    """dem.engines makes contacts with the twisting stiffness equal to the rolling one, and
+    dem.set_twist_stiffness gives it to contacts made without it: a sphere pressed between two
+    fixed ones and set spinning about their common normal at 1000 rad/s turns back within 2000
+    DEM steps with it (the twist spring), and keeps its spin without it."""
+    O.reset()
+    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=0.5, label="grains"))
+    r, d = 1e-3, 2e-6
+    ids = [O.bodies.append(utils.sphere(((2 * r - d) * k, 0, 0), r, material=mat, fixed=k != 1)) for k in range(3)]
+    krot = dem.rolling_stiffness(5e7, 0.3, 2 * r)
+    O.engines = dem.engines(krot, 0.1, damping=0.0)[:3] + [NewtonIntegrator(damping=0.0)]
+    O.dt = 1e-8
+    O.step()
+    ints = [i for i in O.interactions if i.isReal]
+    made = [round(i.phys.ktw / i.phys.kr, 12) for i in ints]
+    check("twist: new contacts get ktw = kr (dem.engines: ktwist = krot)", len(ints) == 2 and made == [1.0, 1.0],
+          f"{len(ints)} contacts, ktw / kr = {made}, krot {krot:.3g} N m/rad")
+    st = O.bodies[ids[1]].state
+    mb = st.inertia[0]
+    dt = 0.5 * erosion.critical_step()[0]
+
+    def spin_after(steps=2000):
+        st.angVel, st.vel = (1000.0, 0, 0), (0, 0, 0)
+        for i in ints:
+            i.phys.momentTwist = (0.0, 0.0, 0.0)
+        O.dt = dt
+        low = 1e300
+        for _ in range(steps):
+            O.step()
+            low = min(low, st.angVel[0])
+        return low
+    with_twist = spin_after()
+    for i in ints:
+        i.phys.ktw = 0.0
+    without = spin_after()
+    n = dem.set_twist_stiffness()
+    again = [i.phys.ktw == i.phys.kr for i in ints]
+    check("twist: the spin about the contact normal turns back with ktw, stays without it",
+          with_twist < 0 and without > 999.0 and n == 2 and all(again),
+          f"lowest spin {with_twist:.4g} rad/s with ktw (I = {mb:.3g} kg m^2), {without:.6g} rad/s without; "
+          f"set_twist_stiffness changed {n} contacts")
+
+
 def stiffened_sample():
     """prepare with prep_young: grown and consolidated at 50 MPa, stiffened to 5 GPa under 100 kPa
     (sample.stiffen), then to eta = 0.7 at 150 kPa: the materials and every contact as YADE makes
@@ -604,5 +647,5 @@ def stiffened_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-run_all((critical_step_pair, critical_step_chain, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
+run_all((critical_step_pair, critical_step_chain, twist_resisted, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
          prepared_sample, stiffened_sample), failures, "scene component checks")
