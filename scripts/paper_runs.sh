@@ -8,6 +8,7 @@
 # key=value arguments go to scripts/suffusion.py for every case (e.g. local_damping=0.2).
 # The samples are prepared on first use in out/paper/samples (the consolidated, stiffened sample
 # is shared by the cases); each case's log is out/paper/case<N>.log (appended on resume).
+# PAPER_OUT: the folder (default out/paper); PAPER_THREADS: YADE's threads (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${PAPER_OUT:-out/paper}  # another folder: PAPER_OUT=out/other bash scripts/paper_runs.sh
@@ -31,7 +32,7 @@ for c in "${CASES[@]}"; do
     elif [ -d "$run" ] && [ -n "$(ls -A "$run")" ]; then
       args+=(overwrite=1)  # killed before its first checkpoint
     fi
-    PYTHONPATH=build/python yade -j2 -n -x scripts/suffusion.py "${args[@]}" 2>&1 | tee -a "$OUT/case$c.log"
+    PYTHONPATH=build/python yade -j"${PAPER_THREADS:-2}" -n -x scripts/suffusion.py "${args[@]}" 2>&1 | tee -a "$OUT/case$c.log"
   fi
   dest="doc/results/case${c}_paper"
   mkdir -p "$dest"
