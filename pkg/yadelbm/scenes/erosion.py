@@ -462,7 +462,10 @@ class Stage:
         """The run's entries of summary.json (duration_s ... lbm)."""
         O = _yade().O
         tr, lbm = self.tracker, self.lbm
-        return {"duration_s": O.time - self.time0, "eroded_mass_fraction": self.rows[-1][1] if self.rows else 0.0,
+        end = dem.stress_state(self.triax)
+        return {"duration_s": O.time - self.time0,
+                "stresses_pa_x_vertical_z_at_end": [end["sx"], end["sv"], end["sz"]],
+                "stress_ratio_eta_at_end": end["eta"], "eroded_mass_fraction": self.rows[-1][1] if self.rows else 0.0,
                 "eroded_grains": len(tr.records), "fines_initial": self.n_fines0,
                 "fines_released_by_permeable_walls_before_flow": len(self.released),
                 "coarse_grains_outside_sample": tr.coarse_outside,

@@ -230,14 +230,18 @@ def lateral_stress(sigma_v, eta):
 
 
 def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
-                     eta_tolerance=0.02, hold_steps=2000, hold_chunks=6, steady=0.005, attempts=8, log=_log,
+                     eta_tolerance=0.02, hold_steps=2000, hold_chunks=1, steady=0.005, attempts=8, log=_log,
                      each_chunk=None):
     """Table 1's stress state: the top wall servo-controlled to sigma_v (Pa, compressive, along
     YADE's y) and the four lateral walls to a goal f sigma_h, sigma_h = lateral_stress(sigma_v,
     eta), the bottom wall fixed, until equilibrium (as consolidate, which see for the result); then
     the lateral walls are held rigid where they stand and the top wall alone keeps sigma_v (the
     suffusion stage's boundary conditions), the grains set at rest first, in chunks of `hold_steps`
-    steps until eta moves by less than `steady` over a chunk (at most `hold_chunks` chunks).
+    steps until eta moves by less than `steady` over a chunk (at most `hold_chunks` chunks; the
+    default, 1, measures eta after one chunk). At 25 GPa eta does not settle in a longer hold: on
+    the paper scale's samples it swung 0.25, 0.10, 0.22 over three chunks at 100 kPa (goal 0.7)
+    and fell 0.87, 0.61, 0.56 ... 0.53 over six at 500 kPa (goal 1.1), so the eta reached is
+    what the first chunk holds; summary.json gives the eta at the end of the suffusion stage too.
     Held walls let the lateral stresses move (on the paper scale's sample stiffened to 25 GPa, to
     64.9 and 71.5 kPa from a goal of 52.3 kPa), so while the held eta is more than eta_tolerance
     from the goal the round is run again (at most `attempts` rounds) with f from the held stress
