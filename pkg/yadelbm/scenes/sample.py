@@ -246,8 +246,13 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     64.9 and 71.5 kPa from a goal of 52.3 kPa), so while the held eta is more than eta_tolerance
     from the goal the round is run again (at most `attempts` rounds) with f from the held stress
     (f - (held sigma_h - sigma_h) / sigma_h, in [0.3, 1.5]), bisected between the rounds that gave
-    an eta below and above the goal (eta falls as f rises). eta = q/p in [0, 1.5). The Equilibrium returned has `eta` (the last
-    measured), `attempts` (rounds run) and `factor` (the last f)."""
+    an eta below and above the goal (eta falls as f rises). Each round starts again from the state
+    the function was called in (O.saveTmp / O.loadTmp): continued from the round before, the
+    rounds' eta depended on the sample's history more than on f (at 25 GPa and 100 kPa, goal 0.7:
+    0.25, 0.63, 1.04, 1.16, 1.29 ... 1.21 over 8 rounds of nearly the same f). eta = q/p in [0, 1.5).
+    The Equilibrium returned has `eta` (the last measured), `attempts` (rounds run), `factor` (the
+    last f) and `triax` (the scene's TriaxialStressController after the last round: the caller's
+    is stale once a round reloaded the scene)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
     O = _yade().O
@@ -256,7 +261,11 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
         "walls servo-controlled")
     eq = None
     f, f_low_eta, f_high_eta = 1.0, None, None  # f_low_eta: the smallest f with eta below the goal
+    O.saveTmp("load_anisotropic")  # every round starts from this state
     for attempt in range(1, attempts + 1):
+        if attempt > 1:
+            O.loadTmp("load_anisotropic")
+            triax = dem.find("TriaxialStressController")
         eq = _servo_to(triax, ("left", "right", "front", "back", "top"), (f * sh, sigma_v, f * sh),
                        f"loading to eta = {eta:g}", tolerance, unbalanced, chunk, max_steps, window, log, each_chunk)
         hold_lateral(triax, sigma_v)
@@ -278,6 +287,7 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
         log(f"eta {eta:g}, round {attempt}: lateral goals {f * sh / 1e3:.1f} kPa, held {held} steps: stresses "
             f"{tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, eta = q/p = {st['eta']:.3f}, "
             f"unbalanced force {unbalanced_force():.3g}; loading: {eq.how}")
+        eq.triax = triax  # the controller of the scene as it is now (a later round reloads the scene)
         if not eq.ok or abs(st["eta"] - eta) <= eta_tolerance:
             break
         if st["eta"] < eta:
@@ -515,6 +525,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
         vert = load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=stiff_step)
     else:
         vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=stiff_step)
+        triax = getattr(vert, "triax", triax)
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
     escaped = settle() if eta is None else settle(steps=0)
