@@ -296,7 +296,8 @@ def physics_note(physics):
     the stage before Table 1's stress path, gravity and the elastic contacts without local damping)."""
     if not physics or any(p is None for p in physics):
         return ("Runs with the stage's earlier physics (rigid lateral walls, eta about 0.02, local damping 0.2, "
-                "no gravity, the grains at their geometric radius); the commands rerun them with the current one.")
+                "no gravity, the grains at their geometric radius, no twisting stiffness, the DEM step from the "
+                "bound that treated rotation apart); the commands rerun them with the current one.")
     p = physics[0]
     return (f"Stage physics: eta = q/p {p['eta']:.2f}, local damping {p['local_damping_during_flow']:g}, "
             f"restitution {p['restitution'] if p['restitution'] is not None else 'none (elastic)'}, "
