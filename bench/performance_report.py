@@ -378,6 +378,13 @@ def paper_run_section(path="doc/results/case1_paper/summary.json"):
         r = json.load(f)
     t = r["lbm"]["timing"]
     shape = r["lbm"]["shape"]
+    log = os.path.join(os.path.dirname(path), "run.log")
+    how = ""
+    if os.path.exists(log):
+        with open(log) as f:
+            first = f.readline().strip()
+        if first.startswith("#"):
+            how = f" Run as `{first.lstrip('# ')}`."
     return ["## The paper-scale run, whole", "",
             f"Case {r['case']} at the paper scale (`bash scripts/paper_runs.sh`, {path}, the engine's own "
             f"timing `lbm.timing`): {r['duration_s'] * 1e3:.1f} ms of suffusion, {t['lattice_steps']:,} lattice "
@@ -385,7 +392,7 @@ def paper_run_section(path="doc/results/case1_paper/summary.json"):
             f"{r['fines_initial'] + r['sample']['n_coarse']:,} grains, in **{r['wall_s'] / 60:.1f} min** of wall "
             f"time: lattice {t['lattice_pct']:.1f}%, sphere geometry {t['geometry_pct']:.1f}% "
             f"({t['geometry_s'] / t['lattice_s']:.1f} × the lattice update), exchange with YADE "
-            f"{t['exchange_pct']:.1f}%, DEM and the rest {t['dem_pct']:.1f}%.", ""]
+            f"{t['exchange_pct']:.1f}%, DEM and the rest {t['dem_pct']:.1f}%.{how}", ""]
 
 
 def optional(name):
