@@ -438,6 +438,25 @@ def prepared_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def sphere_row(n, fixed, friction_angle=1.5, engines=None, dt=1e-9):
+    """A fresh scene of n spheres of radius 1 mm in a row along x, each pressed 2 um into the next
+    (50 MPa), those of index in `fixed` fixed; the engines (default: Hertz-Mindlin without moments,
+    undamped NewtonIntegrator) run one step of dt so that the contacts exist. Returns (ids, r, d)."""
+    O.reset()
+    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=friction_angle,
+                                      label="grains"))
+    r, d = 1e-3, 2e-6
+    ids = [O.bodies.append(utils.sphere(((2 * r - d) * k, 0, 0), r, material=mat, fixed=k in fixed)) for k in range(n)]
+    O.engines = engines if engines is not None else [
+        ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],
+                        [Law2_ScGeom_MindlinPhys_Mindlin()]),
+        NewtonIntegrator(damping=0.0)]
+    O.dt = dt
+    O.step()
+    return ids, r, d
+
+
 def critical_step_pair():
     """erosion.critical_step on a sphere held between two fixed spheres (two contacts, no
     sliding): the bound is below the leapfrog's critical step of the pair's fastest mode,
@@ -445,18 +464,7 @@ def critical_step_pair():
     and within Gershgorin's sqrt(2) of it; with damped contacts it shrinks by sqrt(1 + beta^2) -
     beta; and the scene runs steadily at 0.9 x the bound and blows up at 1.3 x the true step."""
     import math
-    O.reset()
-    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=1.5, label="grains"))
-    r, d = 1e-3, 2e-6
-    a = O.bodies.append(utils.sphere((0, 0, 0), r, material=mat, fixed=True))
-    b = O.bodies.append(utils.sphere((2 * r - d, 0, 0), r, material=mat))
-    c = O.bodies.append(utils.sphere((4 * r - 2 * d, 0, 0), r, material=mat, fixed=True))
-    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
-                 InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],
-                                 [Law2_ScGeom_MindlinPhys_Mindlin()]),
-                 NewtonIntegrator(damping=0.0)]
-    O.dt = 1e-9
-    O.step()
+    (a, b, c), r, d = sphere_row(3, (0, 2))
     ints = [O.interactions[a, b], O.interactions[b, c]]
     st = O.bodies[b].state
     kn, ks = ints[0].phys.kn, ints[0].phys.ks
@@ -501,17 +509,7 @@ def critical_step_chain():
     exact step."""
     import math
     import numpy as np
-    O.reset()
-    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=1.5, label="grains"))
-    r, d = 1e-3, 2e-6
-    ids = [O.bodies.append(utils.sphere(((2 * r - d) * k, 0, 0), r, material=mat, fixed=k in (0, 3)))
-           for k in range(4)]
-    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
-                 InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_MindlinPhys()],
-                                 [Law2_ScGeom_MindlinPhys_Mindlin()]),
-                 NewtonIntegrator(damping=0.0)]
-    O.dt = 1e-9
-    O.step()
+    ids, r, d = sphere_row(4, (0, 3))
     phys = O.interactions[ids[0], ids[1]].phys
     kn, ks = phys.kn, phys.ks
     st = [O.bodies[i].state for i in ids]
@@ -562,14 +560,9 @@ def twist_resisted():
     dem.set_twist_stiffness gives it to contacts made without it: a sphere pressed between two
     fixed ones and set spinning about their common normal at 1000 rad/s turns back within 2000
     DEM steps with it (the twist spring), and keeps its spin without it."""
-    O.reset()
-    mat = O.materials.append(FrictMat(young=5e7, poisson=0.3, density=2600, frictionAngle=0.5, label="grains"))
-    r, d = 1e-3, 2e-6
-    ids = [O.bodies.append(utils.sphere(((2 * r - d) * k, 0, 0), r, material=mat, fixed=k != 1)) for k in range(3)]
-    krot = dem.rolling_stiffness(5e7, 0.3, 2 * r)
-    O.engines = dem.engines(krot, 0.1, damping=0.0)[:3] + [NewtonIntegrator(damping=0.0)]
-    O.dt = 1e-8
-    O.step()
+    krot = dem.rolling_stiffness(5e7, 0.3, 2e-3)
+    ids, r, _ = sphere_row(3, (0, 2), friction_angle=0.5, dt=1e-8,
+                           engines=dem.engines(krot, 0.1, damping=0.0)[:3] + [NewtonIntegrator(damping=0.0)])
     ints = [i for i in O.interactions if i.isReal]
     made = [round(i.phys.ktw / i.phys.kr, 12) for i in ints]
     check("twist: new contacts get ktw = kr (dem.engines: ktwist = krot)", len(ints) == 2 and made == [1.0, 1.0],
