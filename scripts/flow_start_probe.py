@@ -8,7 +8,9 @@ Parameters: case (1-4, a flow case of Table 1), scale ("paper" or "quick"), out 
 samples/ holds the prepared sample; prepared there first if missing, as scripts/suffusion.py
 does), until (s of flow, in (0, 0.02]), every (s between lines, in (0, until]), twist (1: the
 contacts' twisting stiffness as the scenes set it; 0: none, YADE's default, set after the stage's
-physics), release (DEM steps of the permeable walls' release before the flow, >= 0).
+physics), release (DEM steps of the permeable walls' release before the flow, >= 0),
+local_damping (Cundall's while the fluid acts, in [0, 1); -1: the scale's) and gradient (the
+hydraulic gradient I in [0, 20], 0: the fluid at rest; -1: Table 1's).
 
 Each line: the wall stresses, the lattice Mach number, the fastest fluid cell (m/s) and its
 index, the fastest fine's speed and rim speed (|omega| r), the counts of fines whose rim moves
@@ -18,13 +20,14 @@ the angle between its spin and its contact normals (|cos| near 1: it turns about
 which only the twisting stiffness resists).
 """
 import os
+from dataclasses import replace
 
 import numpy as np
 
 from yadelbm.scenes import cases, cli
 
 PROG = "flow_start_probe"
-P = cli.params(dict(case=4, scale="paper", out="out/paper", until=1.5e-3, every=2.5e-4, twist=1, release=3000),
+P = cli.params(dict(case=4, scale="paper", out="out/paper", until=1.5e-3, every=2.5e-4, twist=1, release=3000, local_damping=-1.0, gradient=-1.0),
                doc=__doc__, prog=PROG)
 cli.check(PROG, "case", P.case, lambda v: v in (1, 2, 3, 4), "a flow case of Table 1, 1-4")
 cli.check(PROG, "scale", P.scale, lambda v: v in ("paper", "quick"), "\"paper\" or \"quick\"")
@@ -33,6 +36,10 @@ cli.number(PROG, "every", P.every, 1e-9, P.until, "s between lines")
 cli.check(PROG, "twist", P.twist, lambda v: v in (0, 1), "1 (the scenes' twisting stiffness) or 0 (none)",
           allow_bool=True)
 cli.number(PROG, "release", P.release, 0, 10 ** 6, "DEM steps of the release", integer=True)
+cli.check(PROG, "local_damping", P.local_damping, lambda v: v == -1 or 0 <= v < 1,
+          "Cundall's local damping while the fluid acts, in [0, 1), or -1 for the scale's")
+cli.check(PROG, "gradient", P.gradient, lambda v: v == -1 or 0 <= v <= 20,
+          "the hydraulic gradient I in [0, 20] (0: the fluid at rest), or -1 for Table 1's")
 
 from yade import O, utils  # noqa: E402
 
@@ -40,12 +47,16 @@ from yadelbm.scenes import dem, erosion, sample  # noqa: E402
 
 log = cli.log
 case, S = cases.resolve(P.case, P.scale, 0.0, 0.0, 0.0, 0.0)
+if P.gradient != -1:
+    case = replace(case, gradient=float(P.gradient))
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
 file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, 1, "eta")
 triax, newton = sample.load(file)
 stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * S.d_coarse)
 stage.release(steps=int(P.release))
+if P.local_damping != -1:
+    S = replace(S, flow_damping=float(P.local_damping))
 stage.set_physics(S, flow=True)
 if not P.twist:
     for f in dem.find("InteractionLoop").physDispatcher.functors:

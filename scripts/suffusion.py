@@ -6,6 +6,9 @@ Batch (Table 1): yade-batch scripts/suffusion_cases.table scripts/suffusion.py
 Parameters come from readParamsFromTable (or key=value arguments): case (1-6), scale ("quick",
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
+seepage (1: the pressure drop of the gradient, the default; 0: the fluid at rest, I = 0, with
+the same permeable walls, gravity and buoyancy: the control run that measures the fines lost
+without seepage, doc/suffusion.md, "Fines lost without seepage"),
 viscosity_factor (fluid viscosity / water's) and tau_excess (tau - 1/2 of the stable lattice
 step), both 0 = the scale's value, dem_dt ("stiffness": 0.9 x a lower bound of the critical
 step of the loaded sample's contacts, then fixed; "pwave": 0.5 x the P-wave step),
@@ -48,7 +51,7 @@ Stages (built from yadelbm.scenes, doc/suffusion.md):
     the contacts are damped by their restitution; Cundall's local damping is the scale's (0.2 at
     every scale, doc/scene_choices.md). Fines beyond the outlet (or back through the inlet) are recorded (id, time, mass, exit
     face) and erased. The stage checkpoints itself (checkpoint_minutes) and resume=1 continues it.
-Outputs in out/suffusion/case<N>_<scale>/: eroded.csv, eroded.png, eroded_grains.csv,
+Outputs in out/suffusion/case<N>_<scale>/ (case<N>_<scale>_no_seepage with seepage=0): eroded.csv, eroded.png, eroded_grains.csv,
 particles_before.vtu/after (VTK), fluid.vti, summary.json, progress on stdout.
 """
 import os
@@ -60,7 +63,7 @@ from yadelbm.scenes import cases, cli
 PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
-                    gravity=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
+                    gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
                     relax_covered_cells=1, clamp_speed=0.0, record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
@@ -81,6 +84,13 @@ cli.check(PROG, "dem_dt", P.dem_dt, lambda v: v in erosion.DEM_TIME_STEPS,
 cli.check(PROG, "stress_path", P.stress_path, lambda v: v in cases.STRESS_PATHS,
           "choose 'eta' (Table 1's eta = q/p by servo-controlled lateral walls, then held rigid) or 'rigid' "
           "(the top wall alone, rigid lateral walls)")
+cli.check(PROG, "seepage", P.seepage, lambda v: v in (0, 1),
+          "1 (the pressure drop of the hydraulic gradient) or 0 (the fluid at rest: the control run)", allow_bool=True)
+if not P.seepage and not case.flow:
+    cli.fail(PROG, f"seepage = 0 is not allowed with case {P.case}: it has no flow, hence no permeable walls to "
+             "control for; use a flow case, 1-4")
+if not P.seepage:
+    case = replace(case, gradient=0.0)
 cli.check(PROG, "gravity", P.gravity, lambda v: v in (0, 1), "1 (gravity and buoyancy) or 0 (none)", allow_bool=True)
 cli.check(PROG, "local_damping", P.local_damping, lambda v: v == -1 or 0 <= v < 1,
           "Cundall's local damping while the fluid acts, in [0, 1), or -1 for the scale's")
@@ -113,13 +123,14 @@ cli.check(PROG, "out", P.out, lambda v: isinstance(v, str) and v,
 cli.check(PROG, "overwrite", P.overwrite, lambda v: v in (0, 1),
           "0 (refuse an output folder that holds an earlier run's results) or 1 (replace them)", allow_bool=True)
 T2, log = cases.TABLE2, cli.log
+RUN_NAME = f"case{P.case}_{P.scale}" + ("" if P.seepage else "_no_seepage")
 d_c = S.d_coarse
 d_f = d_c / T2.size_ratio
 try:
     if P.resume:
-        run_dir, removed = outputs.run_folder(P.out, f"case{P.case}_{P.scale}"), []
+        run_dir, removed = outputs.run_folder(P.out, RUN_NAME), []
     else:
-        run_dir, removed = outputs.results_folder(P.out, f"case{P.case}_{P.scale}", overwrite=bool(P.overwrite))
+        run_dir, removed = outputs.results_folder(P.out, RUN_NAME, overwrite=bool(P.overwrite))
     samples_dir = outputs.run_folder(P.out, "samples")
 except ValueError as e:
     cli.fail(PROG, str(e))
@@ -188,7 +199,7 @@ outputs.plot_history(os.path.join(run_dir, "eroded.png"), stage.rows,
                      f"case {P.case} ({P.scale} scale): sigma_v = {case.sigma_v / 1e6:.1f} MPa, I = {case.gradient}, "
                      f"flow {case.direction or 'none'}")
 summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_pa": case.sigma_v,
-           "hydraulic_gradient": case.gradient, "flow_direction": case.direction,
+           "hydraulic_gradient": case.gradient, "seepage": bool(P.seepage), "flow_direction": case.direction,
            "eta_goal": case.stress_ratio, "stress_path": P.stress_path,
            "stress_ratio_eta_q_over_p": info["stress_ratio_eta_q_over_p"],
            "young_pa": S.young, "viscosity_factor": S.viscosity_factor, "restitution": S.restitution,

@@ -12,6 +12,8 @@ import shutil
 import sys
 import tempfile
 
+import numpy as np
+
 from yade import (O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Box_Aabb, InteractionLoop,
                   Ig2_Sphere_Sphere_ScGeom, Ig2_Box_Sphere_ScGeom, Ip2_FrictMat_FrictMat_MindlinPhys,
                   Law2_ScGeom_MindlinPhys_Mindlin, NewtonIntegrator, FrictMat)
@@ -212,7 +214,9 @@ def script_parameters():
                             (["seed=-1"], ["seed = -1"]),
                             (["case=True"], ["case = True"]),
                             (["overwrite=2"], ["overwrite = 2", "0", "1"]),
-                            (["timesteps=True"], ["timesteps = True"])):
+                            (["timesteps=True"], ["timesteps = True"]),
+                            (["seepage=2"], ["seepage = 2", "0 (the fluid at rest"]),
+                            (["seepage=0", "case=5"], ["seepage = 0", "case 5", "1-4"])):
             code, msg = run(base + args)
             # (YADE warns on stderr that yade.params.table is set again: only the last line is the script's)
             msg = msg.strip().splitlines()[-1] if msg.strip() else ""
@@ -640,5 +644,50 @@ def stiffened_sample():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-run_all((critical_step_pair, critical_step_chain, twist_resisted, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
+def seepage_buffer():
+    """The seepage lattice adds erosion.buffer_cells of clear fluid along its periodic flow axis, so
+    that grains at the inlet and the outlet face do not meet through the wrap, and the pressure drop
+    still reaches the grains: a fixed simple cubic array of 512 spheres (1 mm, 4 cells per
+    diameter, solid fraction 0.27) filling a 10 mm box takes the same total force along the flow
+    with the buffer as without it, within 3% (with the body force dp/h in place of dp over the
+    lattice's length it would take (h + b)/h = 1.25 times more); the force is dp A within 10%
+    (the box's no-slip side walls take the rest)."""
+    d_f, cpf, nu = 1e-3, 4, 1e-4  # 100 x water's viscosity: tau = 1 at a low lattice pressure drop
+    dx = d_f / cpf
+    nb = erosion.buffer_cells(cpf)
+    pitch = 1.25e-3
+    out = {}
+    for buffer in (0, None):
+        mat, _ = box_scene()
+        ids = []
+        for i in range(8):
+            for j in range(8):
+                for k in range(8):
+                    ids.append(sphere(mat, ((i + 0.5) * pitch, (j + 0.5) * pitch, (k + 0.5) * pitch), 0.5 * d_f))
+        for i in ids:
+            O.bodies[i].state.blockedDOFs = "xyzXYZ"
+        lo, hi = np.zeros(3), np.full(3, L)
+        dt_lbm = dx * dx / (6 * nu)  # tau = 1
+        O.dt = dt_lbm
+        lbm, dp, h = erosion.seepage_engine(lo, hi, direction="x", gradient=1.0, d_fine=d_f, cells_per_fine=cpf,
+                                            viscosity=nu, substeps=1, dt_dem=dt_lbm, buffer=buffer)
+        dem.insert_before(lbm, "NewtonIntegrator")
+        fx = []
+        for _ in range(2):
+            O.run(600, True)
+            fx.append(sum(O.forces.permF(i)[0] for i in ids))
+        out[buffer] = (fx, tuple(lbm.shape), dp)
+    (f0, shape0, dp), (f1, shape1, _) = out[0], out[None]
+    check("seepage lattice: the buffer's cells along the flow axis", shape1[0] == shape0[0] + nb == 40 + nb,
+          f"{shape0[0]} cells without, {shape1[0]} with (buffer {nb})")
+    steady = abs(f1[1] / f1[0] - 1) < 0.01 and abs(f0[1] / f0[0] - 1) < 0.01
+    ratio = f1[1] / f0[1]
+    check("seepage lattice: total force on the grains the same with the buffer", steady and abs(ratio - 1) < 0.03,
+          f"{f1[1]:.4g} N against {f0[1]:.4g} N without: ratio {ratio:.4f} (allowed 1 +- 0.03; steady: "
+          f"{f0[0]:.4g} -> {f0[1]:.4g}, {f1[0]:.4g} -> {f1[1]:.4g})")
+    check("seepage lattice: total force dp A within 10%", abs(f1[1] / (dp * L * L) - 1) < 0.1,
+          f"{f1[1]:.4g} N against dp A = {dp * L * L:.4g} N")
+
+
+run_all((seepage_buffer, critical_step_pair, critical_step_chain, twist_resisted, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
          prepared_sample, stiffened_sample), failures, "scene component checks")

@@ -69,15 +69,30 @@ def lattice_substeps(timesteps, d_fine, cells_per_fine, viscosity, tau_excess, d
     return max(1, int(round(dt_lbm / dt_dem)))
 
 
+def buffer_cells(cells_per_fine):
+    """Cells of clear fluid the seepage lattice adds along the flow axis (seepage_engine): two fine
+    diameters and two cells, so that a fine passing the outlet face and one at the inlet face stay
+    more than their hydrodynamic diameters apart through the periodic wrap."""
+    return 2 * int(cells_per_fine) + 2
+
+
 def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, viscosity, substeps, dt_dem,
                    solid_radius="calibrated", overlap_weight_cap=1.0, relax_covered_cells=True,
-                   clamp_speed=CLAMP_SPEED, rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm"):
+                   clamp_speed=CLAMP_SPEED, rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm",
+                   buffer=None):
     """The LBMEngine of the seepage flow over the box [lo, hi] (m): cells of d_fine / cells_per_fine,
     viscosity (m^2/s), the pressure drop dp = rho g h I along Table 1's direction imposed as the
     equivalent body force, no-slip walls elsewhere, TRT in single precision, the lattice step
     substeps * dt_dem, with buoyancy (-rho V g on each coupled grain, g along -y) or not. The
     lattice covers the box with whole cells, up to one cell beyond its upper faces, so that no grain
-    inside is left out of the fluid. Returns (engine, dp in Pa, h in m)."""
+    inside is left out of the fluid, and along the flow axis by buffer_cells more (None:
+    buffer_cells(cells_per_fine)), half beyond each permeable face: the fluid is periodic along
+    that axis, and without the buffer the grains at the outlet face and those at the inlet face
+    would meet through the wrap in the lattice while they are a sample's length apart in the DEM.
+    The body force is the pressure drop over the lattice's length (h plus the buffer): the buffer's
+    clear fluid adds the rest of dp as a pressure gradient across the sample (its own resistance
+    is small: the seepage_buffer check of tests/yade/test_scenes.py measures it).
+    Returns (engine, dp in Pa, h in m)."""
     import numpy as np
     import yadelbm
     axis = flow_axis(direction)
@@ -86,8 +101,13 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
     dx = d_fine / cells_per_fine
     h = float(hi[axis] - lo[axis])
     dp = rho * g * h * gradient  # dp = rho g h I
-    hi_lattice = lo + np.ceil((hi - lo) / dx - 1e-6) * dx
-    lbm = yadelbm.LBMEngine(box=(tuple(lo), tuple(hi_lattice)), dx=dx, nu=viscosity, rho=rho,
+    n = np.ceil((hi - lo) / dx - 1e-6)
+    nb = buffer_cells(cells_per_fine) if buffer is None else int(buffer)
+    lo_lattice = np.array(lo, dtype=float)
+    lo_lattice[axis] -= (nb // 2) * dx
+    n[axis] += nb
+    hi_lattice = lo_lattice + n * dx
+    lbm = yadelbm.LBMEngine(box=(tuple(lo_lattice), tuple(hi_lattice)), dx=dx, nu=viscosity, rho=rho,
                             dt=substeps * dt_dem, substeps=substeps, collision="trt",
                             precision="float", boundary=("wall", "wall", "wall"), flow_axis="xyz"[axis],
                             pressure_drop=FLOW_SIGNS[direction] * dp, drive="body_force", buoyancy=bool(buoyancy),
