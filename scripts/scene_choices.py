@@ -1,5 +1,6 @@
 """Which simplifications of the quick scale change the answer: case 1 run with one choice changed at
-a time (cells per fine diameter, viscosity factor, local damping, contact damping, gravity) from
+a time (cells per fine diameter, viscosity factor, local damping, contact damping, gravity, the
+seepage itself) from
 the defaults, on the same prepared
 samples (one per seed), each for the same simulated time. Per row: the eroded fraction, the shares
 of P < 0 and of Delta < 0 at the critical time, the median CR slope of the eroded grains before
@@ -44,7 +45,16 @@ ROWS = {
     "damping0_restitution01": ("no local damping, grain contacts' restitution 0.1", ["local_damping=0", "restitution=0.1"]),
     "damping0_visc3": ("no local damping, viscosity 3x water's", ["local_damping=0", "viscosity_factor=3", "tau_excess=0.015"]),
     "damping0_cells4": ("no local damping, 4 cells per fine diameter", ["local_damping=0", "cells_per_fine=4"]),
+    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage", ["seepage=0"]),
+    "visc1": ("water's viscosity (tau - 1/2 = 5e-4, the same lattice step per viscosity)",
+              ["viscosity_factor=1", "tau_excess=5e-4"]),
+    "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
 }
+
+
+def run_name(row):
+    """The run folder suffusion.py writes for the row's arguments."""
+    return "case1_quick_no_seepage" if "seepage=0" in ROWS[row][1] else "case1_quick"
 
 
 def run_one(row, seed, duration, out_root, python_path):
@@ -74,12 +84,12 @@ def run_one(row, seed, duration, out_root, python_path):
 
 
 def collect(row, seed, out_root):
-    """The figures of one run from its folder (run.json, run.log, case1_quick/summary.json)."""
+    """The figures of one run from its folder (run.json, run.log, <run_name(row)>/summary.json)."""
     folder = os.path.join(out_root, row, f"seed{seed}")
     with open(os.path.join(folder, "run.json")) as f:
         run = json.load(f)
     res = {"row": row, "seed": seed, "wall_s": run["wall_s"], "rc": run["rc"]}
-    summary = os.path.join(folder, "case1_quick", "summary.json")
+    summary = os.path.join(folder, run_name(row), "summary.json")
     if run["rc"] == 0 and os.path.exists(summary):
         with open(summary) as f:
             s = json.load(f)
@@ -167,9 +177,10 @@ def main():
         json.dump({"duration_s": a.duration, "seeds": seeds, "runs": results}, f, indent=2)
     print(f"\n{a.duration * 1e3:g} ms of case 1 at the quick scale, seeds {', '.join(map(str, seeds))} "
           "(mean ± sd over the seeds; yade -j1)\n")
-    print("| row | what changes | eroded (% of fines) | P < 0 at critical time | Δ < 0 | median CR slope (1/s) | "
+    print(f"Each row: yade -j1 -n -x scripts/suffusion.py seed=<seed> duration={a.duration:g} <arguments>\n")
+    print("| row | what changes | arguments | eroded (% of fines) | P < 0 at critical time | Δ < 0 | median CR slope (1/s) | "
           "suffusion stage wall time (s) | failed runs |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for row in ROWS:
         rs = [r for r in results if r["row"] == row]
         if not rs:
@@ -177,7 +188,8 @@ def main():
         ok = [r for r in rs if "eroded" in r]
         failed = [r for r in rs if "eroded" not in r]
         note = "; ".join(f"seed {r['seed']}: " + _failure(r) for r in failed)
-        print(f"| {row} | {ROWS[row][0]} | {cell([r['eroded'] for r in ok], 100)} | {cell([r['p_neg'] for r in ok])} | "
+        args = " ".join(ROWS[row][1]) or "(none)"
+        print(f"| {row} | {ROWS[row][0]} | `{args}` | {cell([r['eroded'] for r in ok], 100)} | {cell([r['p_neg'] for r in ok])} | "
               f"{cell([r['delta_neg'] for r in ok])} | {cell([r['cr_slope'] for r in ok], 1.0, '{:.3g}')} | "
               f"{cell([r.get('stage_wall_s') for r in ok], 1.0, '{:.0f}')} | {len(failed)} of {len(rs)}{': ' + note if note else ''} |")
 
