@@ -114,7 +114,7 @@ n_chunk = max(1, stage.substeps)
 next_line = P.every
 log("columns: t (ms) | fines: KE trans, rot; work of fluid force, torque, gravity | coarse: KE; work of fluid, "
     "gravity | walls' work on grains | elastic energy change | YADE's dissipation | left over (all in uJ) | "
-    "fastest fine (m/s), Mach")
+    "fastest fine (m/s), Mach | the fluid's power on the ten fastest fines")
 while O.time - t0 < P.until - 0.5 * O.dt:
     wx_a, _ = wall_state()
     O.run(n_chunk, True)
@@ -140,11 +140,17 @@ while O.time - t0 < P.until - 0.5 * O.dt:
                                                                  "shearDampDissip"))
         inputs = sum(W["fines"].values()) + sum(W["coarse"].values()) + W_walls
         left = dke + de + diss - inputs
-        vmax = float(np.linalg.norm(prev["fines"]["v"][prev["fines"]["alive"]], axis=1).max())
+        pf = prev["fines"]
+        speed = np.where(pf["alive"], np.linalg.norm(pf["v"], axis=1), 0.0)
+        vmax = float(speed.max())
+        fast = np.argsort(speed)[-10:]
+        # the fluid's power on the ten fastest fines (W): > 0 where the fluid drives them
+        p_fast = float((pf["f"][fast] * pf["v"][fast]).sum() + (pf["t"][fast] * pf["w"][fast]).sum())
         mach = lbm.lattice.diagnostics()["max_mach"] if lbm else 0.0
         u = 1e6
         log(f"{1e3 * (O.time - t0):6.2f} | {u * kf[0]:9.3f} {u * kf[1]:9.3f}; {u * W['fines']['fluid_f']:9.3f} "
             f"{u * W['fines']['fluid_t']:9.3f} {u * W['fines']['grav']:9.3f} | {u * sum(kc):9.3f}; "
             f"{u * (W['coarse']['fluid_f'] + W['coarse']['fluid_t']):9.3f} {u * W['coarse']['grav']:9.3f} | "
-            f"{u * W_walls:9.3f} | {u * de:9.3f} | {u * diss:9.3f} | {u * left:9.3f} | {vmax:.3g} {mach:.3g}")
+            f"{u * W_walls:9.3f} | {u * de:9.3f} | {u * diss:9.3f} | {u * left:9.3f} | {vmax:.3g} {mach:.3g} | "
+            f"{1e6 * p_fast:.4g} uW")
 log("YADE's energies (uJ): " + ", ".join(f"{k} {1e6 * float(v):.3f}" for k, v in O.energy.items()))

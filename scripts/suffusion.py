@@ -6,6 +6,9 @@ Batch (Table 1): yade-batch scripts/suffusion_cases.table scripts/suffusion.py
 Parameters come from readParamsFromTable (or key=value arguments): case (1-6), scale ("quick",
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
+permeable_from ("stage": the walls normal to the flow become permeable to the fines when the
+suffusion stage starts, the paper's text, the default; "loading": from Table 1's loading on, so
+that the prepared sample bears on them with its coarse grains alone; its own sample file),
 seepage (1: the pressure drop of the gradient, the default; 0: the fluid at rest, I = 0, with
 the same permeable walls, gravity and buoyancy: the control run that measures the fines lost
 without seepage, doc/suffusion.md, "Fines lost without seepage"),
@@ -64,7 +67,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    relax_covered_cells=1, clamp_speed=0.0, record="central", checkpoint_minutes=5.0,
+                    relax_covered_cells=1, clamp_speed=0.0, permeable_from="stage", record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -105,6 +108,9 @@ cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0,
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
+cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM,
+          "\"stage\" (the walls normal to the flow permeable to the fines from the suffusion stage on, the paper's "
+          "text, the default) or \"loading\" (from Table 1's loading on)")
 cli.check(PROG, "record", P.record, lambda v: isinstance(v, str) and v in erosion.RECORD_REGIONS,
           "\"central\" (the fines that start in the paper's central volume) or \"all\" (every fine)")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "lattice cells per fine diameter (0 = the scale's)",
@@ -145,7 +151,8 @@ if P.restitution != -1:
     S = replace(S, restitution=float(P.restitution))
 
 # 1. Preparation (or the saved sample).
-sample_file, info = sample.prepare_case(samples_dir, P.scale, S, case, P.seed, P.stress_path)
+sample_file, info = sample.prepare_case(samples_dir, P.scale, S, case, P.seed, P.stress_path,
+                                       permeable_from=P.permeable_from)
 
 # 2. Suffusion on the loaded sample.
 triax, newton = sample.load(sample_file)

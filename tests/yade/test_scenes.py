@@ -298,6 +298,22 @@ def permeable_walls():
     check("a fine is stopped by an ordinary wall", z_min_fine > 0.9 * r_f and vz > 0,
           f"closest centre {z_min_fine * 1e3:.3f} mm, vz now {vz:.3f} m/s")
     refused("axis 'w' refused", lambda: walls.make_permeable(wall_ids, "w", fines), ["axis = 'w'"])
+    # release_held lets the fines touching the wall go (the known limitation's fix, sample.prepare's
+    # permeable_axis): the pressed fine is free and leaves, a coarse grain pressed there is still held
+    mat, wall_ids = box_scene()
+    pressed = sphere(mat, (L - 0.9 * r_f, 8e-3, 2e-3), r_f)
+    big = sphere(mat, (L - 0.99 * r_c, 5e-3, 5e-3), r_c)
+    O.dt = 0.5 * utils.PWaveTimeStep()
+    O.run(1, True)
+    fines, coarse_ids = walls.split(0.3 * 2 * r_c)
+    walls.set_masks(fines, coarse_ids)
+    permeable = walls.make_permeable(wall_ids, "x", fines, release_held=True)
+    O.run(20, True)
+    wall_xhi = [i for i in permeable if O.bodies[i].state.pos[0] > L / 2][0]
+    coarse_held = O.interactions.has(wall_xhi, big) and O.interactions[wall_xhi, big].isReal
+    check("release_held: no fine held by the permeable walls, the coarse grain still is",
+          walls.held_fines(permeable, fines) == 0 and coarse_held,
+          f"{walls.held_fines(permeable, fines)} fines held, coarse contact real: {coarse_held}")
 
 
 class Recorder:
@@ -412,6 +428,21 @@ def prepared_sample():
               n_changed == len(grain_contacts) and all(abs(i.phys.betan - bn5) < 1e-12 for i in grain_contacts)
               and sum(1 for b in O.bodies if b is not None) == ie["n_coarse"] + ie["n_fine"] + 6,
               f"{n_changed} contacts, betan {bn5:.4f}")
+        # the x walls permeable to the fines from the loading on: eta reached on them, no fine held,
+        # the fines that crossed them erased and counted, the file named for it
+        fp = sample.path(folder, "unit", 1.5e5, 3, eta=0.7, permeable="x")
+        ip = sample.prepare(fp, n_coarse=1, d_coarse=6e-3, young=5e7, sigma_v=1.5e5, seed=3, eta=0.7,
+                            gravity=cases.submerged_gravity(), permeable_axis="x", info={"scale": "unit"})
+        xw = [i for i in dem.wall_ids(dem.find("TriaxialStressController"))[:2]]
+        fines_now = [b.id for b in O.bodies if b is not None and b.mask == walls.MASK_FINE]
+        lo, hi = dem.box_bounds()
+        inside = all(lo[0] <= O.bodies[i].state.pos[0] <= hi[0] for i in fines_now)
+        check("prepared with permeable x walls: eta within 0.05, no fine held, the escaped ones erased",
+              abs(ip["stress_ratio_eta_q_over_p"] - 0.7) <= 0.05 and walls.held_fines(xw, fines_now) == 0
+              and inside and ip["permeable_axis"] == "x" and fp.endswith("_permx_seed3.yade.gz")
+              and ip["n_fine"] == len(fines_now),
+              f"eta {ip['stress_ratio_eta_q_over_p']:.3f}, {walls.held_fines(xw, fines_now)} fines held, "
+              f"{ip['fines_out_at_permeable_walls']} fines out and erased, {ip['n_fine']} left, all inside: {inside}")
         refused("load_anisotropic: eta 1.5 refused", lambda: sample.load_anisotropic(None, 1e5, 1.5), ["eta = 1.5"])
         refused("prepare_case: stress path 'k0' refused",
                 lambda: sample.prepare_case(folder, "unit", cases.scale("tiny"), cases.case(1), stress_path="k0"),

@@ -21,7 +21,7 @@ import math
 import os
 import time
 
-from . import cases, dem
+from . import cases, dem, walls
 from .. import ConfigError, _runner, checkpoint
 from .cli import log as _log
 
@@ -30,12 +30,13 @@ def _yade():
     return _runner.yade("yadelbm.scenes.sample")
 
 
-def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=None, gravity=True):
+def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=None, gravity=True, permeable=None):
     """The file of a prepared sample:
     folder/sample4_<scale>_sv<kPa>kPa_<path>_seed<seed>.yade.gz, <path> eta<goal> (eta = q/p reached
     by servo-controlled lateral walls, load_anisotropic) or rigid (eta None: the top wall alone,
-    rigid lateral walls, load_vertical); _nog after it without gravity; _r<ratio>_fc<percent>
-    before .yade.gz for a grading other than Table 2's (ratio 10, 30%)."""
+    rigid lateral walls, load_vertical); _nog after it without gravity; _perm<axis> after that where
+    the walls normal to the axis are permeable from the loading on (prepare's permeable_axis);
+    _r<ratio>_fc<percent> before .yade.gz for a grading other than Table 2's (ratio 10, 30%)."""
     tag = ""
     if (size_ratio is not None and size_ratio != cases.TABLE2.size_ratio) or \
             (fines_mass is not None and fines_mass != cases.TABLE2.fines_mass):
@@ -44,7 +45,8 @@ def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=Non
         tag = f"_r{r:g}_fc{100 * fc:g}"
     route = "rigid" if eta is None else f"eta{eta:.2f}"
     g = "" if gravity else "_nog"
-    return os.path.join(folder, f"sample4_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}_seed{seed}{tag}.yade.gz")
+    perm = "" if permeable is None else f"_perm{permeable}"
+    return os.path.join(folder, f"sample4_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}{perm}_seed{seed}{tag}.yade.gz")
 
 
 def consolidated_path(folder, scale, seed, consolidation=1e5, gravity=True):
@@ -314,18 +316,21 @@ def hold_lateral(triax, sigma_v):
     triax.goal2 = -sigma_v
 
 
-def settle(steps=2000):
+def settle(steps=2000, fines_only=False, keep_velocities=False):
     """Erases the grains outside the walls' inner faces (escaped through the wall edges during
-    radius expansion), sets every grain at rest (the rattlers keep no kinetic energy) and runs
+    radius expansion; with fines_only, the fines alone: those a permeable wall let through), sets
+    every grain at rest unless keep_velocities (the rattlers keep no kinetic energy) and runs
     `steps` DEM steps. Returns the number of grains erased."""
     import numpy as np
     O = _yade().O
     lo, hi = dem.box_bounds()
     escaped = [b.id for b in dem.spheres()
-               if (np.any(np.array(b.state.pos) < lo) or np.any(np.array(b.state.pos) > hi))]
+               if (np.any(np.array(b.state.pos) < lo) or np.any(np.array(b.state.pos) > hi))
+               and not (fines_only and b.mask != walls.MASK_FINE)]
     for i in escaped:
         O.bodies.erase(i)
-    dem.at_rest()
+    if not keep_velocities:
+        dem.at_rest()
     if steps > 0:
         O.run(steps, True)
     return len(escaped)
@@ -438,7 +443,7 @@ def set_friction(mu):
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
             consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, plateau_window=10,
             restitution=None, eta=None, gravity=0.0, prep_young=None, consolidated_file=None, info=None, reuse=True,
-            log=_log):
+            permeable_axis=None, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -462,7 +467,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     DEM step from the contacts, contact_step); None: `young` throughout. consolidated_file: where
     the consolidated (and stiffened) sample is saved, with its state in its .json, and reused by a
     later call (another stress path or sigma_v from the same consolidation; a killed preparation
-    goes on from there). `info`: entries
+    goes on from there). permeable_axis ("x", "y", "z" or None): the two walls normal to it are
+    made permeable to the fines (walls.make_permeable with release_held) after the consolidation,
+    before Table 1's loading, so that the loading reaches its stresses with the boundary of the
+    suffusion stage: those walls then bear on the coarse grains alone, and the fines that cross
+    them are erased (counted in fines_out_at_permeable_walls). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -521,10 +530,23 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     if mu0 != t2.friction:
         set_friction(t2.friction)
         log(f"  friction {mu0:g} during radius expansion and consolidation, {t2.friction:g} (Table 2) from here on")
+    each_chunk, gone = stiff_step, []
+    if permeable_axis is not None:
+        fines, coarse = walls.split(0.3 * d_coarse)
+        walls.set_masks(fines, coarse)
+        permeable = walls.make_permeable(dem.wall_ids(triax), permeable_axis, fines, release_held=True)
+        triax = dem.find("TriaxialStressController")  # the scene was reloaded
+        log(f"  walls normal to {permeable_axis} permeable to the fines from here on "
+            f"({walls.held_fines(permeable, fines)} fines held by them)")
+
+        def each_chunk():
+            if stiff_step is not None:
+                stiff_step()
+            gone.append(settle(steps=0, fines_only=True, keep_velocities=True))
     if eta is None:
-        vert = load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=stiff_step)
+        vert = load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=each_chunk)
     else:
-        vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=stiff_step)
+        vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=each_chunk)
         triax = getattr(vert, "triax", triax)
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
@@ -537,6 +559,9 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     state = describe(triax, d_coarse, size_ratio)
     out.update({k: state[k] for k in ("stresses_pa_x_vertical_z", "stress_ratio_eta_q_over_p",
                                       "k0_sigma_h_over_sigma_v", "porosity", "unbalanced_force")})
+    out["permeable_axis"] = permeable_axis
+    if permeable_axis is not None:
+        out["fines_out_at_permeable_walls"] = int(sum(gone))
     out.update({"equilibrium_reached": ok, "escaped_and_removed": escaped,
                 "equilibrium": {"isotropic": iso.how, "vertical": vert.how,
                                 "eta_rounds": getattr(vert, "attempts", None)}})
@@ -569,23 +594,37 @@ def _save(file, state):
     os.replace(tmp, info_file)
 
 
-def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", info=None, log=_log):
+def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", info=None, permeable_from="stage",
+                 log=_log):
     """prepare() of the sample of Table 1's `case` at the scale `scale` (cases.Scale, named
     scale_name in the file name) in `folder`: sigma_v of the case, and eta = q/p of the case
-    (stress_path "eta") or the top wall alone with rigid lateral walls ("rigid"). Returns (file,
-    the sample's dict). A scale with prep_young keeps its consolidated sample (consolidated_path)
-    for the other cases and for a preparation killed after it."""
+    (stress_path "eta") or the top wall alone with rigid lateral walls ("rigid"). permeable_from
+    "stage" (the default, the paper's text): the walls stay rigid until the suffusion stage makes
+    them permeable; "loading": the walls normal to a flow case's direction are permeable to the
+    fines from Table 1's loading on (prepare's permeable_axis; the file name says which axis),
+    doc/design/2026-12-24-permeable-faces.md. Returns (file, the sample's
+    dict). A scale with prep_young keeps its consolidated sample (consolidated_path) for the other
+    cases and for a preparation killed after it."""
+    if permeable_from not in PERMEABLE_FROM:
+        raise ConfigError(f"permeable_from = {permeable_from!r} is not allowed: choose "
+                          + " or ".join(repr(k) for k in PERMEABLE_FROM))
     if stress_path not in cases.STRESS_PATHS:
         raise ConfigError(f"stress_path = {stress_path!r} is not allowed: choose "
                           + " or ".join(repr(k) for k in cases.STRESS_PATHS))
     eta = case.stress_ratio if stress_path == "eta" else None
-    f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity)
+    axis = None
+    if permeable_from == "loading" and case.direction is not None:
+        axis = "xyz"[{"x": 0, "z": 1}[case.direction]]  # Table 1's vertical is YADE's y
+    f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity, permeable=axis)
     # a scale grown at a low modulus keeps its stiffened consolidated sample for its other cases
     iso = consolidated_path(folder, scale_name, seed, gravity=scale.gravity) if scale.prep_young else None
     out = prepare(f, **cases.preparation(scale), sigma_v=case.sigma_v, eta=eta, seed=seed, consolidated_file=iso,
                   size_ratio=cases.TABLE2.size_ratio, fines_mass=cases.TABLE2.fines_mass,
-                  info={"scale": scale_name} if info is None else info, log=log)
+                  info={"scale": scale_name} if info is None else info, permeable_axis=axis, log=log)
     return f, out
+
+
+PERMEABLE_FROM = ("loading", "stage")
 
 
 def load(file):

@@ -19,6 +19,9 @@ overlap, and InteractionLoop, which does not look at the masks, makes it real ag
 step: those fines stay held by the wall as long as they stay near it. On the tiny 0.1 MPa sample,
 119 fines touch the two x walls at the switch; 119 of those contacts are real again one step
 later and 111 after 3000 steps (tests/yade/test_scenes.py checks the single-contact case).
+make_permeable(..., release_held=True) lets them go (the scene saved and loaded again, so that a
+fresh collider filters by the masks); sample.prepare uses it for walls permeable from Table 1's
+loading on (doc/design/2026-12-24-permeable-faces.md).
 
     fines, coarse = walls.split(0.3 * d_coarse)      # body ids by radius
     walls.set_masks(fines, coarse)
@@ -67,11 +70,14 @@ def axis_index(axis):
     return k
 
 
-def make_permeable(wall_ids, axis, fines):
+def make_permeable(wall_ids, axis, fines, release_held=False):
     """Makes the walls among wall_ids that are normal to `axis` (boxes of zero extent along it)
     permeable (MASK_PERMEABLE) and erases the existing interactions between them and the fines
-    (which YADE makes again while they touch: see the module's known limitation). Returns the ids
-    of the walls made permeable."""
+    (which YADE makes again while they touch: see the module's known limitation). With
+    release_held, those fines are let go too: the scene is saved and loaded again (O.saveTmp,
+    O.loadTmp), whose fresh collider makes potential interactions by the masks only, and run one
+    DEM step; the engines are then new objects (find them again, dem.find). Returns the ids of the
+    walls made permeable."""
     y = _yade()
     O = y.O
     k = axis_index(axis)
@@ -84,4 +90,18 @@ def make_permeable(wall_ids, axis, fines):
     for it in list(O.interactions):
         if (it.id1 in permeable and it.id2 in fine_set) or (it.id2 in permeable and it.id1 in fine_set):
             O.interactions.erase(it.id1, it.id2)
+    if release_held and permeable:
+        # The erased contacts stay potential interactions of the running collider; a scene saved
+        # and loaded again starts its collider afresh, which filters by the masks.
+        O.saveTmp("make_permeable")
+        O.loadTmp("make_permeable")
+        O.run(1, True)
     return permeable
+
+
+def held_fines(permeable, fines):
+    """The number of real interactions between the walls `permeable` and the fines."""
+    O = _yade().O
+    fine_set, walls_set = set(fines), set(permeable)
+    return sum(1 for i in O.interactions if i.isReal and ((i.id1 in walls_set and i.id2 in fine_set)
+                                                          or (i.id2 in walls_set and i.id1 in fine_set)))
