@@ -28,27 +28,27 @@ from concurrent.futures import ThreadPoolExecutor
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
 # row: (what it changes, the suffusion.py arguments)
+V10 = ["viscosity_factor=10", "tau_excess=0.05"]  # 10x water's viscosity, the quick scale's default before 3x
 ROWS = {
-    "base": ("the defaults (`make demo`): local damping 0.2, elastic contacts, gravity, 10x water, 3 cells, "
+    "base": ("the defaults (`make demo`): local damping 0.2, elastic contacts, gravity, 3x water, 3 cells, "
              "calibrated radius, covered cells relaxed", []),
+    "visc10": ("viscosity 10x water's (tau - 1/2 = 0.05, the same lattice step): the rows below change one "
+               "thing from it", V10),
+    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage; 10x water", ["seepage=0"] + V10),
+    "damping0": ("no local damping while the fluid acts; 10x water", ["local_damping=0"] + V10),
+    "gravity0": ("no gravity or buoyancy; 10x water", ["gravity=0"] + V10),
+    "cells4": ("4 cells per fine diameter; 10x water", ["cells_per_fine=4"] + V10),
+    "cells6": ("6 cells per fine diameter; 10x water", ["cells_per_fine=6"] + V10),
+    "visc1": ("water's viscosity (tau - 1/2 = 5e-4: a lattice step 10x shorter)",
+              ["viscosity_factor=1", "tau_excess=5e-4"]),
     "norelax": ("covered cells not relaxed (relax_covered_cells=0)", ["relax_covered_cells=0"]),
     "geometric": ("the grains at their geometric radius in the fluid", ["solid_radius=geometric"]),
-    "damping0_tau025": ("no local damping, half the lattice time step (tau - 1/2 = 0.025)",
-                        ["local_damping=0", "tau_excess=0.025"]),
+    "damping0_tau025": ("no local damping, half the lattice time step (tau - 1/2 = 0.0075)",
+                        ["local_damping=0", "tau_excess=0.0075"]),
     "damping0_cap07": ("no local damping, solid weight capped at 0.7 where grains overlap",
                        ["local_damping=0", "overlap_weight_cap=0.7"]),
-    "gravity0": ("no gravity or buoyancy", ["gravity=0"]),
-    "visc3": ("viscosity 3x water's (tau - 1/2 = 0.015)", ["viscosity_factor=3", "tau_excess=0.015"]),
-    "cells4": ("4 cells per fine diameter", ["cells_per_fine=4"]),
-    "damping0": ("no local damping while the fluid acts", ["local_damping=0"]),
     "damping0_gravity0": ("no local damping, no gravity", ["local_damping=0", "gravity=0"]),
     "damping0_restitution01": ("no local damping, grain contacts' restitution 0.1", ["local_damping=0", "restitution=0.1"]),
-    "damping0_visc3": ("no local damping, viscosity 3x water's", ["local_damping=0", "viscosity_factor=3", "tau_excess=0.015"]),
-    "damping0_cells4": ("no local damping, 4 cells per fine diameter", ["local_damping=0", "cells_per_fine=4"]),
-    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage", ["seepage=0"]),
-    "visc1": ("water's viscosity (tau - 1/2 = 5e-4, the same lattice step per viscosity)",
-              ["viscosity_factor=1", "tau_excess=5e-4"]),
-    "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
 }
 
 

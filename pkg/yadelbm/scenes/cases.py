@@ -75,10 +75,14 @@ class Scale:
 
 SCALES = {
     # 10 coarse (6 mm) and ~4300 fine (0.6 mm) grains in a 14 mm cube; stiffness 500 x lower so
-    # the DEM step is 22 x longer; fines resolved with 3 cells per diameter.
+    # the DEM step is 22 x longer; fines resolved with 3 cells per diameter; 3 x water's viscosity
+    # at tau - 1/2 = 0.015 (the lattice step of 10 x at 0.05): its erosion is within the seeds'
+    # spread of water's, 10 x water's erodes less than half (doc/suffusion.md, "Which
+    # simplifications change the answer").
     "quick": Scale("quick", n_coarse=10, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.04,
-                   viscosity_factor=10.0, tau_excess=0.05),
-    # For the tests: 2 coarse and ~860 fines in a ~9 mm cube, otherwise as "quick".
+                   viscosity_factor=3.0, tau_excess=0.015),
+    # For the tests: 2 coarse and ~860 fines in a ~9 mm cube, otherwise as "quick" but with 10 x
+    # water's viscosity (tau - 1/2 = 0.05), which the tests' figures were set with.
     "tiny": Scale("tiny", n_coarse=2, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.004,
                   viscosity_factor=10.0, tau_excess=0.05),
     # about 62 coarse (26 mm) and 26,700 fine (2.6 mm) grains in a 0.11 m cube (doc/suffusion.md),
