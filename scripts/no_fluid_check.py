@@ -36,8 +36,7 @@ triax, newton = sample.load(file)
 if P.release_held:  # the fines touching the walls let go when they become permeable
     fines0, coarse0 = walls.split(0.3 * S.d_coarse)
     walls.set_masks(fines0, coarse0)
-    axis = {"x": 0, "z": 1}[case.direction]
-    walls.make_permeable(dem.wall_ids(triax), axis, fines0, release_held=True)
+    walls.make_permeable(dem.wall_ids(triax), erosion.flow_axis(case.direction), fines0, release_held=True)
     triax, newton = dem.find("TriaxialStressController"), dem.find("NewtonIntegrator")
 stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * S.d_coarse)
 stage.release(steps=int(P.release))

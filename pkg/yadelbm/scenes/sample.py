@@ -614,7 +614,8 @@ def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", inf
     eta = case.stress_ratio if stress_path == "eta" else None
     axis = None
     if permeable_from == "loading" and case.direction is not None:
-        axis = "xyz"[{"x": 0, "z": 1}[case.direction]]  # Table 1's vertical is YADE's y
+        from . import erosion
+        axis = "xyz"[erosion.flow_axis(case.direction)]  # Table 1's vertical is YADE's y
     f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity, permeable=axis)
     # a scale grown at a low modulus keeps its stiffened consolidated sample for its other cases
     iso = consolidated_path(folder, scale_name, seed, gravity=scale.gravity) if scale.prep_young else None
