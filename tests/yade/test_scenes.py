@@ -278,7 +278,7 @@ def permeable_walls():
 
     check("a fine's contact with a wall made permeable is erased", had and not real(),
           f"real before: {had}, after: {real()}")
-    # Known limitation (doc/suffusion.md, "Permeable walls"): YADE keeps the erased contact as a
+    # Known limitation (doc/suffusion.md, "Known limits"): YADE keeps the erased contact as a
     # potential interaction (the bounds still overlap) and InteractionLoop, which does not look at
     # the masks, makes it real again at the next step. Checked here so that a fix shows up.
     O.run(1, True)

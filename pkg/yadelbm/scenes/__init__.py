@@ -1,4 +1,4 @@
-"""Reusable parts of the suffusion scenes (doc/developer.md, "Scene components").
+"""Reusable parts of the suffusion scenes (doc/scenes_api.md).
 
   cases     Table 1's cases, Table 2's parameters, the scales "tiny", "quick", "paper"
             (pure data: imports outside YADE)

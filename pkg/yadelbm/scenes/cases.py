@@ -49,7 +49,7 @@ class Scale:
     """The size of a scene. n_coarse: coarse grains; d_coarse: coarse diameter (m); young: Young's
     modulus (Pa); cells_per_fine: lattice cells per fine diameter; duration: default seconds of
     suffusion; viscosity_factor: fluid viscosity over water's; tau_excess: tau - 1/2 of the stable
-    lattice step (doc/suffusion.md, "Time steps"). The dissipation while the fluid acts is the
+    lattice step (doc/suffusion_stages.md, "Time steps"). The dissipation while the fluid acts is the
     grain contacts' viscous damping of coefficient of restitution `restitution` (normal and
     tangential; the walls' contacts stay elastic) and the fluid's drag; `flow_damping` adds
     Cundall's local damping. The preparation is damped by Cundall's local damping (0.3) and, with
