@@ -7,8 +7,9 @@ from when the local damping is off (doc/scene_choices.md, "Without local damping
 Parameters: case (1-4), scale ("quick" or "paper"), out (the folder whose samples/ holds the
 prepared sample; prepared there first if missing, as scripts/suffusion.py does), until (s of flow),
 every (s between lines), local_damping (Cundall's, in [0, 1); -1: the scale's), gravity (1/0),
-gradient (I; -1: Table 1's), fluid (1: the seepage engine; 0: none, DEM alone), seed, and
-viscosity_factor and tau_excess (0: the scale's, as scripts/suffusion.py).
+gradient (I; -1: Table 1's), fluid (1: the seepage engine; 0: none, DEM alone), seed,
+viscosity_factor and tau_excess (0: the scale's, as scripts/suffusion.py) and permeable_from (as
+scripts/suffusion.py).
 
 Every lattice step (substeps DEM steps) it adds up, over the fines and over the coarse grains,
 the work of the fluid's held force and torque (F . dx + T . omega dt), of gravity (m g . dx) and
@@ -25,7 +26,8 @@ from yadelbm.scenes import cases, cli
 
 PROG = "energy_budget"
 P = cli.params(dict(case=1, scale="quick", out="out/suffusion", until=0.01, every=5e-4, local_damping=0.0,
-                    gravity=1, gradient=-1.0, fluid=1, seed=1, viscosity_factor=0.0, tau_excess=0.0),
+                    gravity=1, gradient=-1.0, fluid=1, seed=1, viscosity_factor=0.0, tau_excess=0.0,
+                    permeable_from=""),
                doc=__doc__, prog=PROG)
 cli.check(PROG, "case", P.case, lambda v: v in (1, 2, 3, 4), "a flow case of Table 1, 1-4")
 cli.check(PROG, "scale", P.scale, lambda v: v in ("paper", "quick"), "\"paper\" or \"quick\"")
@@ -49,7 +51,10 @@ except ValueError as e:
     cli.fail(PROG, str(e))
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
-file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta")
+cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM + ("",),
+          " or ".join(repr(k) for k in sample.PERMEABLE_FROM) + ", as scripts/suffusion.py")
+file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta",
+                                 permeable_from=P.permeable_from or S.permeable_from)
 S = replace(S, gravity=bool(P.gravity))
 if P.local_damping != -1:
     S = replace(S, flow_damping=float(P.local_damping))

@@ -9,7 +9,7 @@ Parameters: case (1-4), scale, out (the folder whose samples/ holds the prepared
 there first if missing), until and every (s), local_damping (Cundall's, in [0, 1)), restitution
 (the grain contacts' during the run; -1: the scale's), gravity (1/0), seed, servo (the top wall's
 largest speed, m/s), dt_factor (on the DEM step of the stiffness bound), release (DEM steps of
-the stage's damped release), permeable_from ("stage" or "loading", as scripts/suffusion.py) and
+the stage's damped release), permeable_from ("stage", "loading" or "reload", as scripts/suffusion.py; "": the scale's) and
 release_held (1: the fines touching the walls when they become permeable are let go,
 walls.make_permeable's release_held; 0: they stay held, as in the suffusion stage).
 Prints every `every` s: the kinetic energy of the fines and of the coarse grains, the fastest
@@ -22,14 +22,14 @@ from dataclasses import replace
 from yadelbm.scenes import cases, cli
 PROG = "no_fluid_check"
 P = cli.params(dict(case=1, scale="quick", out="out/suffusion", until=0.02, every=1e-3, local_damping=0.0,
-                    restitution=-1.0, gravity=1, seed=1, servo=0.01, dt_factor=1.0, release=3000, permeable_from="stage",
+                    restitution=-1.0, gravity=1, seed=1, servo=0.01, dt_factor=1.0, release=3000, permeable_from="",
                     release_held=0), doc=__doc__, prog=PROG)
 from yade import O, utils  # noqa: E402
 from yadelbm.scenes import dem, erosion, sample, walls  # noqa: E402
 log = cli.log
 case, S = cases.resolve(P.case, P.scale, 0.0, 0.0, 0.0, 0.0)
 file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta",
-                                 permeable_from=P.permeable_from)
+                                 permeable_from=P.permeable_from or S.permeable_from)
 S = replace(S, gravity=bool(P.gravity), flow_damping=float(P.local_damping),
             restitution=None if P.restitution == -1 else float(P.restitution))
 triax, newton = sample.load(file)

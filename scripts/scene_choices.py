@@ -1,11 +1,11 @@
 """Which simplifications of the quick scale change the answer: case 1 run with one choice changed at
-a time (cells per fine diameter, viscosity factor, local damping, contact damping, gravity, the
-seepage itself) from
-the defaults, on the same prepared
-samples (one per seed), each for the same simulated time. Per row: the eroded fraction, the shares
-of P < 0 and of Delta < 0 at the critical time, the median CR slope of the eroded grains before
-their critical time, the wall time, mean and spread over the seeds, or the failure where a run
-stops (e.g. the lattice's Mach limit).
+a time (cells per fine diameter, viscosity factor, local damping, contact damping, gravity, when
+the faces become permeable, the seepage itself) from the defaults, on the same prepared samples
+(one per seed), each for the same simulated time. Per row: the eroded fraction, the shares of
+P < 0 and of Delta < 0 at the critical time, the median CR slope of the eroded grains before
+their critical time, the largest Mach number and the fastest fine of the progress lines, the
+wall time, mean and spread over the seeds, or the failure where a run stops (e.g. the lattice's
+Mach limit).
 
     /usr/bin/python3 scripts/scene_choices.py                       # all rows, seeds 1 and 2, 15 ms
     /usr/bin/python3 scripts/scene_choices.py --rows base,gravity0 --seeds 1,2,3 --duration 0.02
@@ -28,27 +28,21 @@ from concurrent.futures import ThreadPoolExecutor
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
 # row: (what it changes, the suffusion.py arguments)
-V10 = ["viscosity_factor=10", "tau_excess=0.05"]  # 10x water's viscosity, the quick scale's default before 3x
+V10 = ["viscosity_factor=10", "tau_excess=0.05"]  # 10x water's viscosity
 ROWS = {
-    "base": ("the defaults (`make demo`): local damping 0.2, elastic contacts, gravity, 3x water, 3 cells, "
-             "calibrated radius, covered cells relaxed", []),
-    "visc10": ("viscosity 10x water's (tau - 1/2 = 0.05, the same lattice step): the rows below change one "
-               "thing from it", V10),
-    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage; 10x water", ["seepage=0"] + V10),
-    "damping0": ("no local damping while the fluid acts; 10x water", ["local_damping=0"] + V10),
-    "gravity0": ("no gravity or buoyancy; 10x water", ["gravity=0"] + V10),
-    "cells4": ("4 cells per fine diameter; 10x water", ["cells_per_fine=4"] + V10),
-    "cells6": ("6 cells per fine diameter; 10x water", ["cells_per_fine=6"] + V10),
+    "base": ("the defaults (`make demo`): no local damping, grain contacts' restitution 0.5, the permeable faces "
+             "reloaded, gravity, 3x water, 3 cells, calibrated radius", []),
+    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage", ["seepage=0"]),
+    "damping02": ("Cundall's local damping 0.2 while the fluid acts (the default before)", ["local_damping=0.2"]),
+    "elastic": ("elastic grain contacts (restitution 1)", ["restitution=1"]),
+    "stage": ("the walls permeable from the suffusion stage on, as the paper's text, without the reload",
+              ["permeable_from=stage"]),
+    "gravity0": ("no gravity or buoyancy", ["gravity=0"]),
+    "visc10": ("viscosity 10x water's (tau - 1/2 = 0.05, the same lattice step)", V10),
     "visc1": ("water's viscosity (tau - 1/2 = 5e-4: a lattice step 10x shorter)",
               ["viscosity_factor=1", "tau_excess=5e-4"]),
-    "norelax": ("covered cells not relaxed (relax_covered_cells=0)", ["relax_covered_cells=0"]),
-    "geometric": ("the grains at their geometric radius in the fluid", ["solid_radius=geometric"]),
-    "damping0_tau025": ("no local damping, half the lattice time step (tau - 1/2 = 0.0075)",
-                        ["local_damping=0", "tau_excess=0.0075"]),
-    "damping0_cap07": ("no local damping, solid weight capped at 0.7 where grains overlap",
-                       ["local_damping=0", "overlap_weight_cap=0.7"]),
-    "damping0_gravity0": ("no local damping, no gravity", ["local_damping=0", "gravity=0"]),
-    "damping0_restitution01": ("no local damping, grain contacts' restitution 0.1", ["local_damping=0", "restitution=0.1"]),
+    "cells4": ("4 cells per fine diameter", ["cells_per_fine=4"]),
+    "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
 }
 
 
@@ -94,7 +88,8 @@ def collect(row, seed, out_root):
         with open(summary) as f:
             s = json.load(f)
         d, fd = s.get("detachment") or {}, s.get("findings") or {}
-        res.update(eroded=s["eroded_mass_fraction"], duration_s=s["duration_s"],
+        mach, fast = _largest(os.path.join(folder, "run.log"))
+        res.update(eroded=s["eroded_mass_fraction"], duration_s=s["duration_s"], mach=mach, fastest=fast,
                    p_neg=d.get("fraction_p_negative"), delta_neg=d.get("fraction_delta_negative"),
                    cr_slope=(fd.get("cr_trend") or {}).get("median_slope_per_s"),
                    eroded_grains=s["eroded_grains"], stage_wall_s=s["wall_s"])
@@ -106,6 +101,17 @@ def collect(row, seed, out_root):
         res.update(error=(errors[-1] if errors else (lines[-1] if lines else ""))[:300],
                    last_progress=progress[-1][:200] if progress else None)
     return res
+
+
+def _largest(log_file):
+    """The largest Mach number and the fastest fine (m/s) of a run's progress lines."""
+    import re
+    mach, fast = None, None
+    with open(log_file) as f:
+        for m in re.finditer(r"Mach ([0-9.e+-]+), fastest fine ([0-9.e+-]+) m/s", f.read()):
+            mach = max(mach or 0.0, float(m.group(1)))
+            fast = max(fast or 0.0, float(m.group(2)))
+    return mach, fast
 
 
 def _failure(r):
@@ -179,8 +185,8 @@ def main():
           "(mean ± sd over the seeds; yade -j1)\n")
     print(f"Each row: yade -j1 -n -x scripts/suffusion.py seed=<seed> duration={a.duration:g} <arguments>\n")
     print("| row | what changes | arguments | eroded (% of fines) | P < 0 at critical time | Δ < 0 | median CR slope (1/s) | "
-          "suffusion stage wall time (s) | failed runs |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "largest Mach | fastest fine (m/s) | suffusion stage wall time (s) | failed runs |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for row in ROWS:
         rs = [r for r in results if r["row"] == row]
         if not rs:
@@ -191,6 +197,7 @@ def main():
         args = " ".join(ROWS[row][1]) or "(none)"
         print(f"| {row} | {ROWS[row][0]} | `{args}` | {cell([r['eroded'] for r in ok], 100)} | {cell([r['p_neg'] for r in ok])} | "
               f"{cell([r['delta_neg'] for r in ok])} | {cell([r['cr_slope'] for r in ok], 1.0, '{:.3g}')} | "
+              f"{cell([r.get('mach') for r in ok])} | {cell([r.get('fastest') for r in ok], 1.0, '{:.3g}')} | "
               f"{cell([r.get('stage_wall_s') for r in ok], 1.0, '{:.0f}')} | {len(failed)} of {len(rs)}{': ' + note if note else ''} |")
 
 

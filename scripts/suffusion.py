@@ -6,9 +6,11 @@ Batch (Table 1): yade-batch scripts/suffusion_cases.table scripts/suffusion.py
 Parameters come from readParamsFromTable (or key=value arguments): case (1-6), scale ("quick",
 "paper" or "tiny"), timesteps ("stable" or "paper"), duration (s of suffusion, 0 = the scale's
 default), seed, out, gradient (hydraulic gradient I; 0 = Table 1's value for the case),
-permeable_from ("stage": the walls normal to the flow become permeable to the fines when the
-suffusion stage starts, the paper's text, the default; "loading": from Table 1's loading on, so
-that the prepared sample bears on them with its coarse grains alone; its own sample file),
+permeable_from (when the walls normal to the flow become permeable to the fines; "stage": when
+the suffusion stage starts, the paper's text, the paper scale's default; "reload": after Table 1's
+loading, the fines they held let go and the loading run again, so that the coarse grains carry
+the lateral stress at those faces, the quick scale's default; "loading": from Table 1's loading
+on; "" = the scale's; each has its own sample file),
 seepage (1: the pressure drop of the gradient, the default; 0: the fluid at rest, I = 0, with
 the same permeable walls, gravity and buoyancy: the control run that measures the fines lost
 without seepage, doc/suffusion.md, "Fines lost without seepage"),
@@ -67,7 +69,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    relax_covered_cells=1, clamp_speed=0.0, permeable_from="stage", record="central", checkpoint_minutes=5.0,
+                    relax_covered_cells=1, clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -108,9 +110,10 @@ cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0,
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
-cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM,
-          "\"stage\" (the walls normal to the flow permeable to the fines from the suffusion stage on, the paper's "
-          "text, the default) or \"loading\" (from Table 1's loading on)")
+cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM + ("",),
+          "\"\" (the scale's), \"stage\" (the walls normal to the flow permeable to the fines from the suffusion stage "
+          "on, the paper's text), \"loading\" (from Table 1's loading on) or \"reload\" (after it, the held fines let go and the "
+          "loading run again)")
 cli.check(PROG, "record", P.record, lambda v: isinstance(v, str) and v in erosion.RECORD_REGIONS,
           "\"central\" (the fines that start in the paper's central volume) or \"all\" (every fine)")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "lattice cells per fine diameter (0 = the scale's)",
@@ -149,10 +152,12 @@ if P.local_damping != -1:
     S = replace(S, flow_damping=float(P.local_damping))
 if P.restitution != -1:
     S = replace(S, restitution=float(P.restitution))
+if P.permeable_from:
+    S = replace(S, permeable_from=P.permeable_from)
 
 # 1. Preparation (or the saved sample).
 sample_file, info = sample.prepare_case(samples_dir, P.scale, S, case, P.seed, P.stress_path,
-                                       permeable_from=P.permeable_from)
+                                       permeable_from=S.permeable_from)
 
 # 2. Suffusion on the loaded sample.
 triax, newton = sample.load(sample_file)
@@ -210,7 +215,7 @@ summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_
            "eta_goal": case.stress_ratio, "stress_path": P.stress_path,
            "stress_ratio_eta_q_over_p": info["stress_ratio_eta_q_over_p"],
            "young_pa": S.young, "viscosity_factor": S.viscosity_factor, "restitution": S.restitution,
-           "cells_per_fine": S.cells_per_fine, "solid_radius": P.solid_radius,
+           "permeable_from": S.permeable_from, "cells_per_fine": S.cells_per_fine, "solid_radius": P.solid_radius,
            "overlap_weight_cap": P.overlap_weight_cap, "relax_covered_cells": bool(P.relax_covered_cells),
            "clamp_speed": lbm.clamp_speed if lbm is not None else None, "sample": info, "dem_time_step": dt_info}
 summary.update(stage.summary())
@@ -220,6 +225,11 @@ summary["recorded_fines"] = P.record if lbm is not None else None
 summary["findings_central_volume"] = (None if detachment is None else
                                       detachment["findings_of"].get("the central volume", summary["findings"]))
 summary["simplifications"] = cases.simplifications(S)
+fc = info.get("fines_mass_fraction")
+if fc is not None and abs(fc - T2.fines_mass) > 0.01:  # e.g. the fines a reload erased at the permeable faces
+    summary["simplifications"].append(f"fines content {fc:.3f} by mass when the flow starts (Table 2: "
+                                      f"{T2.fines_mass:g}; {info.get('fines_out_at_permeable_walls', 0)} fines "
+                                      "erased at the permeable faces in the preparation)")
 summary["files"] = (["eroded.csv", "eroded.png", "eroded_grains.csv", "particles_before", "particles_after",
                      "fluid.vti", "summary.json"] + (detachment["files"] if detachment else []))
 outputs.write_json(os.path.join(run_dir, "summary.json"), summary)

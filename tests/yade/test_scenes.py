@@ -443,6 +443,22 @@ def prepared_sample():
               and ip["n_fine"] == len(fines_now),
               f"eta {ip['stress_ratio_eta_q_over_p']:.3f}, {walls.held_fines(xw, fines_now)} fines held, "
               f"{ip['fines_out_at_permeable_walls']} fines out and erased, {ip['n_fine']} left, all inside: {inside}")
+        # made permeable after the loading, the held fines let go and the loading run again: eta
+        # reached on the coarse grains, none held, the count that of the fines erased
+        fr = sample.path(folder, "unit", 1.5e5, 3, eta=0.7, permeable="x", reloaded=True)
+        ir = sample.prepare(fr, n_coarse=1, d_coarse=6e-3, young=5e7, sigma_v=1.5e5, seed=3, eta=0.7,
+                            gravity=cases.submerged_gravity(), permeable_axis="x", permeable_reload=True,
+                            info={"scale": "unit"})
+        xw = [i for i in dem.wall_ids(dem.find("TriaxialStressController"))[:2]]
+        fines_now = [b.id for b in O.bodies if b is not None and b.mask == walls.MASK_FINE]
+        first = ir["first_loading"]
+        check("reloaded on permeable x walls: eta within 0.05 of both loadings, no fine held, the erased counted",
+              abs(ir["stress_ratio_eta_q_over_p"] - 0.7) <= 0.05 and abs(first["stress_ratio_eta_q_over_p"] - 0.7) <= 0.05
+              and walls.held_fines(xw, fines_now) == 0 and ir["permeable_reload"] and fr.endswith("_reloadx_seed3.yade.gz")
+              and ir["n_fine"] == len(fines_now) and ir["n_fine"] + ir["fines_out_at_permeable_walls"] == ir["fines_before_permeable"],
+              f"eta {first['stress_ratio_eta_q_over_p']:.3f} -> {first['after_release']['stress_ratio_eta_q_over_p']:.3f} "
+              f"(held fines let go) -> {ir['stress_ratio_eta_q_over_p']:.3f}; {ir['fines_out_at_permeable_walls']} fines "
+              f"erased, {ir['n_fine']} of {ir['fines_before_permeable']} left")
         refused("load_anisotropic: eta 1.5 refused", lambda: sample.load_anisotropic(None, 1e5, 1.5), ["eta = 1.5"])
         refused("prepare_case: stress path 'k0' refused",
                 lambda: sample.prepare_case(folder, "unit", cases.scale("tiny"), cases.case(1), stress_path="k0"),

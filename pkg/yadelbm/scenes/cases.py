@@ -53,7 +53,9 @@ class Scale:
     grain contacts' viscous damping of coefficient of restitution `restitution` (normal and
     tangential; the walls' contacts stay elastic) and the fluid's drag; `flow_damping` adds
     Cundall's local damping. The preparation is damped by Cundall's local damping (0.3) and, with
-    `prep_restitution`, by the contacts."""
+    `prep_restitution`, by the contacts. permeable_from: when the walls normal to the flow become
+    permeable to the fines (sample.PERMEABLE_FROM; "reload": after Table 1's loading, which is then
+    run again on the coarse grains, doc/design/2026-12-25-reloaded-faces.md)."""
     name: str
     n_coarse: int
     d_coarse: float
@@ -71,6 +73,7 @@ class Scale:
     gravity: bool = True                # gravity and buoyancy (submerged weight in the preparation)
     flow_damping: float = 0.2           # Cundall's local damping while the fluid acts
     prep_young: object = None           # Young's modulus of the growth and consolidation, then stiffened to `young` (None: `young`)
+    permeable_from: str = "stage"       # when the walls normal to the flow become permeable (sample.PERMEABLE_FROM)
 
 
 SCALES = {
@@ -78,9 +81,14 @@ SCALES = {
     # the DEM step is 22 x longer; fines resolved with 3 cells per diameter; 3 x water's viscosity
     # at tau - 1/2 = 0.015 (the lattice step of 10 x at 0.05): its erosion is within the seeds'
     # spread of water's, 10 x water's erodes less than half (doc/suffusion.md, "Which
-    # simplifications change the answer").
+    # simplifications change the answer"). While the fluid acts, no local damping: the grain
+    # contacts' restitution 0.5 and the fluid dissipate; the permeable faces reloaded after
+    # Table 1's loading, so that the coarse grains carry the lateral stress there (undamped on
+    # elastic contacts, or on the walls made permeable at the stage, the sample heats up:
+    # doc/design/2026-12-25-reloaded-faces.md).
     "quick": Scale("quick", n_coarse=10, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.04,
-                   viscosity_factor=3.0, tau_excess=0.015),
+                   viscosity_factor=3.0, tau_excess=0.015, flow_damping=0.0, restitution=0.5,
+                   permeable_from="reload"),
     # For the tests: 2 coarse and ~860 fines in a ~9 mm cube, otherwise as "quick" but with 10 x
     # water's viscosity (tau - 1/2 = 0.05), which the tests' figures were set with.
     "tiny": Scale("tiny", n_coarse=2, d_coarse=6e-3, young=5e7, cells_per_fine=3, duration=0.004,
@@ -159,6 +167,11 @@ def simplifications(s, t=None):
         out.append(f"Cundall local damping {s.flow_damping:g} while the fluid acts")
     if not s.gravity:
         out.append("no gravity or buoyancy")
+    if s.permeable_from == "reload":
+        out.append("walls normal to the flow made permeable after Table 1's loading, which is run again on the "
+                   "coarse grains (paper: permeable from the suffusion stage on)")
+    elif s.permeable_from == "loading":
+        out.append("walls normal to the flow permeable from Table 1's loading on (paper: from the suffusion stage on)")
     return out
 
 

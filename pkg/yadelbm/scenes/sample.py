@@ -30,12 +30,14 @@ def _yade():
     return _runner.yade("yadelbm.scenes.sample")
 
 
-def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=None, gravity=True, permeable=None):
+def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=None, gravity=True, permeable=None,
+         reloaded=False):
     """The file of a prepared sample:
     folder/sample4_<scale>_sv<kPa>kPa_<path>_seed<seed>.yade.gz, <path> eta<goal> (eta = q/p reached
     by servo-controlled lateral walls, load_anisotropic) or rigid (eta None: the top wall alone,
     rigid lateral walls, load_vertical); _nog after it without gravity; _perm<axis> after that where
-    the walls normal to the axis are permeable from the loading on (prepare's permeable_axis);
+    the walls normal to the axis are permeable from the loading on (prepare's permeable_axis), or
+    _reload<axis> where they were made permeable after it and the loading run again (reloaded);
     _r<ratio>_fc<percent> before .yade.gz for a grading other than Table 2's (ratio 10, 30%)."""
     tag = ""
     if (size_ratio is not None and size_ratio != cases.TABLE2.size_ratio) or \
@@ -45,7 +47,7 @@ def path(folder, scale, sigma_v, seed, size_ratio=None, fines_mass=None, eta=Non
         tag = f"_r{r:g}_fc{100 * fc:g}"
     route = "rigid" if eta is None else f"eta{eta:.2f}"
     g = "" if gravity else "_nog"
-    perm = "" if permeable is None else f"_perm{permeable}"
+    perm = "" if permeable is None else f"_{'reload' if reloaded else 'perm'}{permeable}"
     return os.path.join(folder, f"sample4_{scale}_sv{int(sigma_v / 1e3)}kPa_{route}{g}{perm}_seed{seed}{tag}.yade.gz")
 
 
@@ -443,7 +445,7 @@ def set_friction(mu):
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
             consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, plateau_window=10,
             restitution=None, eta=None, gravity=0.0, prep_young=None, consolidated_file=None, info=None, reuse=True,
-            permeable_axis=None, log=_log):
+            permeable_axis=None, permeable_reload=False, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -471,7 +473,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     made permeable to the fines (walls.make_permeable with release_held) after the consolidation,
     before Table 1's loading, so that the loading reaches its stresses with the boundary of the
     suffusion stage: those walls then bear on the coarse grains alone, and the fines that cross
-    them are erased (counted in fines_out_at_permeable_walls). `info`: entries
+    them are erased (counted in fines_out_at_permeable_walls). With permeable_reload, those walls
+    are made permeable after Table 1's loading instead, the fines they held let go, and the loading
+    is run again with the fines that cross them erased: the sample then carries Table 1's stresses
+    on its coarse grains at the permeable faces, as the suffusion stage needs it without local
+    damping (doc/design/2026-12-25-reloaded-faces.md). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -530,24 +536,43 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     if mu0 != t2.friction:
         set_friction(t2.friction)
         log(f"  friction {mu0:g} during radius expansion and consolidation, {t2.friction:g} (Table 2) from here on")
-    each_chunk, gone = stiff_step, []
-    if permeable_axis is not None:
+    n_fines0 = None
+
+    def make_permeable():
+        nonlocal triax
         fines, coarse = walls.split(0.3 * d_coarse)
         walls.set_masks(fines, coarse)
         permeable = walls.make_permeable(dem.wall_ids(triax), permeable_axis, fines, release_held=True)
         triax = dem.find("TriaxialStressController")  # the scene was reloaded
         log(f"  walls normal to {permeable_axis} permeable to the fines from here on "
             f"({walls.held_fines(permeable, fines)} fines held by them)")
+        return len(fines)
 
-        def each_chunk():
-            if stiff_step is not None:
-                stiff_step()
-            gone.append(settle(steps=0, fines_only=True, keep_velocities=True))
-    if eta is None:
-        vert = load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=each_chunk)
-    else:
-        vert = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=each_chunk)
-        triax = getattr(vert, "triax", triax)
+    def erase_crossed():  # the fines a permeable wall let through
+        if stiff_step is not None:
+            stiff_step()
+        settle(steps=0, fines_only=True, keep_velocities=True)
+
+    def loading(each_chunk):
+        if eta is None:
+            return triax, load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=each_chunk)
+        v = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=each_chunk)
+        return getattr(v, "triax", triax), v
+
+    if permeable_axis is not None and not permeable_reload:
+        n_fines0 = make_permeable()
+    triax, vert = loading(stiff_step if n_fines0 is None else erase_crossed)
+    first_loading = None
+    if permeable_axis is not None and permeable_reload:
+        first_loading = {"stresses_pa_x_vertical_z": [float(x) for x in dem.stresses(triax)],
+                         "stress_ratio_eta_q_over_p": float(dem.stress_state(triax)["eta"]), "how": vert.how}
+        n_fines0 = make_permeable()
+        st = dem.stress_state(triax)
+        first_loading["after_release"] = {"stresses_pa_x_vertical_z": [float(st[k]) for k in ("sx", "sv", "sz")],
+                                          "stress_ratio_eta_q_over_p": float(st["eta"])}
+        log(f"  the held fines let go: stresses {tuple(round(x / 1e3, 1) for x in (st['sx'], st['sv'], st['sz']))} "
+            f"kPa, eta = q/p = {st['eta']:.3f}; the loading again")
+        triax, vert = loading(erase_crossed)
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
     escaped = settle() if eta is None else settle(steps=0)
@@ -561,7 +586,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                                       "k0_sigma_h_over_sigma_v", "porosity", "unbalanced_force")})
     out["permeable_axis"] = permeable_axis
     if permeable_axis is not None:
-        out["fines_out_at_permeable_walls"] = int(sum(gone))
+        out["permeable_reload"] = bool(permeable_reload)
+        out["fines_before_permeable"] = n_fines0
+        out["fines_out_at_permeable_walls"] = n_fines0 - len(walls.split(0.3 * d_coarse)[0])
+        if first_loading is not None:
+            out["first_loading"] = first_loading
     out.update({"equilibrium_reached": ok, "escaped_and_removed": escaped,
                 "equilibrium": {"isotropic": iso.how, "vertical": vert.how,
                                 "eta_rounds": getattr(vert, "attempts", None)}})
@@ -594,17 +623,21 @@ def _save(file, state):
     os.replace(tmp, info_file)
 
 
-def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", info=None, permeable_from="stage",
+def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", info=None, permeable_from=None,
                  log=_log):
     """prepare() of the sample of Table 1's `case` at the scale `scale` (cases.Scale, named
     scale_name in the file name) in `folder`: sigma_v of the case, and eta = q/p of the case
     (stress_path "eta") or the top wall alone with rigid lateral walls ("rigid"). permeable_from
-    "stage" (the default, the paper's text): the walls stay rigid until the suffusion stage makes
-    them permeable; "loading": the walls normal to a flow case's direction are permeable to the
-    fines from Table 1's loading on (prepare's permeable_axis; the file name says which axis),
-    doc/design/2026-12-24-permeable-faces.md. Returns (file, the sample's
+    (None: the scale's, scale.permeable_from) "stage" (the paper's text): the walls stay rigid until the suffusion stage makes them
+    permeable; "loading": the walls normal to a flow case's direction are permeable to the fines
+    from Table 1's loading on (prepare's permeable_axis; the file name says which axis),
+    doc/design/2026-12-24-permeable-faces.md; "reload": they are made permeable after the loading,
+    the fines they held let go, and the loading run again (prepare's permeable_reload),
+    doc/design/2026-12-25-reloaded-faces.md. Returns (file, the sample's
     dict). A scale with prep_young keeps its consolidated sample (consolidated_path) for the other
     cases and for a preparation killed after it."""
+    if permeable_from is None:
+        permeable_from = getattr(scale, "permeable_from", "stage")
     if permeable_from not in PERMEABLE_FROM:
         raise ConfigError(f"permeable_from = {permeable_from!r} is not allowed: choose "
                           + " or ".join(repr(k) for k in PERMEABLE_FROM))
@@ -613,19 +646,22 @@ def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", inf
                           + " or ".join(repr(k) for k in cases.STRESS_PATHS))
     eta = case.stress_ratio if stress_path == "eta" else None
     axis = None
-    if permeable_from == "loading" and case.direction is not None:
+    if permeable_from in ("loading", "reload") and case.direction is not None:
         from . import erosion
         axis = "xyz"[erosion.flow_axis(case.direction)]  # Table 1's vertical is YADE's y
-    f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity, permeable=axis)
+    reload = permeable_from == "reload"
+    f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity, permeable=axis,
+             reloaded=reload)
     # a scale grown at a low modulus keeps its stiffened consolidated sample for its other cases
     iso = consolidated_path(folder, scale_name, seed, gravity=scale.gravity) if scale.prep_young else None
     out = prepare(f, **cases.preparation(scale), sigma_v=case.sigma_v, eta=eta, seed=seed, consolidated_file=iso,
                   size_ratio=cases.TABLE2.size_ratio, fines_mass=cases.TABLE2.fines_mass,
-                  info={"scale": scale_name} if info is None else info, permeable_axis=axis, log=log)
+                  info={"scale": scale_name} if info is None else info, permeable_axis=axis,
+                  permeable_reload=reload, log=log)
     return f, out
 
 
-PERMEABLE_FROM = ("loading", "stage")
+PERMEABLE_FROM = ("loading", "stage", "reload")
 
 
 def load(file):
