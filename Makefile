@@ -29,7 +29,7 @@ test: build
 
 # The main job: case 1 of the paper (horizontal flow, I = 1, sigma_v = 0.1 MPa) at the quick
 # scale, end to end (sample preparation, suffusion, detachment analyzers), into
-# out/suffusion/case1_quick/ (doc/suffusion.md). About 6 minutes on 2 cores.
+# out/suffusion/case1_quick/ (doc/suffusion.md). About 3 minutes on 2 idle cores.
 demo: build
 	PYTHONPATH=$(BUILD)/python yade -j2 -n -x scripts/suffusion.py
 

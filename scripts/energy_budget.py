@@ -8,8 +8,8 @@ Parameters: case (1-4), scale ("quick" or "paper"), out (the folder whose sample
 prepared sample; prepared there first if missing, as scripts/suffusion.py does), until (s of flow),
 every (s between lines), local_damping (Cundall's, in [0, 1); -1: the scale's), gravity (1/0),
 gradient (I; -1: Table 1's), fluid (1: the seepage engine; 0: none, DEM alone), seed,
-viscosity_factor and tau_excess (0: the scale's, as scripts/suffusion.py) and permeable_from (as
-scripts/suffusion.py).
+viscosity_factor and tau_excess (0: the scale's, as scripts/suffusion.py), restitution (the grain
+contacts' during the run; -1: the scale's) and permeable_from (as scripts/suffusion.py).
 
 Every lattice step (substeps DEM steps) it adds up, over the fines and over the coarse grains,
 the work of the fluid's held force and torque (F . dx + T . omega dt), of gravity (m g . dx) and
@@ -27,7 +27,7 @@ from yadelbm.scenes import cases, cli
 PROG = "energy_budget"
 P = cli.params(dict(case=1, scale="quick", out="out/suffusion", until=0.01, every=5e-4, local_damping=0.0,
                     gravity=1, gradient=-1.0, fluid=1, seed=1, viscosity_factor=0.0, tau_excess=0.0,
-                    permeable_from=""),
+                    permeable_from="", restitution=-1.0),
                doc=__doc__, prog=PROG)
 cli.check(PROG, "case", P.case, lambda v: v in (1, 2, 3, 4), "a flow case of Table 1, 1-4")
 cli.check(PROG, "scale", P.scale, lambda v: v in ("paper", "quick"), "\"paper\" or \"quick\"")
@@ -36,6 +36,7 @@ cli.number(PROG, "every", P.every, 1e-9, P.until, "s between lines")
 cli.check(PROG, "local_damping", P.local_damping, lambda v: v == -1 or 0 <= v < 1, "in [0, 1), or -1")
 cli.check(PROG, "gravity", P.gravity, lambda v: v in (0, 1), "1 or 0", allow_bool=True)
 cli.check(PROG, "fluid", P.fluid, lambda v: v in (0, 1), "1 or 0", allow_bool=True)
+cli.check(PROG, "restitution", P.restitution, lambda v: v == -1 or 0 < v <= 1, "in (0, 1], or -1 for the scale's")
 cli.check(PROG, "gradient", P.gradient, lambda v: v == -1 or 0 <= v <= 20, "I in [0, 20], or -1 for Table 1's")
 
 from dataclasses import replace  # noqa: E402
@@ -58,6 +59,8 @@ file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, cas
 S = replace(S, gravity=bool(P.gravity))
 if P.local_damping != -1:
     S = replace(S, flow_damping=float(P.local_damping))
+if P.restitution != -1:
+    S = replace(S, restitution=float(P.restitution))
 triax, newton = sample.load(file)
 stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * S.d_coarse)
 stage.release()

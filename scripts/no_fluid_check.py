@@ -31,7 +31,7 @@ case, S = cases.resolve(P.case, P.scale, 0.0, 0.0, 0.0, 0.0)
 file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta",
                                  permeable_from=P.permeable_from or S.permeable_from)
 S = replace(S, gravity=bool(P.gravity), flow_damping=float(P.local_damping),
-            restitution=None if P.restitution == -1 else float(P.restitution))
+            restitution=S.restitution if P.restitution == -1 else float(P.restitution))
 triax, newton = sample.load(file)
 if P.release_held:  # the fines touching the walls let go when they become permeable
     fines0, coarse0 = walls.split(0.3 * S.d_coarse)

@@ -1,5 +1,5 @@
 """Which simplifications of the quick scale change the answer: case 1 run with one choice changed at
-a time (cells per fine diameter, viscosity factor, local damping, contact damping, gravity, when
+a time (cells per fine diameter, viscosity factor, Young's modulus, local damping, contact damping, gravity, when
 the faces become permeable, the seepage itself) from the defaults, on the same prepared samples
 (one per seed), each for the same simulated time. Per row: the eroded fraction, the shares of
 P < 0 and of Delta < 0 at the critical time, the median CR slope of the eroded grains before
@@ -43,6 +43,7 @@ ROWS = {
               ["viscosity_factor=1", "tau_excess=5e-4"]),
     "cells4": ("4 cells per fine diameter", ["cells_per_fine=4"]),
     "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
+    "young25g": ("Table 2's Young's modulus, 25 GPa (grown at 50 MPa, then stiffened)", ["young=2.5e10"]),
 }
 
 

@@ -21,7 +21,9 @@ stress_path ("eta": Table 1's eta = q/p by servo-controlled lateral walls, then 
 "rigid": the top wall alone with rigid lateral walls, the paper's text), gravity (1: gravity and
 buoyancy, the submerged weight in the preparation; 0: none), local_damping (Cundall's local
 damping while the fluid acts; -1 = the scale's), restitution (the grain contacts' coefficient
-of restitution during the suffusion stage; -1 = the scale's), cells_per_fine (lattice cells per
+of restitution during the suffusion stage; -1 = the scale's), young (the grains' Young's modulus,
+Pa; 0 = the scale's; above it the sample is grown and consolidated at the scale's and stiffened
+to it, sample.stiffen, in sample files of its own, <scale>-E<MPa>MPa), cells_per_fine (lattice cells per
 fine diameter, 2-8; 0 = the scale's), solid_radius ("calibrated": the grains enter the lattice at
 their hydrodynamic radius, the default; "geometric": at their own), overlap_weight_cap (the
 largest solid weight in lattice cells that grains overlap in, in (0, 1]; 1 = no cap, the
@@ -68,7 +70,7 @@ from yadelbm.scenes import cases, cli
 PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
-                    gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
+                    gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, young=0.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
                     relax_covered_cells=1, clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
@@ -116,6 +118,8 @@ cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str)
           "loading run again)")
 cli.check(PROG, "record", P.record, lambda v: isinstance(v, str) and v in erosion.RECORD_REGIONS,
           "\"central\" (the fines that start in the paper's central volume) or \"all\" (every fine)")
+if P.young != 0:
+    cli.number(PROG, "young", P.young, 1e6, 1e11, "the grains' Young's modulus in Pa (0 = the scale's)")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "lattice cells per fine diameter (0 = the scale's)",
            integer=True)
 if 0 < P.cells_per_fine < 2:
@@ -148,6 +152,11 @@ if removed:
 S = replace(S, gravity=bool(P.gravity))
 if P.cells_per_fine:
     S = replace(S, cells_per_fine=int(P.cells_per_fine))
+SAMPLE_SCALE = P.scale  # the scale's name in the sample files
+if P.young and P.young != S.young:
+    grown = S.prep_young or S.young
+    S = replace(S, young=float(P.young), prep_young=grown if P.young > grown else None)
+    SAMPLE_SCALE = f"{P.scale}-E{P.young / 1e6:g}MPa"
 if P.local_damping != -1:
     S = replace(S, flow_damping=float(P.local_damping))
 if P.restitution != -1:
@@ -156,7 +165,7 @@ if P.permeable_from:
     S = replace(S, permeable_from=P.permeable_from)
 
 # 1. Preparation (or the saved sample).
-sample_file, info = sample.prepare_case(samples_dir, P.scale, S, case, P.seed, P.stress_path,
+sample_file, info = sample.prepare_case(samples_dir, SAMPLE_SCALE, S, case, P.seed, P.stress_path,
                                        permeable_from=S.permeable_from)
 
 # 2. Suffusion on the loaded sample.

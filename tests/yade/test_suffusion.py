@@ -8,6 +8,8 @@ Checks, each printed with its measured value and tolerance:
   - a short case-1 run erodes fines through the permeable walls (x faces only), lets no coarse
     grain pass, and the detachment recorder records every eroded grain, with a critical time
     for those that had a contact;
+  - the quick scale's stage physics (faces reloaded, no local damping, restitution 0.5) on the
+    tiny sample: eta within 0.05, the erased fines counted, Mach < 0.3 and fines < 1 m/s;
   - a bad case or scale is refused naming it, --help prints the parameters;
   - the yade-batch table of the repository parses, and a batch of two tiny cases completes;
   - a second run into a run folder that holds results is refused naming it (the results kept),
@@ -93,6 +95,42 @@ def main():
                      "detachment_report.txt", "detachment.npz", "eroded.png", "fluid.vti"):
             p = os.path.join(out, "case1_tiny", name)
             check(f"output {name}", os.path.exists(p) and os.path.getsize(p) > 0, "written" if os.path.exists(p) else "missing")
+        # The quick scale's stage physics on the tiny sample: the faces reloaded, no local
+        # damping, contacts of restitution 0.5. The stage stays calm (the lattice's Mach number
+        # and the fastest fine, from the progress lines) and the erosion is through the x faces.
+        print("case 1, tiny scale, the quick scale's stage physics (reloaded faces, no local damping)", flush=True)
+        import re
+        out_r = os.path.join(work, "out_reload")
+        rc, log = yade(["case=1", "scale='tiny'", f"out='{out_r}'", "duration=0.01", "gradient=5",
+                        "permeable_from='reload'", "local_damping=0", "restitution=0.5"], work)
+        check("reloaded tiny: exit code", rc == 0, f"rc {rc}")
+        if rc == 0:
+            with open(os.path.join(out_r, "case1_tiny", "summary.json")) as f:
+                r = json.load(f)
+            ri = r["sample"]
+            check("reloaded tiny: the stage's physics in summary.json",
+                  r["local_damping_during_flow"] == 0 and r["restitution"] == 0.5 and r["gravity"] is True
+                  and r["permeable_from"] == "reload" and ri["permeable_reload"] is True,
+                  f"local damping {r['local_damping_during_flow']}, restitution {r['restitution']}, gravity "
+                  f"{r['gravity']}, permeable_from {r['permeable_from']}")
+            eta_r = r["stress_ratio_eta_q_over_p"]
+            check("reloaded tiny: eta within 0.05 of Table 1's 0.7", abs(eta_r - 0.7) <= 0.05,
+                  f"eta {eta_r:.3f} (first loading {ri['first_loading']['stress_ratio_eta_q_over_p']:.3f}, "
+                  f"held fines let go {ri['first_loading']['after_release']['stress_ratio_eta_q_over_p']:.3f})")
+            check("reloaded tiny: the fines erased at the faces counted",
+                  ri["n_fine"] + ri["fines_out_at_permeable_walls"] == ri["fines_before_permeable"]
+                  and r["fines_initial"] == ri["n_fine"],
+                  f"{ri['fines_out_at_permeable_walls']} of {ri['fines_before_permeable']} erased, "
+                  f"{r['fines_initial']} at the flow's start; simplifications: {r['simplifications'][-1]}")
+            prog = [(float(a), float(b)) for a, b in re.findall(r"Mach ([0-9.e+-]+), fastest fine ([0-9.e+-]+) m/s", log)]
+            mach = max(p[0] for p in prog) if prog else None
+            fast = max(p[1] for p in prog) if prog else None
+            check("reloaded tiny: calm without local damping (Mach < 0.3, fines < 1 m/s)",
+                  prog and mach < 0.3 and fast < 1.0, f"largest Mach {mach}, fastest fine {fast} m/s over "
+                  f"{len(prog)} progress lines")
+            check("reloaded tiny: fines eroded through the x faces only",
+                  r["eroded_grains"] > 0 and set(r["eroded_faces"]) <= {"+x", "-x"},
+                  f"{r['eroded_grains']} grains, faces {r['eroded_faces']}")
         # A bad parameter is refused with a message naming it.
         rc, log = yade(["case=9", "scale='tiny'", f"out='{out}'"], work, timeout=120)
         check("bad case refused", rc != 0 and "case = 9" in log, f"rc {rc}")
