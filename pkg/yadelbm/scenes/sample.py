@@ -235,7 +235,7 @@ def lateral_stress(sigma_v, eta):
 
 def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk=500, max_steps=300000, window=10,
                      eta_tolerance=0.02, hold_steps=2000, hold_chunks=1, steady=0.005, attempts=8, log=_log,
-                     each_chunk=None):
+                     each_chunk=None, factor=1.0):
     """Table 1's stress state: the top wall servo-controlled to sigma_v (Pa, compressive, along
     YADE's y) and the four lateral walls to a goal f sigma_h, sigma_h = lateral_stress(sigma_v,
     eta), the bottom wall fixed, until equilibrium (as consolidate, which see for the result); then
@@ -250,7 +250,8 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     64.9 and 71.5 kPa from a goal of 52.3 kPa), so while the held eta is more than eta_tolerance
     from the goal the round is run again (at most `attempts` rounds) with f from the held stress
     (f - (held sigma_h - sigma_h) / sigma_h, in [0.3, 1.5]), bisected between the rounds that gave
-    an eta below and above the goal (eta falls as f rises). Each round starts again from the state
+    an eta below and above the goal (eta falls as f rises); the first round's f is `factor` (in
+    [0.3, 1.5]; e.g. the f an earlier loading of the same sample ended with). Each round starts again from the state
     the function was called in (O.saveTmp / O.loadTmp): continued from the round before, the
     rounds' eta depended on the sample's history more than on f (at 25 GPa and 100 kPa, goal 0.7:
     0.25, 0.63, 1.04, 1.16, 1.29 ... 1.21 over 8 rounds of nearly the same f). eta = q/p in [0, 1.5).
@@ -264,7 +265,8 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     log(f"stress path: sigma_v {sigma_v / 1e3:g} kPa, sigma_h {sh / 1e3:.1f} kPa (eta = q/p = {eta:g}), lateral "
         "walls servo-controlled")
     eq = None
-    f, f_low_eta, f_high_eta = 1.0, None, None  # f_low_eta: the smallest f with eta below the goal
+    _check("factor", factor, lambda v: 0.3 <= v <= 1.5, "the first round's factor on sigma_h, in [0.3, 1.5]")
+    f, f_low_eta, f_high_eta = float(factor), None, None  # f_low_eta: the smallest f with eta below the goal
     O.saveTmp("load_anisotropic")  # every round starts from this state
     for attempt in range(1, attempts + 1):
         if attempt > 1:
@@ -475,7 +477,8 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     suffusion stage: those walls then bear on the coarse grains alone, and the fines that cross
     them are erased (counted in fines_out_at_permeable_walls). With permeable_reload, those walls
     are made permeable after Table 1's loading instead, the fines they held let go, and the loading
-    is run again with the fines that cross them erased: the sample then carries Table 1's stresses
+    is run again (from the first loading's last lateral factor) with the fines that cross them
+    erased: the sample then carries Table 1's stresses
     on its coarse grains at the permeable faces, as the suffusion stage needs it without local
     damping (doc/design/2026-12-25-reloaded-faces.md). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
@@ -553,10 +556,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
             stiff_step()
         settle(steps=0, fines_only=True, keep_velocities=True)
 
-    def loading(each_chunk):
+    def loading(each_chunk, factor=1.0):
         if eta is None:
             return triax, load_vertical(triax, sigma_v, window=plateau_window, log=log, each_chunk=each_chunk)
-        v = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=each_chunk)
+        v = load_anisotropic(triax, sigma_v, eta, window=plateau_window, log=log, each_chunk=each_chunk,
+                             factor=factor)
         return getattr(v, "triax", triax), v
 
     if permeable_axis is not None and not permeable_reload:
@@ -572,7 +576,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                                           "stress_ratio_eta_q_over_p": float(st["eta"])}
         log(f"  the held fines let go: stresses {tuple(round(x / 1e3, 1) for x in (st['sx'], st['sv'], st['sz']))} "
             f"kPa, eta = q/p = {st['eta']:.3f}; the loading again")
-        triax, vert = loading(erase_crossed)
+        triax, vert = loading(erase_crossed, getattr(vert, "factor", 1.0))  # from the first loading's last f
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
     escaped = settle() if eta is None else settle(steps=0)
