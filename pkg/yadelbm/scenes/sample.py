@@ -255,8 +255,10 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     the function was called in (O.saveTmp / O.loadTmp): continued from the round before, the
     rounds' eta depended on the sample's history more than on f (at 25 GPa and 100 kPa, goal 0.7:
     0.25, 0.63, 1.04, 1.16, 1.29 ... 1.21 over 8 rounds of nearly the same f). eta = q/p in [0, 1.5).
-    The Equilibrium returned has `eta` (the last measured), `attempts` (rounds run), `factor` (the
-    last f) and `triax` (the scene's TriaxialStressController after the last round: the caller's
+    Where no round comes within eta_tolerance, the state of the round nearest the goal is kept
+    (O.saveTmp / loadTmp: at 25 GPa the held eta jumped between 0.59 and 0.82 for lateral goals
+    1% apart). The Equilibrium returned has `eta` (that round's), `attempts` (rounds run),
+    `factor` (that round's f) and `triax` (the scene's TriaxialStressController after the last round: the caller's
     is stale once a round reloaded the scene)."""
     _check("sigma_v", sigma_v, lambda v: v > 0, "a compressive stress in Pa, > 0")
     _check("eta", eta, lambda v: 0 <= v < 1.5, "the stress ratio q/p, in [0, 1.5) (1.5: sigma_h = 0)")
@@ -268,6 +270,7 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     _check("factor", factor, lambda v: 0.3 <= v <= 1.5, "the first round's factor on sigma_h, in [0.3, 1.5]")
     f, f_low_eta, f_high_eta = float(factor), None, None  # f_low_eta: the smallest f with eta below the goal
     O.saveTmp("load_anisotropic")  # every round starts from this state
+    best = None  # (|eta - goal|, round, its Equilibrium) of the round nearest the goal, saved as "load_anisotropic_best"
     for attempt in range(1, attempts + 1):
         if attempt > 1:
             O.loadTmp("load_anisotropic")
@@ -294,6 +297,10 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
             f"{tuple(round(x / 1e3, 1) for x in dem.stresses(triax))} kPa, eta = q/p = {st['eta']:.3f}, "
             f"unbalanced force {unbalanced_force():.3g}; loading: {eq.how}")
         eq.triax = triax  # the controller of the scene as it is now (a later round reloads the scene)
+        if best is None or abs(st["eta"] - eta) < best[0]:
+            best = (abs(st["eta"] - eta), attempt, eq)
+            if attempt < attempts and abs(st["eta"] - eta) > eta_tolerance and eq.ok:
+                O.saveTmp("load_anisotropic_best")
         if not eq.ok or abs(st["eta"] - eta) <= eta_tolerance:
             break
         if st["eta"] < eta:
@@ -303,6 +310,12 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
         f = min(1.5, max(0.3, f - (st["sh"] - sh) / sh))
         if f_low_eta is not None and f_high_eta is not None and not f_high_eta < f < f_low_eta:
             f = 0.5 * (f_low_eta + f_high_eta)
+    if best is not None and best[2] is not eq:  # an earlier round came nearer the goal: its state is kept
+        O.loadTmp("load_anisotropic_best")
+        eq = best[2]
+        eq.triax = dem.find("TriaxialStressController")
+        log(f"eta {eta:g}: round {best[1]} of {attempt} came nearest the goal (eta = q/p = {eq.eta:.3f}); its state is kept")
+        eq.attempts = attempt
     return eq
 
 
@@ -447,7 +460,7 @@ def set_friction(mu):
 def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0, fines_mass=0.30,
             consolidation=1e5, compaction_friction=None, cloud_fraction=0.42, cool_growth=False, plateau_window=10,
             restitution=None, eta=None, gravity=0.0, prep_young=None, consolidated_file=None, info=None, reuse=True,
-            permeable_axis=None, permeable_reload=False, log=_log):
+            permeable_axis=None, permeable_reload=False, loaded_file=None, reload_tolerance=0.05, log=_log):
     """Prepares a binary sample and saves it (O.save) to `file` with its state in file's .json; if
     both exist (and reuse), returns the saved state without running anything. The saved file is
     read back (checkpoint.scene_problem): a 0-byte or cut file (a full disk) is removed and refused
@@ -480,7 +493,11 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     is run again (from the first loading's last lateral factor) with the fines that cross them
     erased: the sample then carries Table 1's stresses
     on its coarse grains at the permeable faces, as the suffusion stage needs it without local
-    damping (doc/design/2026-12-25-reloaded-faces.md). `info`: entries
+    damping (doc/design/2026-12-25-reloaded-faces.md). Where letting the held fines go leaves eta
+    within reload_tolerance of the goal after a hold of 2000 steps (at 25 GPa they carry little),
+    the loading is not run again. loaded_file: the sample of the same loading with rigid walls
+    (prepare_case gives it); with permeable_reload, when it exists, it is the first loading (its
+    growth, consolidation and loading are not run again). `info`: entries
     put first in the returned dict (e.g. {"scale": "quick"}). Returns the dict saved as JSON:
     the target, describe()'s state, equilibrium_reached, escaped_and_removed, dem_dt_s, steps, wall_s."""
     info_file = file.replace(".yade.gz", ".json")
@@ -511,7 +528,17 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     e_prep = young if prep_young is None else prep_young
     iso_info = consolidated_file.replace(".yade.gz", ".json") if consolidated_file else None
     stiff_step = None
-    if iso_info and os.path.exists(consolidated_file) and os.path.exists(iso_info):
+    loaded_info = loaded_file.replace(".yade.gz", ".json") if loaded_file and permeable_reload else None
+    first_state = None
+    if loaded_info and os.path.exists(loaded_file) and os.path.exists(loaded_info):
+        triax, _ = load(loaded_file)
+        with open(loaded_info) as f:
+            first_state = json.load(f)
+        iso = Equilibrium(0.01)
+        iso.ok, iso.how = first_state["equilibrium_reached"], first_state["equilibrium"]["isotropic"]
+        log(f"reusing the loaded sample {loaded_file} as the first loading (eta = q/p = "
+            f"{first_state['stress_ratio_eta_q_over_p']:.3f})")
+    elif iso_info and os.path.exists(consolidated_file) and os.path.exists(iso_info):
         triax, _ = load(consolidated_file)
         with open(iso_info) as f:
             iso_state = json.load(f)
@@ -565,18 +592,43 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
 
     if permeable_axis is not None and not permeable_reload:
         n_fines0 = make_permeable()
-    triax, vert = loading(stiff_step if n_fines0 is None else erase_crossed)
+    if first_state is None:
+        triax, vert = loading(stiff_step if n_fines0 is None else erase_crossed)
+    else:  # the loaded sample's first loading
+        vert = Equilibrium(0.01)
+        vert.ok, vert.how = first_state["equilibrium_reached"], first_state["equilibrium"]["vertical"]
+        vert.attempts = first_state["equilibrium"].get("eta_rounds")
+        vert.factor = first_state.get("lateral_factor") or 1.0
+        if stiff_step is not None:
+            stiff_step()
     first_loading = None
     if permeable_axis is not None and permeable_reload:
         first_loading = {"stresses_pa_x_vertical_z": [float(x) for x in dem.stresses(triax)],
-                         "stress_ratio_eta_q_over_p": float(dem.stress_state(triax)["eta"]), "how": vert.how}
+                         "stress_ratio_eta_q_over_p": float(dem.stress_state(triax)["eta"]), "how": vert.how,
+                         "eta_rounds": getattr(vert, "attempts", None),
+                         "file": os.path.basename(loaded_file) if first_state is not None else None}
         n_fines0 = make_permeable()
         st = dem.stress_state(triax)
         first_loading["after_release"] = {"stresses_pa_x_vertical_z": [float(st[k]) for k in ("sx", "sv", "sz")],
                                           "stress_ratio_eta_q_over_p": float(st["eta"])}
+        again = True
+        if eta is not None and abs(st["eta"] - eta) <= reload_tolerance:
+            # the held fines carried little: hold (the lateral walls rigid, the top servo) and look again
+            hold_lateral(triax, sigma_v)
+            dem.at_rest()
+            for _ in range(4):
+                O.run(500, True)
+                erase_crossed()
+            st = dem.stress_state(triax)
+            again = abs(st["eta"] - eta) > reload_tolerance
+            first_loading["after_hold"] = {"stresses_pa_x_vertical_z": [float(st[k]) for k in ("sx", "sv", "sz")],
+                                           "stress_ratio_eta_q_over_p": float(st["eta"])}
         log(f"  the held fines let go: stresses {tuple(round(x / 1e3, 1) for x in (st['sx'], st['sv'], st['sz']))} "
-            f"kPa, eta = q/p = {st['eta']:.3f}; the loading again")
-        triax, vert = loading(erase_crossed, getattr(vert, "factor", 1.0))  # from the first loading's last f
+            f"kPa, eta = q/p = {st['eta']:.3f}; "
+            + ("the loading again" if again else f"within {reload_tolerance:g} of {eta:g}: not loaded again"))
+        first_loading["loaded_again"] = again
+        if again:
+            triax, vert = loading(erase_crossed, getattr(vert, "factor", 1.0))  # from the first loading's last f
     ok = bool(vert)
     # (the anisotropic state is reached with the grains at rest; settling once more would move it)
     escaped = settle() if eta is None else settle(steps=0)
@@ -588,6 +640,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     state = describe(triax, d_coarse, size_ratio)
     out.update({k: state[k] for k in ("stresses_pa_x_vertical_z", "stress_ratio_eta_q_over_p",
                                       "k0_sigma_h_over_sigma_v", "porosity", "unbalanced_force")})
+    out["lateral_factor"] = getattr(vert, "factor", None)
     out["permeable_axis"] = permeable_axis
     if permeable_axis is not None:
         out["permeable_reload"] = bool(permeable_reload)
@@ -656,12 +709,13 @@ def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", inf
     reload = permeable_from == "reload"
     f = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity, permeable=axis,
              reloaded=reload)
+    loaded = path(folder, scale_name, case.sigma_v, seed, eta=eta, gravity=scale.gravity) if reload else None
     # a scale grown at a low modulus keeps its stiffened consolidated sample for its other cases
     iso = consolidated_path(folder, scale_name, seed, gravity=scale.gravity) if scale.prep_young else None
     out = prepare(f, **cases.preparation(scale), sigma_v=case.sigma_v, eta=eta, seed=seed, consolidated_file=iso,
                   size_ratio=cases.TABLE2.size_ratio, fines_mass=cases.TABLE2.fines_mass,
                   info={"scale": scale_name} if info is None else info, permeable_axis=axis,
-                  permeable_reload=reload, log=log)
+                  permeable_reload=reload, loaded_file=loaded, log=log)
     return f, out
 
 
