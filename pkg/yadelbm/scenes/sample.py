@@ -532,6 +532,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     first_state = None
     if loaded_info and os.path.exists(loaded_file) and os.path.exists(loaded_info):
         triax, _ = load(loaded_file)
+        O.run(1, True)  # the controller measures the wall stresses when it runs
         with open(loaded_info) as f:
             first_state = json.load(f)
         iso = Equilibrium(0.01)
