@@ -319,6 +319,17 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
     return eq
 
 
+def _measured(triax, most=50):
+    """Runs single DEM steps (at most `most`) until the controller has measured the top wall's
+    stress: a scene just loaded (O.load, O.loadTmp) reads 0 until it has."""
+    O = _yade().O
+    n = 0
+    while dem.stresses(triax)[1] == 0 and n < most:
+        O.run(1, True)
+        n += 1
+    return n
+
+
 def unbalanced_force():
     """YADE's unbalanced force (utils.unbalancedForce)."""
     from yade import utils
@@ -532,7 +543,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
     first_state = None
     if loaded_info and os.path.exists(loaded_file) and os.path.exists(loaded_info):
         triax, _ = load(loaded_file)
-        O.run(1, True)  # the controller measures the wall stresses when it runs
+        _measured(triax)
         with open(loaded_info) as f:
             first_state = json.load(f)
         iso = Equilibrium(0.01)
@@ -609,6 +620,7 @@ def prepare(file, *, n_coarse, d_coarse, young, sigma_v, seed=1, size_ratio=10.0
                          "eta_rounds": getattr(vert, "attempts", None),
                          "file": os.path.basename(loaded_file) if first_state is not None else None}
         n_fines0 = make_permeable()
+        _measured(triax)
         st = dem.stress_state(triax)
         first_loading["after_release"] = {"stresses_pa_x_vertical_z": [float(st[k]) for k in ("sx", "sv", "sz")],
                                           "stress_ratio_eta_q_over_p": float(st["eta"])}
