@@ -314,6 +314,7 @@ def load_anisotropic(triax, sigma_v, eta, tolerance=0.01, unbalanced=0.01, chunk
         O.loadTmp("load_anisotropic_best")
         eq = best[2]
         eq.triax = dem.find("TriaxialStressController")
+        _measured(eq.triax)
         log(f"eta {eta:g}: round {best[1]} of {attempt} came nearest the goal (eta = q/p = {eq.eta:.3f}); its state is kept")
         eq.attempts = attempt
     return eq
