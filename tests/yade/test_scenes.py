@@ -459,6 +459,18 @@ def prepared_sample():
               f"eta {first['stress_ratio_eta_q_over_p']:.3f} -> {first['after_release']['stress_ratio_eta_q_over_p']:.3f} "
               f"(held fines let go) -> {ir['stress_ratio_eta_q_over_p']:.3f}; {ir['fines_out_at_permeable_walls']} fines "
               f"erased, {ir['n_fine']} of {ir['fines_before_permeable']} left")
+        # where no round reaches the goal, the round nearest it is the state kept
+        import re
+        triax_e, _ = sample.load(fe)
+        lines = []
+        eq_b = sample.load_anisotropic(triax_e, 1.5e5, 0.7, eta_tolerance=1e-9, attempts=3, log=lines.append)
+        rounds = [float(m.group(1)) for m in (re.search(r"round \d+: lateral goals.*eta = q/p = ([0-9.]+)", ln)
+                                               for ln in lines) if m]
+        nearest = min(rounds, key=lambda e: abs(e - 0.7)) if rounds else None
+        now = dem.stress_state(eq_b.triax)["eta"]
+        check("load_anisotropic: the round nearest the goal kept where none reaches it",
+              len(rounds) == 3 and abs(eq_b.eta - nearest) < 6e-4 and abs(now - nearest) < 0.01,
+              f"rounds' eta {rounds}, kept {eq_b.eta:.4f}, the scene's eta now {now:.4f}")
         refused("load_anisotropic: eta 1.5 refused", lambda: sample.load_anisotropic(None, 1e5, 1.5), ["eta = 1.5"])
         refused("prepare_case: stress path 'k0' refused",
                 lambda: sample.prepare_case(folder, "unit", cases.scale("tiny"), cases.case(1), stress_path="k0"),
