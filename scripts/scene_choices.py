@@ -1,7 +1,7 @@
 """Which simplifications of the quick scale change the answer: case 1 run with one choice changed at
-a time (cells per fine diameter, viscosity factor, Young's modulus, local damping, contact damping, gravity, when
-the faces become permeable, the seepage itself) from the defaults, on the same prepared samples
-(one per seed), each for the same simulated time. Per row: the eroded fraction, the shares of
+a time (cells per fine diameter, viscosity factor, Young's modulus, local damping, contact
+damping, gravity, when the faces become permeable, the seepage itself) from the defaults, on the
+same prepared samples (one per seed), each for the same simulated time. Per row: the eroded fraction, the shares of
 P < 0 and of Delta < 0 at the critical time, the median CR slope of the eroded grains before
 their critical time, the largest Mach number and the fastest fine of the progress lines, the
 wall time, mean and spread over the seeds, or the failure where a run stops (e.g. the lattice's
@@ -30,20 +30,17 @@ SCRIPT = os.path.join(ROOT, "scripts", "suffusion.py")
 # row: (what it changes, the suffusion.py arguments)
 V10 = ["viscosity_factor=10", "tau_excess=0.05"]  # 10x water's viscosity
 ROWS = {
-    "base": ("the defaults (`make demo`): no local damping, grain contacts' restitution 0.5, the permeable faces "
-             "reloaded, gravity, 3x water, 3 cells, calibrated radius", []),
-    "noseepage": ("the fluid at rest (I = 0): the fines lost without seepage", ["seepage=0"]),
-    "damping02": ("Cundall's local damping 0.2 while the fluid acts (the default before)", ["local_damping=0.2"]),
-    "elastic": ("elastic grain contacts (restitution 1)", ["restitution=1"]),
-    "stage": ("the walls permeable from the suffusion stage on, as the paper's text, without the reload",
-              ["permeable_from=stage"]),
+    "base": ("the defaults (`make demo`)", []),
+    "noseepage": ("the fluid at rest (I = 0)", ["seepage=0"]),
+    "damping02": ("local damping 0.2 while the fluid acts", ["local_damping=0.2"]),
+    "elastic": ("elastic grain contacts", ["restitution=1"]),
+    "stage": ("faces permeable from the stage on, not reloaded (the paper's text)", ["permeable_from=stage"]),
     "gravity0": ("no gravity or buoyancy", ["gravity=0"]),
-    "visc10": ("viscosity 10x water's (tau - 1/2 = 0.05, the same lattice step)", V10),
-    "visc1": ("water's viscosity (tau - 1/2 = 5e-4: a lattice step 10x shorter)",
-              ["viscosity_factor=1", "tau_excess=5e-4"]),
+    "visc10": ("10x water's viscosity, the same lattice step", V10),
+    "visc1": ("water's viscosity, a lattice step 10x shorter", ["viscosity_factor=1", "tau_excess=5e-4"]),
     "cells4": ("4 cells per fine diameter", ["cells_per_fine=4"]),
     "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
-    "young25g": ("Table 2's Young's modulus, 25 GPa (grown at 50 MPa, then stiffened)", ["young=2.5e10"]),
+    "young25g": ("Table 2's 25 GPa (grown at 50 MPa, stiffened)", ["young=2.5e10"]),
 }
 
 
