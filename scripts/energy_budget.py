@@ -52,8 +52,7 @@ except ValueError as e:
     cli.fail(PROG, str(e))
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
-cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM + ("",),
-          " or ".join(repr(k) for k in sample.PERMEABLE_FROM) + ", as scripts/suffusion.py")
+cli.check(PROG, "permeable_from", P.permeable_from, sample.permeable_from_ok, sample.PERMEABLE_FROM_TEXT)
 file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta",
                                  permeable_from=P.permeable_from or S.permeable_from)
 S = replace(S, gravity=bool(P.gravity))

@@ -27,8 +27,7 @@ P = cli.params(dict(case=1, scale="quick", out="out/suffusion", until=0.02, ever
 from yade import O, utils  # noqa: E402
 from yadelbm.scenes import dem, erosion, sample, walls  # noqa: E402
 log = cli.log
-cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM + ("",),
-          " or ".join(repr(k) for k in sample.PERMEABLE_FROM) + ", as scripts/suffusion.py, or \"\" for the scale's")
+cli.check(PROG, "permeable_from", P.permeable_from, sample.permeable_from_ok, sample.PERMEABLE_FROM_TEXT)
 case, S = cases.resolve(P.case, P.scale, 0.0, 0.0, 0.0, 0.0)
 file, info = sample.prepare_case(os.path.join(P.out, "samples"), P.scale, S, case, P.seed, "eta",
                                  permeable_from=P.permeable_from or S.permeable_from)

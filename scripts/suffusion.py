@@ -112,10 +112,7 @@ cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0,
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
-cli.check(PROG, "permeable_from", P.permeable_from, lambda v: isinstance(v, str) and v in sample.PERMEABLE_FROM + ("",),
-          "\"\" (the scale's), \"stage\" (the walls normal to the flow permeable to the fines from the suffusion stage "
-          "on, the paper's text), \"loading\" (from Table 1's loading on) or \"reload\" (after it, the held fines let go and the "
-          "loading run again)")
+cli.check(PROG, "permeable_from", P.permeable_from, sample.permeable_from_ok, sample.PERMEABLE_FROM_TEXT)
 cli.check(PROG, "record", P.record, lambda v: isinstance(v, str) and v in erosion.RECORD_REGIONS,
           "\"central\" (the fines that start in the paper's central volume) or \"all\" (every fine)")
 if P.young != 0:

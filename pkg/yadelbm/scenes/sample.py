@@ -734,6 +734,14 @@ def prepare_case(folder, scale_name, scale, case, seed=1, stress_path="eta", inf
 
 
 PERMEABLE_FROM = ("loading", "stage", "reload")
+PERMEABLE_FROM_TEXT = ("\"\" (the scale's), \"stage\" (the walls normal to the flow permeable to the fines from the "
+                       "suffusion stage on, the paper's text), \"loading\" (from Table 1's loading on) or \"reload\" "
+                       "(after it, the held fines let go and the loading run again)")
+
+
+def permeable_from_ok(value):
+    """A script's permeable_from: one of PERMEABLE_FROM, or "" for the scale's (PERMEABLE_FROM_TEXT)."""
+    return isinstance(value, str) and value in PERMEABLE_FROM + ("",)
 
 
 def load(file):
