@@ -46,7 +46,7 @@ _PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 # The parameters, read from the settings (read-only on the engine).
 _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
                         "weighting", "solid_radius", "overlap_weight_cap", "relax_covered_cells", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
-                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed",
+                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter",
                         "skip_interior", "gradient_force", "substeps", "conv")
 
 # YADE's scheduling attributes of a PyRunner, which the engine sets itself, with its values: a
@@ -506,6 +506,8 @@ def make_engine_class():
             r_lat = s.lengths_to_lattice(radius[inside])
             v_lat = s.velocities_to_lattice(vel[inside])
             w_lat = s.angular_velocities_to_lattice(angvel[inside])
+            if s.velocity_filter > 0:
+                v_lat, w_lat = self._filtered(in_ids_arr, v_lat, w_lat)
             if s.fast_particles == "clamp" and len(v_lat):
                 self.clamped_particles += clamp(v_lat, w_lat, r_lat, s.clamp_speed)
             try:
@@ -559,6 +561,24 @@ def make_engine_class():
             self._last_ids = in_ids_arr
             self._last_f = f_si
 
+        def _filtered(self, ids, v_lat, w_lat):
+            """velocity_filter: the grains' velocities and angular velocities (lattice units, bodies
+            ids) through an exponential filter of time constant velocity_filter lattice steps,
+            f_n = f_{n-1} + a (sample_n - f_{n-1}), a = 1 - exp(-1 / velocity_filter), for the bodies
+            coupled at the previous lattice step; a body new to the coupling starts from its sample.
+            The filtered values are kept for the next lattice step."""
+            a = 1.0 - math.exp(-1.0 / self.settings.velocity_filter)
+            prev_ids, prev_v, prev_w = getattr(self, "_filter_state", (np.zeros(0, np.int64), None, None))
+            if len(prev_ids) and len(ids):
+                order = np.argsort(prev_ids, kind="stable")
+                k = np.minimum(np.searchsorted(prev_ids[order], ids), len(prev_ids) - 1)
+                hit = prev_ids[order[k]] == ids
+                j = order[k[hit]]
+                v_lat[hit] = prev_v[j] + a * (v_lat[hit] - prev_v[j])
+                w_lat[hit] = prev_w[j] + a * (w_lat[hit] - prev_w[j])
+            self._filter_state = (ids.copy(), v_lat.copy(), w_lat.copy())
+            return v_lat, w_lat
+
         def _check_shared(self, ids_list):
             """At each lattice step, with other LBMEngines in the scene: none of them holds a fluid
             force on a body this one couples (bodies added since the first run included)."""
@@ -581,6 +601,10 @@ def make_engine_class():
             held = np.array(sorted(self._held), dtype=np.int64)
             forces = np.array([tuple(O.forces.permF(int(i))) for i in held]).reshape(-1, 3)
             torques = np.array([tuple(O.forces.permT(int(i))) for i in held]).reshape(-1, 3)
+            # the filtered velocities of the last lattice step (velocity_filter)
+            prev = getattr(self, "_filter_state", None)
+            if prev is None or prev[1] is None:
+                prev = (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
             return {"initialised": np.array(True), "state": self.lattice.state(),
                     "shape": np.array(self.shape), "substeps": np.array(self.substeps),
                     "dt": np.array(self.conv.dt), "lattice_steps": np.array(self.lattice_steps),
@@ -590,7 +614,8 @@ def make_engine_class():
                     "last_f": getattr(self, "_last_f", np.zeros((0, 3))),
                     "t_last": np.array(np.nan if self._t_last is None else self._t_last),
                     "late": np.array(self._late), "dem_dt0": np.array(self._dem_dt0),
-                    "erased_bodies": np.array(self.erased_bodies, dtype=np.int64)}
+                    "erased_bodies": np.array(self.erased_bodies, dtype=np.int64),
+                    "filter_ids": prev[0], "filter_v": prev[1].reshape(-1, 3), "filter_w": prev[2].reshape(-1, 3)}
 
         def restore_state(self, st):
             """Restores checkpoint_state() after O.load of the matching scene; the engine must have
@@ -616,6 +641,10 @@ def make_engine_class():
                     O.forces.setPermT(int(i), tuple(float(v) for v in t))
             self._last_ids = np.asarray(st["last_ids"], dtype=np.int64)
             self._last_f = np.asarray(st["last_f"], dtype=float)
+            if "filter_ids" in st:
+                self._filter_state = (np.asarray(st["filter_ids"], dtype=np.int64),
+                                      np.asarray(st["filter_v"], dtype=float).reshape(-1, 3),
+                                      np.asarray(st["filter_w"], dtype=float).reshape(-1, 3))
             if "t_last" in st:
                 t_last = float(st["t_last"])
                 self._t_last = None if math.isnan(t_last) else t_last

@@ -86,6 +86,14 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that
     speed; counted in clamped_particles.
+  velocity_filter: the time constant, in lattice steps, of the exponential filter through which
+    the fluid sees the grains' velocities and angular velocities (default 3; 0: the velocities
+    sampled at the lattice step). A grain that rattles between its contacts faster than the
+    lattice resolves (periods of a few lattice steps) is otherwise sampled with alternating
+    signs; the fluid near tau = 1/2 barely damps such forcing, and it and the fluid force held
+    over the next lattice step build up together until the lattice stops (doc/coupling.md
+    "Grains rattling at the lattice step"). Steady motion is passed unchanged; a change of
+    velocity reaches the fluid with this delay.
   verbose: print set-up, warnings and progress (default True).
   report_at_exit: print the timing report when the interpreter exits (default True).
 """
@@ -194,7 +202,7 @@ class EngineSettings:
                  couple_torques=True, substeps=None, verbose=True, weighting="nt",
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
                  drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
-                 relax_covered_cells=True):
+                 relax_covered_cells=True, velocity_filter=3.0):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -369,6 +377,11 @@ class EngineSettings:
         if self.clamp_speed >= 1.0:
             _bad("clamp_speed", clamp_speed, "a speed in cells per lattice step, > 0 and < 1 (a sphere may "
                  "move less than one cell per step; 0.1 keeps the lattice Mach number low)")
+        self.velocity_filter = _number("velocity_filter", velocity_filter, "lattice steps",
+                                       "a time constant in lattice steps, >= 0 and at most 1000 (0: no filter)")
+        if isinstance(velocity_filter, bool) or not 0.0 <= self.velocity_filter <= 1000.0:
+            _bad("velocity_filter", velocity_filter, "a time constant in lattice steps, >= 0 and at most 1000 "
+                 "(0: the fluid sees the velocities sampled at the lattice step)")
         self.verbose = _flag("verbose", verbose, "print set-up, warnings and progress")
         self.report_at_exit = _flag("report_at_exit", report_at_exit, "print the timing report at exit")
 

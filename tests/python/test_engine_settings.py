@@ -44,6 +44,7 @@ class TestGoodInput(unittest.TestCase):
         self.assertTrue(s.buoyancy and s.couple_torques and s.verbose and s.report_at_exit)
         self.assertFalse(s.skip_interior)
         self.assertEqual(s.solid_radius, "calibrated")
+        self.assertEqual(s.velocity_filter, 3.0)
         np.testing.assert_array_equal(s.gravity, [0.0, 0.0, -9.81])
 
     def test_keywords(self):
@@ -53,7 +54,7 @@ class TestGoodInput(unittest.TestCase):
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
             "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
-            "relax_covered_cells"})
+            "relax_covered_cells", "velocity_filter"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -208,6 +209,10 @@ class TestBadInput(unittest.TestCase):
         (dict(overlap_weight_cap=True), ["overlap_weight_cap", "(0, 1]"]),
         (dict(overlap_weight_cap="x"), ["overlap_weight_cap", "'x'"]),
         (dict(relax_covered_cells="yes"), ["relax_covered_cells", "'yes'", "True or False"]),
+        (dict(velocity_filter="mean"), ["velocity_filter", "'mean'", "lattice steps"]),
+        (dict(velocity_filter=-1.0), ["velocity_filter", "-1.0", ">= 0 and at most 1000"]),
+        (dict(velocity_filter=float("nan")), ["velocity_filter", "nan"]),
+        (dict(velocity_filter=True), ["velocity_filter", "True"]),
         (dict(magic=-1.0), ["magic", "-1.0"]),
         (dict(boundary=("wall", "wall")), ["boundary", "per axis"]),
         (dict(boundary="wall"), ["boundary", "'wall'", "per axis"]),

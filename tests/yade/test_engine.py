@@ -8,7 +8,7 @@ import os
 import sys
 
 import numpy as np
-from yade import O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, NewtonIntegrator
+from yade import O, utils, ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, NewtonIntegrator, PyRunner
 from yade import FrictMat
 import yadelbm
 
@@ -187,6 +187,57 @@ def spinning_sphere():
         failures.append("spinning sphere does not slow down")
 
 
+def rattling_sphere():
+    """velocity_filter: a sphere whose velocity and spin flip sign at every lattice step (a grain
+    rattling at the lattice step) and one moving steadily. With the default filter (time constant
+    3 lattice steps, a = 1 - exp(-1/3)) the fluid sees a / (2 - a) = 0.165 of the rattling
+    velocity: its fluid force and torque fall to about that share of what they are without the
+    filter; the steady sphere's forces are the same to the bit."""
+    def run(filt, rattle, steps=60):
+        O.reset()
+        O.dt = 1e-4
+        dx = 1e-3
+        mat = O.materials.append(FrictMat(density=2600, young=1e7, poisson=0.3, frictionAngle=0.5))
+        sid = O.bodies.append(utils.sphere((0.012, 0.012, 0.012), 0.004, material=mat))
+        b = O.bodies[sid]
+        b.state.blockedDOFs = "xyzXYZ"
+        lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.024, 0.024, 0.024)), dx=dx, nu=1e-4, rho=1000.0, tau=0.55,
+                                boundary=("periodic",) * 3, buoyancy=False, label="lbm", report_at_exit=False,
+                                velocity_filter=filt)
+        v0 = 0.05 * dx / lbm.conv.dt  # 0.05 cells per lattice step
+        w0 = 0.05 / 4.0 / lbm.conv.dt  # a rim speed of 0.05 cells per lattice step
+
+        def flip():
+            sign = -1.0 if rattle and lbm.lattice_steps % 2 else 1.0
+            b.state.vel = (sign * v0, 0.5 * sign * v0, 0.0)
+            b.state.angVel = (0.0, 0.0, sign * w0)
+        flip()
+        O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), PyRunner(iterPeriod=1, command="flip()"),
+                     lbm, NewtonIntegrator(damping=0.0)]
+        globals()["flip"] = flip
+        forces, torques = [], []
+        while lbm.lattice_steps < steps:
+            O.run(1, True)
+            if lbm.lattice_steps > len(forces):
+                forces.append(tuple(O.forces.permF(sid)))
+                torques.append(tuple(O.forces.permT(sid)))
+        return np.array(forces), np.array(torques)
+
+    a = 1.0 - math.exp(-1.0 / 3.0)
+    share = a / (2.0 - a)
+    f_none, t_none = run(0.0, True)
+    f_two, t_two = run(3.0, True)
+    rms = lambda v: float(np.sqrt((v[20:] ** 2).sum(axis=1).mean()))
+    check("rattling sphere: rms fluid force, filter 3 / none", rms(f_two) / rms(f_none), share, 0.02)
+    check("rattling sphere: rms fluid torque, filter 3 / none", rms(t_two) / rms(t_none), share, 0.02)
+    f_none, t_none = run(0.0, False, 30)
+    f_two, t_two = run(3.0, False, 30)
+    check("steady sphere: largest force difference filter 3 - none (N)", float(np.abs(f_two - f_none).max()), 0.0, 0.0,
+          rel=False)
+    check("steady sphere: largest torque difference filter 3 - none (N m)", float(np.abs(t_two - t_none).max()), 0.0,
+          0.0, rel=False)
+
+
 def bad_input():
     """Every bad parameter raises ConfigError naming it; none crashes the interpreter."""
     box = ((0, 0, 0), (0.01, 0.01, 0.01))
@@ -283,5 +334,5 @@ def fixed_bed_body_force():
 
 
 run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run,
-         scene_changes_seen, spinning_sphere),
+         scene_changes_seen, spinning_sphere, rattling_sphere),
         failures, "engine checks")
