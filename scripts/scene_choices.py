@@ -41,6 +41,8 @@ ROWS = {
     "cells4": ("4 cells per fine diameter", ["cells_per_fine=4"]),
     "cells6": ("6 cells per fine diameter", ["cells_per_fine=6"]),
     "young25g": ("Table 2's 25 GPa (grown at 50 MPa, stiffened)", ["young=2.5e10"]),
+    "nofilter": ("the grains' velocities as sampled at the lattice step (no velocity filter)", ["velocity_filter=0"]),
+    "cells6nofilter": ("6 cells per fine diameter, no velocity filter", ["cells_per_fine=6", "velocity_filter=0"]),
 }
 
 
