@@ -311,7 +311,8 @@ def make_engine_class():
                 axis = "xyz"[s.flow_axis] if s.flow_axis is not None else None
                 print(f"LBMEngine: {s.shape[0]}x{s.shape[1]}x{s.shape[2]} cells, {s.conv.describe()}")
                 print(f"LBMEngine: {s.substeps} DEM steps of {dem_dt:.4g} s per lattice step of {s.conv.dt:.4g} s, "
-                      f"{s.collision.upper()}, {s.precision}, boundaries {s.boundary}")
+                      f"{s.collision.upper()}, {s.precision}, boundaries {s.boundary}, grain velocities filtered over "
+                      + (f"{s.velocity_filter:g} lattice steps" if s.velocity_filter > 0 else "none (as sampled)"))
                 if s.drive == "pressure":
                     print(f"LBMEngine: pressure drop {s.pressure_drop:.6g} Pa along {axis} "
                           f"(lattice density difference {s.density_difference:.3g})")
