@@ -46,7 +46,7 @@ _PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 # The parameters, read from the settings (read-only on the engine).
 _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
                         "weighting", "solid_radius", "overlap_weight_cap", "relax_covered_cells", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
-                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter",
+                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter", "fluid_box",
                         "skip_interior", "gradient_force", "substeps", "conv")
 
 # YADE's scheduling attributes of a PyRunner, which the engine sets itself, with its values: a
@@ -304,6 +304,8 @@ def make_engine_class():
             dem_dt = float(O.dt) if dem_dt is None else float(dem_dt)
             warn = s.fix_time_step(dem_dt)
             self.lattice = _core.Lattice(**s.lattice_arguments())
+            if s.fluid_box is not None:
+                self._solid_outside(s.fluid_box)
             self._t_last = None
             self._late = 0.0
             self._dem_dt = self._dem_dt0 = dem_dt
@@ -561,6 +563,21 @@ def make_engine_class():
             self.lattice_steps += 1
             self._last_ids = in_ids_arr
             self._last_f = f_si
+
+        def _solid_outside(self, box):
+            """fluid_box: the cells whose centres lie outside box ((lo), (hi), m) made solid."""
+            s = self.settings
+            mask = np.zeros(tuple(s.shape), bool)
+            for k in range(3):
+                c = s.origin[k] + (np.arange(s.shape[k]) + 0.5) * s.dx
+                out = (c < box[0][k]) | (c > box[1][k])
+                index = [slice(None)] * 3
+                index[k] = out
+                mask[tuple(index)] = True
+            if mask.all():
+                raise _core.ConfigError(f"fluid_box = {box.tolist()} holds no cell centre of the lattice")
+            self.lattice.set_solid(mask)
+            self.solid_outside_cells = int(mask.sum())
 
         def _filtered(self, ids, v_lat, w_lat):
             """velocity_filter: the grains' velocities and angular velocities (lattice units, bodies

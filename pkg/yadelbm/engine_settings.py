@@ -86,6 +86,12 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that
     speed; counted in clamped_particles.
+  fluid_box: ((x0, y0, z0), (x1, y1, z1)) in m, or None (default): the lattice cells whose centres
+    lie outside this box are solid (no-slip, not updated), for a lattice that reaches beyond
+    rigid walls of the DEM (it covers box with whole cells): without it a grain pressed against
+    such a wall leaves a film of fluid less than a cell thick between it and the lattice's face,
+    which near tau = 1/2 can run away (doc/paper_scale.md). Each corner may be +-inf on an axis
+    that is to stay fluid.
   velocity_filter: the time constant, in lattice steps, of the exponential filter through which
     the fluid sees the grains' velocities and angular velocities (default 3; 0: the velocities
     sampled at the lattice step). A grain that rattles between its contacts faster than the
@@ -202,7 +208,7 @@ class EngineSettings:
                  couple_torques=True, substeps=None, verbose=True, weighting="nt",
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
                  drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
-                 relax_covered_cells=True, velocity_filter=3.0):
+                 relax_covered_cells=True, velocity_filter=3.0, fluid_box=None):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -382,6 +388,16 @@ class EngineSettings:
         if isinstance(velocity_filter, bool) or not 0.0 <= self.velocity_filter <= 1000.0:
             _bad("velocity_filter", velocity_filter, "a time constant in lattice steps, >= 0 and at most 1000 "
                  "(0: the fluid sees the velocities sampled at the lattice step)")
+        self.fluid_box = None
+        if fluid_box is not None:
+            try:
+                fb = np.asarray(fluid_box, dtype=float)
+                if fb.shape != (2, 3) or np.isnan(fb).any() or not (fb[1] > fb[0]).all():
+                    raise ValueError
+            except (TypeError, ValueError):
+                _bad("fluid_box", fluid_box, "((x0, y0, z0), (x1, y1, z1)) in m with x1 > x0, y1 > y0, z1 > z0 "
+                     "(+-inf allowed), or None")
+            self.fluid_box = fb
         self.verbose = _flag("verbose", verbose, "print set-up, warnings and progress")
         self.report_at_exit = _flag("report_at_exit", report_at_exit, "print the timing report at exit")
 

@@ -54,7 +54,7 @@ class TestGoodInput(unittest.TestCase):
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
             "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
-            "relax_covered_cells", "velocity_filter"})
+            "relax_covered_cells", "velocity_filter", "fluid_box"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -213,6 +213,9 @@ class TestBadInput(unittest.TestCase):
         (dict(velocity_filter=-1.0), ["velocity_filter", "-1.0", ">= 0 and at most 1000"]),
         (dict(velocity_filter=float("nan")), ["velocity_filter", "nan"]),
         (dict(velocity_filter=True), ["velocity_filter", "True"]),
+        (dict(fluid_box=((0, 0, 0), (1, 1))), ["fluid_box", "x1 > x0"]),
+        (dict(fluid_box=((0, 0, 1), (1, 1, 0))), ["fluid_box", "z1 > z0"]),
+        (dict(fluid_box="box"), ["fluid_box", "'box'"]),
         (dict(magic=-1.0), ["magic", "-1.0"]),
         (dict(boundary=("wall", "wall")), ["boundary", "per axis"]),
         (dict(boundary="wall"), ["boundary", "'wall'", "per axis"]),

@@ -238,6 +238,26 @@ def rattling_sphere():
           0.0, rel=False)
 
 
+def fluid_box_cells():
+    """fluid_box: the cells whose centres lie outside the box are solid, here the last plane in z
+    (centres at 23.5 mm beyond 23.2 mm); the x axis at +-inf stays fluid; a sphere beside that
+    plane runs 20 lattice steps with finite forces."""
+    O.reset()
+    O.dt = 1e-4
+    mat = O.materials.append(FrictMat(density=2600, young=1e7, poisson=0.3, frictionAngle=0.5))
+    O.bodies.append(utils.sphere((0.012, 0.012, 0.018), 0.004, material=mat))
+    lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.024, 0.024, 0.024)), dx=1e-3, nu=1e-4, rho=1000.0, tau=0.8,
+                            boundary=("periodic", "wall", "wall"), buoyancy=False, label="lbm", report_at_exit=False,
+                            fluid_box=((-np.inf, 0.0, 0.0), (np.inf, 0.024, 0.0232)))
+    O.engines = engines(lbm)
+    O.run(1, True)
+    O.run(20 * lbm.substeps, True)
+    solid = lbm.lattice.solid
+    check("fluid_box: solid cells (the plane z = 23)", float(solid.sum()), 24.0 * 24.0, 0.0)
+    check("fluid_box: the plane z = 23 solid", float(solid[:, :, 23].all()), 1.0, 0.0)
+    check("fluid_box: finite fluid force beside the solid plane", float(np.isfinite(O.forces.permF(0)).all()), 1.0, 0.0)
+
+
 def bad_input():
     """Every bad parameter raises ConfigError naming it; none crashes the interpreter."""
     box = ((0, 0, 0), (0.01, 0.01, 0.01))
@@ -334,5 +354,5 @@ def fixed_bed_body_force():
 
 
 run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run,
-         scene_changes_seen, spinning_sphere, rattling_sphere),
+         scene_changes_seen, spinning_sphere, rattling_sphere, fluid_box_cells),
         failures, "engine checks")

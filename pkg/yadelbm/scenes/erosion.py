@@ -89,6 +89,8 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
     buffer_cells(cells_per_fine)), half beyond each permeable face: the fluid is periodic along
     that axis, and without the buffer the grains at the outlet face and those at the inlet face
     would meet through the wrap in the lattice while they are a sample's length apart in the DEM.
+    On the other axes the cells whose centres lie beyond the box's walls are solid (LBMEngine's
+    fluid_box).
     The body force is the pressure drop over the lattice's length (h plus the buffer): the buffer's
     clear fluid adds the rest of dp as a pressure gradient across the sample (its own resistance
     is small: the seepage_buffer check of tests/yade/test_scenes.py measures it).
@@ -107,6 +109,11 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
     lo_lattice[axis] -= (nb // 2) * dx
     n[axis] += nb
     hi_lattice = lo_lattice + n * dx
+    # The cells beyond the box's walls (the lattice reaches up to a cell beyond its upper faces)
+    # are solid, along the axes other than the flow's: a grain pressed against a wall would leave a
+    # film of fluid thinner than a cell there (doc/paper_scale.md).
+    fluid_box = np.array([lo, hi], dtype=float)
+    fluid_box[:, axis] = (-np.inf, np.inf)
     lbm = yadelbm.LBMEngine(box=(tuple(lo_lattice), tuple(hi_lattice)), dx=dx, nu=viscosity, rho=rho,
                             dt=substeps * dt_dem, substeps=substeps, collision="trt",
                             precision="float", boundary=("wall", "wall", "wall"), flow_axis="xyz"[axis],
@@ -114,7 +121,7 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
                             gravity=(0, -g, 0), label=label, report_at_exit=False,
                             fast_particles="clamp", clamp_speed=clamp_speed, solid_radius=solid_radius,
                             overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
-                            velocity_filter=velocity_filter)
+                            velocity_filter=velocity_filter, fluid_box=fluid_box)
     return lbm, dp, h
 
 
