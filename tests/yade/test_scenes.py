@@ -748,5 +748,31 @@ def seepage_buffer():
           f"{f1[1]:.4g} N against dp A = {dp * L * L:.4g} N")
 
 
-run_all((seepage_buffer, critical_step_pair, critical_step_chain, twist_resisted, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
+def seepage_walls_solid():
+    """The seepage lattice makes the cells beyond the box's walls solid off the flow axis
+    (LBMEngine's fluid_box): a box 0.6 cells short of whole cells along y and z has its last plane
+    of cells solid along each (centres 0.1 cells beyond the wall), none along the flow axis x."""
+    d_f, cpf, nu = 1e-3, 4, 1e-4
+    dx = d_f / cpf
+    mat, _ = box_scene()
+    i = sphere(mat, (0.5 * L, 0.5 * L, 0.5 * L), 0.5 * d_f)
+    O.bodies[i].state.blockedDOFs = "xyzXYZ"
+    lo, hi = np.zeros(3), np.array([L, L - 0.6 * dx, L - 0.6 * dx])
+    dt_lbm = dx * dx / (6 * nu)
+    O.dt = dt_lbm
+    lbm, _, _ = erosion.seepage_engine(lo, hi, direction="x", gradient=1.0, d_fine=d_f, cells_per_fine=cpf,
+                                       viscosity=nu, substeps=1, dt_dem=dt_lbm)
+    dem.insert_before(lbm, "NewtonIntegrator")
+    O.run(2, True)
+    solid = lbm.lattice.solid
+    n = lbm.shape
+    expect = np.zeros(n, bool)
+    expect[:, n[1] - 1, :] = True
+    expect[:, :, n[2] - 1] = True
+    check("seepage lattice: the cells beyond the walls solid, off the flow axis", (solid == expect).all(),
+          f"lattice {tuple(n)}, {int(solid.sum())} solid cells, {int(expect.sum())} expected (the planes y = {n[1] - 1} "
+          f"and z = {n[2] - 1})")
+
+
+run_all((seepage_buffer, seepage_walls_solid, critical_step_pair, critical_step_chain, twist_resisted, cases_lookup, cli_checks, result_folders, script_parameters, outside_yade, permeable_walls, tracker,
          prepared_sample, stiffened_sample), failures, "scene component checks")
