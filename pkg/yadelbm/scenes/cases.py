@@ -99,8 +99,8 @@ SCALES = {
     # 100 kPa consolidation (sample.stiffen) before Table 1's loading: grown at 25 GPa, the stiff
     # grains leave the growth as a granular gas that the servo walls keep hot. While the fluid
     # acts, as the quick scale: local damping 0.2 and 10x water's viscosity (tau - 1/2 = 1e-3 at
-    # the same lattice step). With water, case 1 without local damping stops at 17-22 ms, in the
-    # film of fluid between a coarse grain and a lateral wall (doc/paper_scale.md).
+    # the same lattice step). With water, case 1 without local damping stops at 17-22 ms
+    # (doc/paper_scale.md).
     "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
                    viscosity_factor=10.0, tau_excess=1e-3, plateau_window=3, flow_damping=0.2, prep_young=5e7),
 }
