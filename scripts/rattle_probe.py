@@ -37,7 +37,6 @@ def run(period, filter_steps, steps=300, e=0.5, mean=False, tau=0.5143, R=3.0, r
     angle, w = np.zeros(3), np.array([0.0, 0.0, amp / R])
     a = 1.0 - math.exp(-1.0 / filter_steps) if filter_steps > 0 else 1.0
     vf, wf = v.copy(), w.copy()
-    F, T = np.zeros(3), np.zeros(3)
     energy = lambda: 0.5 * m * v @ v + 0.5 * k * (x - home) @ (x - home) + 0.5 * inertia * w @ w + 0.5 * kr * angle @ angle
     e0 = energy()
     h = 1.0 / substeps

@@ -85,6 +85,30 @@ def set_each(setter, ids, values):
         list(map(setter, ids[a:b], values[a:b].tolist()))
 
 
+def match_ids(known, ids):
+    """For the body ids, which are among the ids known (hit, a bool array) and, for those, their
+    places in known."""
+    order = np.argsort(known, kind="stable")
+    k = np.minimum(np.searchsorted(known[order], ids), len(known) - 1)
+    hit = known[order[k]] == ids
+    return hit, order[k[hit]]
+
+
+def filter_velocities(state, ids, v_lat, w_lat, time_constant):
+    """The engine's velocity_filter: the velocities and angular velocities (lattice units) of the
+    bodies ids through an exponential filter of time constant `time_constant` lattice steps,
+    f_n = f_{n-1} + a (sample_n - f_{n-1}), a = 1 - exp(-1 / time_constant), for the bodies of
+    state = (ids, filtered velocities, filtered angular velocities) of the previous lattice step
+    (None: none); a body new to the coupling starts from its sample. v_lat and w_lat are filtered
+    in place; returns this step's state."""
+    if state is not None and len(state[0]) and len(ids):
+        a = 1.0 - math.exp(-1.0 / time_constant)
+        hit, j = match_ids(state[0], ids)
+        v_lat[hit] = state[1][j] + a * (v_lat[hit] - state[1][j])
+        w_lat[hit] = state[2][j] + a * (w_lat[hit] - state[2][j])
+    return ids.copy(), v_lat.copy(), w_lat.copy()
+
+
 def _label(engine):
     return repr(getattr(engine, "label", "") or "(no label)")
 
@@ -510,7 +534,8 @@ def make_engine_class():
             v_lat = s.velocities_to_lattice(vel[inside])
             w_lat = s.angular_velocities_to_lattice(angvel[inside])
             if s.velocity_filter > 0:
-                v_lat, w_lat = self._filtered(in_ids_arr, v_lat, w_lat)
+                self._filter_state = filter_velocities(getattr(self, "_filter_state", None), in_ids_arr, v_lat,
+                                                       w_lat, s.velocity_filter)
             if s.fast_particles == "clamp" and len(v_lat):
                 self.clamped_particles += clamp(v_lat, w_lat, r_lat, s.clamp_speed)
             try:
@@ -577,25 +602,6 @@ def make_engine_class():
             if mask.all():
                 raise _core.ConfigError(f"fluid_box = {box.tolist()} holds no cell centre of the lattice")
             self.lattice.set_solid(mask)
-            self.solid_outside_cells = int(mask.sum())
-
-        def _filtered(self, ids, v_lat, w_lat):
-            """velocity_filter: the grains' velocities and angular velocities (lattice units, bodies
-            ids) through an exponential filter of time constant velocity_filter lattice steps,
-            f_n = f_{n-1} + a (sample_n - f_{n-1}), a = 1 - exp(-1 / velocity_filter), for the bodies
-            coupled at the previous lattice step; a body new to the coupling starts from its sample.
-            The filtered values are kept for the next lattice step."""
-            a = 1.0 - math.exp(-1.0 / self.settings.velocity_filter)
-            prev_ids, prev_v, prev_w = getattr(self, "_filter_state", (np.zeros(0, np.int64), None, None))
-            if len(prev_ids) and len(ids):
-                order = np.argsort(prev_ids, kind="stable")
-                k = np.minimum(np.searchsorted(prev_ids[order], ids), len(prev_ids) - 1)
-                hit = prev_ids[order[k]] == ids
-                j = order[k[hit]]
-                v_lat[hit] = prev_v[j] + a * (v_lat[hit] - prev_v[j])
-                w_lat[hit] = prev_w[j] + a * (w_lat[hit] - prev_w[j])
-            self._filter_state = (ids.copy(), v_lat.copy(), w_lat.copy())
-            return v_lat, w_lat
 
         def _check_shared(self, ids_list):
             """At each lattice step, with other LBMEngines in the scene: none of them holds a fluid
@@ -620,9 +626,7 @@ def make_engine_class():
             forces = np.array([tuple(O.forces.permF(int(i))) for i in held]).reshape(-1, 3)
             torques = np.array([tuple(O.forces.permT(int(i))) for i in held]).reshape(-1, 3)
             # the filtered velocities of the last lattice step (velocity_filter)
-            prev = getattr(self, "_filter_state", None)
-            if prev is None or prev[1] is None:
-                prev = (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
+            prev = getattr(self, "_filter_state", (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))))
             return {"initialised": np.array(True), "state": self.lattice.state(),
                     "shape": np.array(self.shape), "substeps": np.array(self.substeps),
                     "dt": np.array(self.conv.dt), "lattice_steps": np.array(self.lattice_steps),
@@ -695,11 +699,8 @@ def make_engine_class():
             last = getattr(self, "_last_ids", None)
             if last is None or not len(last) or not len(ids):
                 return out
-            order = np.argsort(last)
-            srt = last[order]
-            k = np.clip(np.searchsorted(srt, ids), 0, len(srt) - 1)
-            hit = srt[k] == ids
-            out[hit] = self._last_f[order[k[hit]]]
+            hit, j = match_ids(last, ids)
+            out[hit] = self._last_f[j]
             return out
 
         # ------------------------------------------------------------------ reporting
