@@ -11,8 +11,8 @@ contacts' twisting stiffness as the scenes set it; 0: none, YADE's default, set 
 physics), release (DEM steps of the permeable walls' release before the flow, >= 0),
 local_damping (Cundall's while the fluid acts, in [0, 1); -1: the scale's), gradient (the
 hydraulic gradient I in [0, 20], 0: the fluid at rest; -1: Table 1's), cells_per_fine (lattice
-cells per fine diameter, 2-8; 0: the scale's) and velocity_filter (LBMEngine's, lattice steps;
-default 3, 0: none).
+cells per fine diameter, 2-8; 0: the scale's), velocity_filter (LBMEngine's, lattice steps;
+default 3, 0: none) and smagorinsky (the lattice's subgrid model constant, in [0, 0.5]; default 0: none).
 
 Each line: the wall stresses, the lattice Mach number, the fastest fluid cell (m/s) and its
 index, the fastest fine's speed and rim speed (|omega| r), the counts of fines whose rim moves
@@ -31,7 +31,7 @@ from yadelbm.scenes import cases, cli
 
 PROG = "flow_start_probe"
 P = cli.params(dict(case=4, scale="paper", out="out/paper", until=1.5e-3, every=2.5e-4, twist=1, release=3000, local_damping=-1.0, gradient=-1.0,
-                    cells_per_fine=0, velocity_filter=3.0),
+                    cells_per_fine=0, velocity_filter=3.0, smagorinsky=0.0),
                doc=__doc__, prog=PROG)
 cli.check(PROG, "case", P.case, lambda v: v in (1, 2, 3, 4), "a flow case of Table 1, 1-4")
 cli.check(PROG, "scale", P.scale, lambda v: v in ("paper", "quick"), "\"paper\" or \"quick\"")
@@ -44,6 +44,7 @@ cli.check(PROG, "local_damping", P.local_damping, lambda v: v == -1 or 0 <= v < 
           "Cundall's local damping while the fluid acts, in [0, 1), or -1 for the scale's")
 cli.number(PROG, "cells_per_fine", P.cells_per_fine, 0, 8, "cells per fine diameter (0: the scale's)", integer=True)
 cli.number(PROG, "velocity_filter", P.velocity_filter, 0, 1000, "lattice steps (0: no filter)")
+cli.number(PROG, "smagorinsky", P.smagorinsky, 0, 0.5, "the Smagorinsky constant (0: no subgrid model)")
 cli.check(PROG, "gradient", P.gradient, lambda v: v == -1 or 0 <= v <= 20,
           "the hydraulic gradient I in [0, 20] (0: the fluid at rest), or -1 for Table 1's")
 
@@ -76,7 +77,7 @@ if not P.twist:
 stage.set_dem_time_step("stiffness")
 lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells_per_fine,
                       viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess,
-                      velocity_filter=float(P.velocity_filter))
+                      velocity_filter=float(P.velocity_filter), smagorinsky=float(P.smagorinsky))
 fines = [i for i in stage.tracker.fines]
 fine_set = set(fines)
 coarse = [b.id for b in dem.spheres() if b.id not in fine_set]

@@ -50,13 +50,15 @@ TEST(SolidCollision, ConservesMassWithSpinningSpheres) {
 // between the rounds (the table rebuilt; the second move, of up to 3 cells, turns most of the
 // interior over).
 void expect_simd_matches_general(const std::array<int, 3>& shape, lbm::ParticleSet p, const char* what,
-                                 const std::array<lbm::Boundary, 3>& boundary = {}, bool skip = true) {
+                                 const std::array<lbm::Boundary, 3>& boundary = {}, bool skip = true,
+                                 double smagorinsky = 0.0, double tau = 0.7) {
     for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float})
         for (lbm::Collision col : {lbm::Collision::BGK, lbm::Collision::TRT}) {
             lbm::LatticeConfig c;
             c.shape = shape;
-            c.tau = 0.7;
+            c.tau = tau;
             c.collision = col;
+            c.smagorinsky = smagorinsky;
             c.body_force = {2e-5, 0, 1e-5};
             c.skip_interior_cells = skip;  // the links from a skipped interior are covered too
             c.boundary = boundary;
@@ -150,6 +152,18 @@ TEST(SolidCollision, FaceBlocksMatchGeneralPath) {
         expect_simd_matches_general({20, 20, 20}, p, skip ? "walls, 20^3, skipped interior" : "walls, 20^3",
                                     {B::Wall, B::Wall, B::Wall}, skip);
     }
+}
+
+// The same with the Smagorinsky model, near tau = 1/2 where its eddy viscosity is a large part
+// of the viscosity: every lane of a SIMD block at its own rates, as in the per-cell path.
+TEST(SolidCollision, SubgridModelSimdBlocksMatchGeneralPath) {
+    using B = lbm::Boundary;
+    auto p = spheres({{8.3, 9.7, 9.1, 5.2}, {1.2, 9.9, 8.6, 2.6}, {24.6, 1.4, 15.3, 3.1}, {20.2, 14.8, 16.9, 1.7}});
+    p.vel = {0.03, -0.012, 0.006, -0.018, 0.0, 0.009, 0.0, 0.015, -0.006, -0.009, 0.0, 0.003};
+    p.omega = {0.006, 0.0, -0.003, 0.0, 0.012, 0.0, 0.009, -0.006, 0.003, 0.015, 0.006, 0.0};
+    expect_simd_matches_general({29, 20, 18}, p, "Smagorinsky 0.3, periodic", {}, false, 0.3, 0.52);
+    expect_simd_matches_general({29, 20, 18}, p, "Smagorinsky 0.3, walls x z, pressure y", {B::Wall, B::Pressure, B::Wall},
+                                false, 0.3, 0.52);
 }
 
 // Each sphere gets its own force and torque whatever the order in which the spheres are

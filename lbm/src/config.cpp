@@ -35,6 +35,10 @@ void validate(const LatticeConfig& c) {
                           "(tau - 1/2)/3 must be positive); tau >= 0.51 is comfortably stable");
     if (c.collision == Collision::TRT)
         check_finite_positive("magic", c.magic, "the TRT magic parameter (default 3/16)");
+    if (!(c.smagorinsky >= 0.0 && c.smagorinsky <= 0.5))
+        throw ConfigError("smagorinsky = " + fmt(c.smagorinsky) +
+                          " is not allowed: the Smagorinsky constant must lie in [0, 0.5] (0: no subgrid model; "
+                          "0.1-0.2 is usual)");
     if (c.sweep.streaming_stores < -1 || c.sweep.streaming_stores > 1)
         throw ConfigError("streaming_stores = " + std::to_string(c.sweep.streaming_stores) +
                           " is not allowed: use -1 (automatic), 0 (never) or 1 (always)");

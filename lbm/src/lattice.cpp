@@ -177,7 +177,9 @@ public:
             cfg_.body_force[0] != 0.0 || cfg_.body_force[1] != 0.0 || cfg_.body_force[2] != 0.0;
         Sweep<T> sweep(cfg_, g_, pop_, lk_, cp_, om_p_, om_m_);
         for (int s = 0; s < n; ++s) {
-            const long bad = forced ? sweep.template run<true>() : sweep.template run<false>();
+            const bool les = cfg_.smagorinsky > 0.0;
+            const long bad = forced ? (les ? sweep.template run<true, true>() : sweep.template run<true, false>())
+                                    : (les ? sweep.template run<false, true>() : sweep.template run<false, false>());
             if (bad) report_instability(first_bad_cell(), bad);
             pop_.a.swap(pop_.b);
             ++steps_;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "boundary/links.hpp"
@@ -44,10 +45,15 @@ struct Sweep {
     Coupling<T>& cp_;
     const LinkRules<T> rules_;
     const T om_p_, om_m_;  // relaxation rates 1 / tau+ and 1 / tau-
+    // The Smagorinsky model of LatticeConfig::smagorinsky (run<Forced, true>: every cell at its
+    // own rates, see kernels/smagorinsky.hpp).
+    const kernels::Smagorinsky<T> les_;
 
     Sweep(const LatticeConfig& cfg, const Grid& g, Populations<T>& pop, const CellLinks& lk, Coupling<T>& cp, T om_p,
           T om_m)
-        : cfg_(cfg), g_(g), pop_(pop), lk_(lk), cp_(cp), rules_{cfg, g, pop, lk}, om_p_(om_p), om_m_(om_m) {}
+        : cfg_(cfg), g_(g), pop_(pop), lk_(lk), cp_(cp), rules_{cfg, g, pop, lk}, om_p_(om_p), om_m_(om_m),
+          les_{T(cfg.tau), T(18.0 * std::sqrt(2.0) * cfg.smagorinsky * cfg.smagorinsky), T(cfg.magic),
+               cfg.collision == Collision::TRT} {}
 
     // The flags of the kLanes cells from c0 (a multiple of kLanes), or-ed.
     inline std::uint8_t any_flag(long c0) const {
@@ -93,7 +99,7 @@ struct Sweep {
     // lanes of a block outside the row belong to other rows and are not stored). W = kLanes
     // is a block, whose fields are then whole vectors; W = 1 is the per-cell collision of the
     // general path (rec and mom pointing at its lane), with the same arithmetic.
-    template <bool Forced, int W>
+    template <bool Forced, int W, bool Les>
     __attribute__((always_inline)) inline int collide_coupled(T (&f)[Q][W], const float* rec, T* mom, int l0, int l1, T om_p, T om_m,
                         const T (&F)[3][W], T lo, T hi) {
         kernels::SolidTerm<T, W> st;
@@ -110,8 +116,8 @@ struct Sweep {
         T Fs[3][W];
         for (int k = 0; k < 3; ++k)
             for (int l = 0; l < W; ++l) Fs[k][l] = Forced ? F[k][l] * T(rec[kLanes + l]) : F[k][l];
-        const int bad = kernels::collide_partial<T, Forced, W>(f, om_p, om_m, Fs, lo, hi, st,
-                                                               T(cfg_.relax_covered_cells ? 1 : 0));
+        const int bad = kernels::collide_partial<T, Forced, W, Les>(f, om_p, om_m, Fs, lo, hi, st,
+                                                                    T(cfg_.relax_covered_cells ? 1 : 0), les_);
         T m[kMomentFields][W];
         for (int l = 0; l < W; ++l) {
             for (int k = 0; k < 3; ++k) m[k][l] = (Forced ? T(0.5) * Fs[k][l] : T(0)) - st.j[k][l];
@@ -205,10 +211,10 @@ struct Sweep {
 
     // The collision of a SIMD block of cells c0.. (lanes l0..l1 of the row), with the solid
     // term if any of its cells is coupled.
-    template <bool Forced>
+    template <bool Forced, bool Les>
     __attribute__((always_inline)) inline long collide_block(T (&f)[Q][kLanes], long c0, std::uint8_t any, int l0, int l1, T om_p, T om_m,
                               const T (&FL)[3][kLanes], T lo, T hi) {
-        if (!(any & kCoupled)) return kernels::collide<T, Forced, kLanes>(f, om_p, om_m, FL, lo, hi);
+        if (!(any & kCoupled)) return kernels::collide<T, Forced, kLanes, Les>(f, om_p, om_m, FL, lo, hi, les_);
         const long b = cp_.block_slot[c0 / kLanes];
         // The records of the coupled blocks a thread meets come one after the other in memory;
         // the hardware prefetchers, busy with the 38 population streams, do not fetch them in
@@ -219,7 +225,7 @@ struct Sweep {
 #pragma GCC unroll 12
             for (int q = 0; q < kSolidFields; ++q) __builtin_prefetch(pr + q * kLanes, 0, 0);
         }
-        return collide_coupled<Forced, kLanes>(f, cp_.solid.data() + b * kSolidFields * kLanes,
+        return collide_coupled<Forced, kLanes, Les>(f, cp_.solid.data() + b * kSolidFields * kLanes,
                                                cp_.moments.data() + b * kMomentFields * kLanes, l0, l1, om_p, om_m,
                                                FL, lo, hi);
     }
@@ -249,7 +255,7 @@ struct Sweep {
     // gathered, given the links from closed cells (closed_links), collided, its closed lanes
     // given their state back (keep_closed) and stored whole. A block of closed cells only is
     // left as it is. Kept apart from the sweep's main path, whose blocks have no such cells.
-    template <bool Forced>
+    template <bool Forced, bool Les>
     __attribute__((noinline)) long closed_block(const T* src, T* dst, long row, int xb, int l0, int l1,
                                                 const long (&srow)[Q], std::uint8_t any, T om_p, T om_m,
                                                 const T (&FL)[3][kLanes], T lo, T hi) {
@@ -261,7 +267,7 @@ struct Sweep {
         T f[Q][kLanes];
         gather_block(src, srow, xb, l0, l1, any, f);
         closed_links(src, row + xb, f, closed, open, any);
-        const long bad = collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+        const long bad = collide_block<Forced, Les>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
         if (closed) keep_closed(src, row + xb, f, closed);
         store_block(dst, row + xb, f, l0, l1);
         return bad;
@@ -274,7 +280,7 @@ struct Sweep {
     // links from skipped interior cells, keep the per-cell path, as does general_links_only
     // (the reference the tests compare with). With walls across the rows (x), these are the
     // first and last block of every row.
-    template <bool Forced>
+    template <bool Forced, bool Les>
     __attribute__((noinline)) long face_block(const T* src, T* dst, long row, int y, int z, int xb, int l0, int l1,
                                               const long (&srow)[Q], std::uint8_t any, T om_p, T om_m,
                                               const T (&FL)[3][kLanes], T lo, T hi) {
@@ -291,7 +297,7 @@ struct Sweep {
             rules_.gather(src, xb + l, y, z, row + xb + l, srow, g);
             for (int i = 0; i < Q; ++i) f[i][l] = g[i][0];
         }
-        const long bad = collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+        const long bad = collide_block<Forced, Les>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
         store_block(dst, row + xb, f, l0, l1);
         return bad;
     }
@@ -321,7 +327,7 @@ struct Sweep {
 
     // One pull-stream-collide sweep from pop_.a into pop_.b. Returns the number of cells whose density
     // left the allowed range or became non-finite (the comparison is false for NaN).
-    template <bool Forced>
+    template <bool Forced, bool Les>
     long run() {
         const T* src = pop_.a.data();
         T* dst = pop_.b.data();
@@ -361,12 +367,12 @@ struct Sweep {
                         const long wo = cp_.wall_links && lk_.has_interior_links(c) ? cp_.wall_offset(c) : -1;
                         T dP_wall[3][1] = {{T(0)}, {T(0)}, {T(0)}};
                         if (wo >= 0) interior_wall_links(f, inner, cp_.wall_us.data() + wo, dP_wall);
-                        bad += collide_coupled<Forced, 1>(f, cp_.solid_record(c), cp_.moments.data() + cp_.record_offset(c, kMomentFields),
+                        bad += collide_coupled<Forced, 1, Les>(f, cp_.solid_record(c), cp_.moments.data() + cp_.record_offset(c, kMomentFields),
                                                           0, 1, om_p, om_m, F1, lo, hi);
                         if (wo >= 0)
                             for (int k = 0; k < 3; ++k) cp_.wall[wo + k * kLanes] = dP_wall[k][0];
                     } else {
-                        bad += kernels::collide<T, Forced, 1>(f, om_p, om_m, F1, lo, hi);
+                        bad += kernels::collide<T, Forced, 1, Les>(f, om_p, om_m, F1, lo, hi, les_);
                     }
                     for (int i = 0; i < Q; ++i) dst[pop_.at(i, c)] = f[i][0];
                 };
@@ -413,11 +419,11 @@ struct Sweep {
                         if (per_cell_faces)
                             for (int l = l0; l < l1; ++l) update(xb + l);
                         else
-                            bad += face_block<Forced>(src, dst, row, y, z, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
+                            bad += face_block<Forced, Les>(src, dst, row, y, z, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
                     if (!junction && (any & (kSlow | kClosed))) {  // closed cells in the block or upstream
-                        bad += closed_block<Forced>(src, dst, row, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
+                        bad += closed_block<Forced, Les>(src, dst, row, xb, l0, l1, srow, any, om_p, om_m, FL, lo, hi);
                         continue;
                     }
                     T f[Q][kLanes];
@@ -452,7 +458,7 @@ struct Sweep {
                     // a junction block with closed cells in it or upstream (walls across the rows:
                     // the two cells next to the x faces) takes them as closed_block does
                     const unsigned closed = junction && (any & (kSlow | kClosed)) ? junction_links(src, row + xb, f, any) : 0u;
-                    bad += collide_block<Forced>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+                    bad += collide_block<Forced, Les>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
                     if (closed) keep_closed(src, row + xb, f, closed);
                     store_block(dst, row + xb, f, l0, l1);
                 }

@@ -26,7 +26,8 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
                                       const py::object& skip_interior,
                                       const py::object& solid_radius,
                                       const py::object& overlap_weight_cap,
-                                      const py::object& relax_covered_cells) {
+                                      const py::object& relax_covered_cells,
+                                      const py::object& smagorinsky) {
     lbm::LatticeConfig cfg;
     cfg.shape = parse_shape(shape);
     cfg.tau = parse_number(tau, "tau", "the relaxation time, > 1/2");
@@ -71,6 +72,7 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
                                           "the largest weight B in cells where spheres overlap, in (0, 1]");
     cfg.relax_covered_cells = parse_flag(relax_covered_cells, "relax_covered_cells",
                                          "fully covered cells also relax their even non-equilibrium part or not");
+    cfg.smagorinsky = parse_number(smagorinsky, "smagorinsky", "the Smagorinsky constant, in [0, 0.5]");
     lbm::validate(cfg);  // ConfigError naming the parameter, before anything is allocated
     return std::make_unique<Lattice>(cfg, prec);
 }
@@ -113,6 +115,7 @@ std::string lattice_repr(Lattice& L) {
     s << "Lattice(shape=(" << c.shape[0] << ", " << c.shape[1] << ", " << c.shape[2]
       << "), tau=" << num(c.tau) << ", collision='" << choice_name(c.collision, kCollisions) << "'";
     if (c.collision == lbm::Collision::TRT) s << ", magic=" << num(c.magic);
+    if (c.smagorinsky > 0.0) s << ", smagorinsky=" << num(c.smagorinsky);
     s << ", precision='" << choice_name(L.impl().precision(), kPrecisions) << "', boundary=('"
       << choice_name(c.boundary[0], kBoundaries) << "', '"
       << choice_name(c.boundary[1], kBoundaries) << "', '"
@@ -185,6 +188,12 @@ relax_covered_cells : bool
     coupled cell's fluid, at the fluid's rate times B eps^256 (all of it in a fully covered
     cell): it keeps the fluid inside spinning and overlapping moving spheres within the density
     range. The calibrated radius has a table for each choice (doc/coupling.md).
+smagorinsky : float
+    The constant C of the Smagorinsky subgrid model, in [0, 0.5]; 0 (the default) is no model.
+    Each cell then relaxes with tau+ = tau + 3 C^2 |S|, |S| its strain rate from the cell's
+    non-equilibrium stress (TRT keeps its magic parameter): the fluid stays stable near
+    tau = 1/2 where the lattice does not resolve the shear, at the price of a larger viscosity
+    there. The weighting B of the spheres uses tau.
 
 Spheres (partially saturated cells) are placed with set_particles; the hydrodynamic force and
 torque on each of them after every step are in particle_forces() and particle_torques().
@@ -208,7 +217,7 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
                 py::arg("rho_max") = 2.0, py::arg("weighting") = "nt",
                 py::arg("link_velocity") = true, py::arg("skip_interior") = false,
                 py::arg("solid_radius") = "calibrated", py::arg("overlap_weight_cap") = 1.0,
-                py::arg("relax_covered_cells") = true,
+                py::arg("relax_covered_cells") = true, py::arg("smagorinsky") = 0.0,
                 "Creates the lattice; see the class documentation for the parameters (all in "
                 "lattice units).");
     lattice.def_property(
@@ -300,6 +309,13 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
             return L.impl().config().magic;
         },
         "The TRT magic parameter (tau+ - 1/2)(tau- - 1/2), dimensionless; unused by BGK.");
+    lattice.def_property_readonly(
+        "smagorinsky",
+        [](Lattice& L) {
+            auto lk = L.lock();
+            return L.impl().config().smagorinsky;
+        },
+        "The Smagorinsky constant C of the subgrid model (0: no model).");
     lattice.def_property_readonly(
         "precision",
         [](Lattice& L) {

@@ -46,7 +46,7 @@ _PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 # The parameters, read from the settings (read-only on the engine).
 _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
                         "weighting", "solid_radius", "overlap_weight_cap", "relax_covered_cells", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
-                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter", "fluid_box",
+                        "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter", "fluid_box", "smagorinsky",
                         "skip_interior", "gradient_force", "substeps", "conv")
 
 # YADE's scheduling attributes of a PyRunner, which the engine sets itself, with its values: a
@@ -338,7 +338,8 @@ def make_engine_class():
                 print(f"LBMEngine: {s.shape[0]}x{s.shape[1]}x{s.shape[2]} cells, {s.conv.describe()}")
                 print(f"LBMEngine: {s.substeps} DEM steps of {dem_dt:.4g} s per lattice step of {s.conv.dt:.4g} s, "
                       f"{s.collision.upper()}, {s.precision}, boundaries {s.boundary}, grain velocities filtered over "
-                      + (f"{s.velocity_filter:g} lattice steps" if s.velocity_filter > 0 else "none (as sampled)"))
+                      + (f"{s.velocity_filter:g} lattice steps" if s.velocity_filter > 0 else "none (as sampled)")
+                      + (f", Smagorinsky subgrid model C = {s.smagorinsky:g}" if s.smagorinsky > 0 else ""))
                 if s.drive == "pressure":
                     print(f"LBMEngine: pressure drop {s.pressure_drop:.6g} Pa along {axis} "
                           f"(lattice density difference {s.density_difference:.3g})")

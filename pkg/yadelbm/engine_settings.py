@@ -100,6 +100,11 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     over the next lattice step build up together until the lattice stops (doc/coupling.md
     "Grains rattling at the lattice step"). Steady motion is passed unchanged; a change of
     velocity reaches the fluid with this delay.
+  smagorinsky: the constant C of the Smagorinsky subgrid model, in [0, 0.5] (default 0: none).
+    Each cell relaxes at tau + 3 C^2 |S| (|S| its strain rate, lattice units): the eddy viscosity
+    that keeps a lattice near tau = 1/2 stable where it does not resolve the shear between
+    grains, and leaves resolved flow (|S| small) at the fluid's own viscosity (doc/coupling.md
+    "Subgrid model").
   verbose: print set-up, warnings and progress (default True).
   report_at_exit: print the timing report when the interpreter exits (default True).
 """
@@ -208,7 +213,7 @@ class EngineSettings:
                  couple_torques=True, substeps=None, verbose=True, weighting="nt",
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
                  drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
-                 relax_covered_cells=True, velocity_filter=3.0, fluid_box=None):
+                 relax_covered_cells=True, velocity_filter=3.0, fluid_box=None, smagorinsky=0.0):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -388,6 +393,10 @@ class EngineSettings:
         if isinstance(velocity_filter, bool) or not 0.0 <= self.velocity_filter <= 1000.0:
             _bad("velocity_filter", velocity_filter, "a time constant in lattice steps, >= 0 and at most 1000 "
                  "(0: the fluid sees the velocities sampled at the lattice step)")
+        self.smagorinsky = _number("smagorinsky", smagorinsky, "", "the Smagorinsky constant, in [0, 0.5] (0: no model)")
+        if isinstance(smagorinsky, bool) or not 0.0 <= self.smagorinsky <= 0.5:
+            _bad("smagorinsky", smagorinsky, "the Smagorinsky constant must lie in [0, 0.5] (0: no subgrid model; "
+                 "0.1-0.2 is usual)")
         self.fluid_box = None
         if fluid_box is not None:
             try:
@@ -475,7 +484,8 @@ class EngineSettings:
                     precision=self.precision, boundary=self.boundary,
                     rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
                     solid_radius=self.solid_radius, overlap_weight_cap=self.overlap_weight_cap,
-                    relax_covered_cells=self.relax_covered_cells, skip_interior=self.skip_interior, body_force=self.body_force)
+                    relax_covered_cells=self.relax_covered_cells, skip_interior=self.skip_interior, body_force=self.body_force,
+                    smagorinsky=self.smagorinsky)
 
     # ------------------------------------------------------------------ conversions
     def positions_to_lattice(self, pos):

@@ -59,6 +59,10 @@ struct LatticeConfig {
     bool relax_covered_cells = true;
     bool link_velocity = true;
     bool skip_interior_cells = false;
+    // The Smagorinsky constant C of the subgrid model (kernels/smagorinsky.hpp), in [0, 0.5]:
+    // each cell relaxes at tau0 + 3 (C dx)^2 |S| (|S| its strain rate), which keeps flows whose
+    // shear the lattice does not resolve near tau = 1/2 stable. 0 (the default): no model.
+    double smagorinsky = 0.0;
     // How the sweep runs; the flow is the same whatever is chosen.
     SweepOptions sweep;
 };

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "kernels/equilibrium.hpp"
+#include "kernels/smagorinsky.hpp"
 #include "lbm/d3q19.hpp"
 
 namespace lbm::kernels {
@@ -30,10 +31,14 @@ inline T cdot(int cx, int cy, int cz, T vx, T vy, T vz) {
 // its symmetric part (relaxed with omega_plus) and antisymmetric part (omega_minus).
 // Every operation is a loop over the W lanes, which the compiler turns into SIMD instructions
 // (W = 1 is the scalar collision of the general path). F is the force per volume of each lane.
+// With Les, each lane relaxes at its own rates from the Smagorinsky model `les`
+// (smagorinsky_rates), and om_p, om_m are not used.
 // Returns the number of lanes whose density is outside (lo, hi) or not finite.
-template <class T, bool Forced, int W>
-__attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi) {
+template <class T, bool Forced, int W, bool Les = false>
+__attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo, T hi,
+                                                  const Smagorinsky<T>& les = {}) {
     T drho[W], rho[W], ux[W], uy[W], uz[W], usq15[W], uF3[W];
+    [[maybe_unused]] T lp[W], lm[W];  // the lanes' rates (Les)
     for (int l = 0; l < W; ++l) drho[l] = f[0][l];
 #pragma GCC unroll 18
     for (int i = 1; i < Q; ++i)
@@ -57,15 +62,25 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
             uF3[l] = T(0);
         }
         usq15[l] = T(1.5) * (ux[l] * ux[l] + uy[l] * uy[l] + uz[l] * uz[l]);
+        if constexpr (Les) smagorinsky_rates<T, W>(f, l, drho[l], rho[l], ux[l], uy[l], uz[l], les, lp[l], lm[l]);
     }
-    const T sp = T(1) - T(0.5) * om_p;  // (1 - omega+/2)
-    const T sm = T(1) - T(0.5) * om_m;  // (1 - omega-/2)
+    // the rates of lane l and (1 - omega/2) of Guo's forcing
+    const auto rp = [&](int l) -> T {
+        if constexpr (Les) return lp[l];
+        return om_p;
+    };
+    const auto rm = [&](int l) -> T {
+        if constexpr (Les) return lm[l];
+        return om_m;
+    };
+    const auto sp = [&](int l) -> T { return T(1) - T(0.5) * rp(l); };
+    const auto sm = [&](int l) -> T { return T(1) - T(0.5) * rm(l); };
     {
         const T w0 = T(L::w[0]);
         for (int l = 0; l < W; ++l) {
             const T eq0 = equilibrium_rest(w0, drho[l], rho[l], usq15[l]);
-            T d0 = -om_p * (f[0][l] - eq0);
-            if constexpr (Forced) d0 -= sp * w0 * uF3[l];
+            T d0 = -rp(l) * (f[0][l] - eq0);
+            if constexpr (Forced) d0 -= sp(l) * w0 * uF3[l];
             f[0][l] += d0;
         }
     }
@@ -81,12 +96,12 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
             const T eqm = equilibrium_odd(w, rho[l], cu);
             const T fp = T(0.5) * (f[i][l] + f[o][l]);
             const T fm = T(0.5) * (f[i][l] - f[o][l]);
-            T dp = -om_p * (fp - eqp);
-            T dm = -om_m * (fm - eqm);
+            T dp = -rp(l) * (fp - eqp);
+            T dm = -rm(l) * (fm - eqm);
             if constexpr (Forced) {
                 const T cF = cdot(cx, cy, cz, F[0][l], F[1][l], F[2][l]);
-                dp += sp * w * (T(9) * cu * cF - uF3[l]);
-                dm += sm * w * T(3) * cF;
+                dp += sp(l) * w * (T(9) * cu * cF - uF3[l]);
+                dm += sm(l) * w * T(3) * cF;
             }
             f[i][l] += dp + dm;
             f[o][l] += dp - dm;

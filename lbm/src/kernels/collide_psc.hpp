@@ -61,12 +61,17 @@ constexpr int kRelaxSquarings = 8;
 // With relax_full = 1 (LatticeConfig::relax_covered_cells) the solid term also relaxes the even
 // non-equilibrium part, - om_p B eps^256 (fp - eqp) more (a = om_p in a fully covered cell; mass
 // and momentum unchanged). eps is recovered from B through the Noble-Torczynski weighting.
+// With Les, the fluid part of each lane relaxes at the rates of the Smagorinsky model `les`
+// (smagorinsky_rates, from the cell's populations as a whole); om_p still gives the tau of the
+// weighting that B was computed with (relax_full).
 // Returns the number of lanes whose density is outside (lo, hi) or not finite; st.drho and st.j
 // receive the cell's rho - 1 and sum c_i f_i before collision.
-template <class T, bool Forced, int W>
+template <class T, bool Forced, int W, bool Les = false>
 __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, T om_m, const T (&F)[3][W], T lo,
-                                                          T hi, SolidTerm<T, W>& st, T relax_full = T(0)) {
+                                                          T hi, SolidTerm<T, W>& st, T relax_full = T(0),
+                                                          const Smagorinsky<T>& les = {}) {
     T rho[W], u[3][W];
+    [[maybe_unused]] T lp[W], lm[W];  // the lanes' rates (Les)
     for (int l = 0; l < W; ++l) st.drho[l] = f[0][l];
 #pragma GCC unroll 18
     for (int i = 1; i < Q; ++i)
@@ -78,28 +83,32 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         bad += ((rho[l] > lo) & (rho[l] < hi)) ? 0 : 1;  // no branch: the loop stays SIMD
         const T inv_rho = T(1) / rho[l];
         for (int k = 0; k < 3; ++k) u[k][l] = (Forced ? st.j[k][l] + T(0.5) * F[k][l] : st.j[k][l]) * inv_rho;
+        if constexpr (Les)
+            smagorinsky_rates<T, W>(f, l, st.drho[l], rho[l], u[0][l], u[1][l], u[2][l], les, lp[l], lm[l]);
     }
-    const T sp = T(1) - T(0.5) * om_p;
     const T t = T(1) / om_p - T(0.5), t1 = T(1) + t;  // tau - 1/2 and tau + 1/2 (relax_full)
-    const T sm = T(1) - T(0.5) * om_m;
     const T w0 = T(L::w[0]), w1 = T(L::w[1]), w2 = T(L::w[7]);
     // Per lane: the factors of fp and fm, K_0, and, premultiplied by the directions' weight,
     // the even part of the axis directions (A = w1 (K_1 + M_kk)), of the diagonal ones
     // (S = w2 (K_2 + M_aa + M_bb), D = w2 2 M_ab) and the odd part (V1 = w1 V, V2 = w2 V).
     T hp[W], hm[W], f0k[W], A[3][W], S[3][W], D[3][W], V1[3][W], V2[3][W];
     for (int l = 0; l < W; ++l) {
+        T op = om_p, omm = om_m;
+        if constexpr (Les) op = lp[l], omm = lm[l];
+        const T sp = T(1) - T(0.5) * op;
+        const T sm = T(1) - T(0.5) * omm;
         const T B = st.B[l];
         const T ob = T(1) - B;
         // relax_full = 1 (LatticeConfig::relax_covered_cells): the solid term also relaxes the
         // even non-equilibrium part with the weight B eps^256, eps = B (1 + t) / (B + t) (the
         // inverse of the Noble-Torczynski weighting, t = tau - 1/2): a = om_p in a fully covered
         // cell, and a weight that grows continuously towards it as the cell fills
-        T a = ob * om_p;
+        T a = ob * op;
         if (relax_full != T(0)) {
             const T e = B * t1 / (B + t);
             T w = e;
             for (int q = 0; q < kRelaxSquarings; ++q) w *= w;  // eps^(2^kRelaxSquarings)
-            a += relax_full * om_p * B * w;
+            a += relax_full * op * B * w;
         }
         const T P2 = a - B;
         const T r = rho[l];
@@ -111,7 +120,7 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         const T K1 = K0 - rR;
         const T K2 = K1 - rR;
         hp[l] = T(0.5) * (T(1) - a);
-        hm[l] = T(0.5) * (T(1) - ob * om_m - T(2) * B);
+        hm[l] = T(0.5) * (T(1) - ob * omm - T(2) * B);
         f0k[l] = w0 * K0;
         const T q = T(4.5) * P2 * r;
         const T* const Td[3] = {st.Txx, st.Tyy, st.Tzz};
@@ -131,7 +140,7 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
             S[p][l] = w2 * (K2 + Mkk[i] + Mkk[k]);
             D[p][l] = w2 * m2;
         }
-        const T vm = T(3) * r * (ob * om_m + B);
+        const T vm = T(3) * r * (ob * omm + B);
         for (int k = 0; k < 3; ++k) {
             T v = vm * u[k][l] + r * st.L[k][l];
             if constexpr (Forced) v += T(3) * ob * sm * F[k][l];

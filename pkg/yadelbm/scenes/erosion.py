@@ -79,11 +79,12 @@ def buffer_cells(cells_per_fine):
 def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, viscosity, substeps, dt_dem,
                    solid_radius="calibrated", overlap_weight_cap=1.0, relax_covered_cells=True,
                    velocity_filter=3.0, clamp_speed=CLAMP_SPEED, rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm",
-                   buffer=None):
+                   buffer=None, smagorinsky=0.0):
     """The LBMEngine of the seepage flow over the box [lo, hi] (m): cells of d_fine / cells_per_fine,
     viscosity (m^2/s), the pressure drop dp = rho g h I along Table 1's direction imposed as the
     equivalent body force, no-slip walls elsewhere, TRT in single precision, the lattice step
-    substeps * dt_dem, with buoyancy (-rho V g on each coupled grain, g along -y) or not. The
+    substeps * dt_dem, with buoyancy (-rho V g on each coupled grain, g along -y) or not, and the
+    Smagorinsky subgrid model of constant smagorinsky (0: none). The
     lattice covers the box with whole cells, up to one cell beyond its upper faces, so that no grain
     inside is left out of the fluid, and along the flow axis by buffer_cells more (None:
     buffer_cells(cells_per_fine)), half beyond each permeable face: the fluid is periodic along
@@ -121,7 +122,7 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
                             gravity=(0, -g, 0), label=label, report_at_exit=False,
                             fast_particles="clamp", clamp_speed=clamp_speed, solid_radius=solid_radius,
                             overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
-                            velocity_filter=velocity_filter, fluid_box=fluid_box)
+                            velocity_filter=velocity_filter, fluid_box=fluid_box, smagorinsky=smagorinsky)
     return lbm, dp, h
 
 
@@ -334,7 +335,7 @@ class Stage:
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", solid_radius="calibrated",
                   overlap_weight_cap=1.0, relax_covered_cells=True, velocity_filter=3.0, clamp_speed=None,
-                  log=_log):
+                  smagorinsky=0.0, log=_log):
         """Adds the seepage flow (seepage_engine) before the integrator, with buoyancy where the
         stage has gravity (set_gravity); returns the LBMEngine."""
         O = _yade().O
@@ -345,7 +346,8 @@ class Stage:
             cells_per_fine=cells_per_fine, viscosity=viscosity, substeps=self.substeps, dt_dem=self.dt_dem,
             rho=rho, g=g, buoyancy=self.gravity, label=label, solid_radius=solid_radius,
             overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
-            velocity_filter=velocity_filter, clamp_speed=CLAMP_SPEED if clamp_speed is None else clamp_speed)
+            velocity_filter=velocity_filter, clamp_speed=CLAMP_SPEED if clamp_speed is None else clamp_speed,
+            smagorinsky=smagorinsky)
         self.solid_radius = solid_radius
         dem.insert_before(self.lbm, "NewtonIntegrator")
         self.gradient = gradient
