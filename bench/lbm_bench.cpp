@@ -10,6 +10,7 @@
 //   plain-nostream  plain, with normal instead of streaming stores (what streaming buys),
 //   plain-walls, packing-walls  plain and packing in a box with wall faces on every axis
 //            instead of periodic ones (the YADE engine's default boundaries),
+//   plain-les, packing-les  plain and packing with the Smagorinsky subgrid model (C = 0.17),
 // in double and float, BGK and TRT (tau = 0.8, body force 1e-6 along x). Each configuration is
 // timed over `steps` steps (cached: as many cell updates), best of 9 repetitions interleaved with
 // the others. The triad is measured with normal and with streaming stores; the roofline is the
@@ -113,7 +114,8 @@ bool parse(const char* s, int& out, int lo) {
 
 }  // namespace
 
-constexpr const char* kCases[] = {"plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls"};
+constexpr const char* kCases[] = {"plain",       "packing",       "cached",   "plain-nostream",
+                                   "plain-walls", "packing-walls", "plain-les", "packing-les"};
 
 int main(int argc, char** argv) {
     int N = 120, steps = 6;
@@ -161,8 +163,9 @@ int main(int argc, char** argv) {
             if (k.kase == "plain-nostream") cfg.sweep.streaming_stores = 0;
             const bool walls = k.kase == "plain-walls" || k.kase == "packing-walls";
             if (walls) cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
+            if (k.kase == "plain-les" || k.kase == "packing-les") cfg.smagorinsky = 0.17;
             lats[idx] = lbm::make_lattice(cfg, k.prec);
-            if (k.kase == "packing" || k.kase == "packing-walls") lats[idx]->set_particles(pk.set);
+            if (k.kase == "packing" || k.kase == "packing-walls" || k.kase == "packing-les") lats[idx]->set_particles(pk.set);
             lats[idx]->step(1);
         }
         return lats[idx].get();

@@ -65,7 +65,7 @@ def lattice_section(lbm):
         rows[(r["case"], r["precision"], r["collision"], r["threads"])] = r
     threads = sorted({k[3] for k in rows})
     th = threads[-1]
-    cases = ["plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls"]
+    cases = ["plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls", "plain-les", "packing-les"]
 
     def get(case, prec, col, t=th):
         k = (case, prec, col, t)
@@ -102,7 +102,8 @@ def lattice_section(lbm):
           "saturated cells, every cell updated); *cached*: plain fluid on 256 × 4 × 4 cells, whose "
           "populations stay in the caches, i.e. the compute ceiling (its roofline fraction is not a "
           "bandwidth figure); *plain-nostream*: plain with normal instead of streaming stores; "
-          "*-walls*: wall faces on every axis instead of periodic ones, the YADE engine's default. "
+          "*-walls*: wall faces on every axis instead of periodic ones, the YADE engine's default; "
+          "*-les*: with the Smagorinsky subgrid model (C = 0.17, every cell at its own rates). "
           "The traffic is counted as the D3Q19 minimum, 2 × 19 values per cell update; the triad is "
           "the faster of a normal-store and a streaming-store triad (both in lbm.json).", ""]
 
@@ -127,6 +128,10 @@ def lattice_section(lbm):
         for prec in ("double", "float"):
             L.append(r2(f"walls / periodic, {case} {prec}",
                         lambda c, a=case, p=prec: get(a + "-walls", p, c)["mlups"] / get(a, p, c)["mlups"]))
+    for case in ("plain", "packing"):
+        for prec in ("double", "float"):
+            L.append(r2(f"subgrid model / none, {case} {prec}",
+                        lambda c, a=case, p=prec: get(a + "-les", p, c)["mlups"] / get(a, p, c)["mlups"]))
     for prec in ("double", "float"):
         L.append(r2(f"streaming / normal stores (plain / plain-nostream), {prec}",
                     lambda c, p=prec: get("plain", p, c)["mlups"] / get("plain-nostream", p, c)["mlups"]))

@@ -31,8 +31,8 @@ default; experimental), relax_covered_cells (1: the solid term relaxes the even 
 part of the fluid in covered cells, the default; 0: not), velocity_filter (the time constant, in
 lattice steps, of the exponential filter through which the fluid sees the grains' velocities,
 LBMEngine's velocity_filter; default 3; 0: none), smagorinsky (the constant of the lattice's
-Smagorinsky subgrid model, in [0, 0.5]; default 0: none; 0.17 keeps water's viscosity stable at the
-paper scale, doc/paper_scale.md), clamp_speed (the speed, cells per
+Smagorinsky subgrid model, in [0, 0.5], 0: none; -1, the default: the scale's, 0.17 at the paper
+scale, where it keeps water's viscosity stable, none at the others; doc/paper_scale.md), clamp_speed (the speed, cells per
 lattice step, above which the fluid sees a grain at that speed; 0 = the scenes' default,
 yadelbm.scenes.erosion.CLAMP_SPEED), record (the fines the detachment analyzers follow: "central",
 the ones that start in the paper's central volume, the default; "all": every fine, with the
@@ -75,7 +75,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, young=0.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    relax_covered_cells=1, velocity_filter=3.0, smagorinsky=0.0, clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
+                    relax_covered_cells=1, velocity_filter=3.0, smagorinsky=-1.0, clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -115,8 +115,8 @@ cli.check(PROG, "relax_covered_cells", P.relax_covered_cells, lambda v: v in (0,
           "1 (covered cells relax their even non-equilibrium part, the default) or 0", allow_bool=True)
 cli.check(PROG, "velocity_filter", P.velocity_filter, lambda v: 0 <= v <= 1000,
           "the filter's time constant in lattice steps, in [0, 1000] (0: no filter)")
-cli.check(PROG, "smagorinsky", P.smagorinsky, lambda v: 0 <= v <= 0.5,
-          "the Smagorinsky constant of the lattice's subgrid model, in [0, 0.5] (0: none)")
+cli.check(PROG, "smagorinsky", P.smagorinsky, lambda v: v == -1 or 0 <= v <= 0.5,
+          "the Smagorinsky constant of the lattice's subgrid model, in [0, 0.5] (0: none), or -1 for the scale's")
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
@@ -168,6 +168,8 @@ if P.restitution != -1:
     S = replace(S, restitution=float(P.restitution))
 if P.permeable_from:
     S = replace(S, permeable_from=P.permeable_from)
+if P.smagorinsky != -1:
+    S = replace(S, smagorinsky=float(P.smagorinsky))
 
 # 1. Preparation (or the saved sample).
 sample_file, info = sample.prepare_case(samples_dir, SAMPLE_SCALE, S, case, P.seed, P.stress_path,
@@ -198,7 +200,7 @@ if case.flow:
                           viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps=P.timesteps,
                           solid_radius=P.solid_radius, overlap_weight_cap=P.overlap_weight_cap,
                           relax_covered_cells=bool(P.relax_covered_cells), velocity_filter=P.velocity_filter,
-                          clamp_speed=P.clamp_speed or None, smagorinsky=P.smagorinsky)
+                          clamp_speed=P.clamp_speed or None, smagorinsky=S.smagorinsky)
     stage.add_recorder(ids=None if saved is None else saved["recorder_ids"], region=P.record,
                        central_ids=None if saved is None else saved.get("central_ids"))
     log(f"suffusion case {P.case}: {stage.describe_flow()}")
@@ -232,7 +234,7 @@ summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_
            "young_pa": S.young, "viscosity_factor": S.viscosity_factor, "restitution": S.restitution,
            "permeable_from": S.permeable_from, "cells_per_fine": S.cells_per_fine, "solid_radius": P.solid_radius,
            "overlap_weight_cap": P.overlap_weight_cap, "relax_covered_cells": bool(P.relax_covered_cells),
-           "velocity_filter": P.velocity_filter, "smagorinsky": P.smagorinsky,
+           "velocity_filter": P.velocity_filter, "smagorinsky": S.smagorinsky,
            "clamp_speed": lbm.clamp_speed if lbm is not None else None, "sample": info, "dem_time_step": dt_info}
 summary.update(stage.summary())
 summary["detachment"] = detachment

@@ -45,6 +45,7 @@ class TestGoodInput(unittest.TestCase):
         self.assertFalse(s.skip_interior)
         self.assertEqual(s.solid_radius, "calibrated")
         self.assertEqual(s.velocity_filter, 3.0)
+        self.assertEqual(s.smagorinsky, 0.0)
         np.testing.assert_array_equal(s.gravity, [0.0, 0.0, -9.81])
 
     def test_keywords(self):
@@ -54,7 +55,7 @@ class TestGoodInput(unittest.TestCase):
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
             "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
-            "relax_covered_cells", "velocity_filter", "fluid_box"})
+            "relax_covered_cells", "velocity_filter", "fluid_box", "smagorinsky"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -138,6 +139,10 @@ class TestGoodInput(unittest.TestCase):
         self.assertAlmostEqual(lat.tau, s.conv.tau, places=12)
         lat.step(2)
         self.assertTrue(np.isfinite(lat.density()).all())
+        self.assertEqual(lat.smagorinsky, 0.0)
+        s = settings(smagorinsky=0.17)
+        s.fix_time_step(1e-4)
+        self.assertEqual(Lattice(**s.lattice_arguments()).smagorinsky, 0.17)
 
     def test_conversions_are_the_converters(self):
         s = settings(box=((0.001, 0.002, 0.003), (0.011, 0.012, 0.013)))
@@ -213,6 +218,11 @@ class TestBadInput(unittest.TestCase):
         (dict(velocity_filter=-1.0), ["velocity_filter", "-1.0", ">= 0 and at most 1000"]),
         (dict(velocity_filter=float("nan")), ["velocity_filter", "nan"]),
         (dict(velocity_filter=True), ["velocity_filter", "True"]),
+        (dict(smagorinsky=-0.1), ["smagorinsky", "-0.1", "[0, 0.5]"]),
+        (dict(smagorinsky=0.8), ["smagorinsky", "0.8", "[0, 0.5]"]),
+        (dict(smagorinsky=float("nan")), ["smagorinsky", "nan"]),
+        (dict(smagorinsky=True), ["smagorinsky", "True"]),
+        (dict(smagorinsky="les"), ["smagorinsky", "'les'"]),
         (dict(fluid_box=((0, 0, 0), (1, 1))), ["fluid_box", "x1 > x0"]),
         (dict(fluid_box=((0, 0, 1), (1, 1, 0))), ["fluid_box", "z1 > z0"]),
         (dict(fluid_box="box"), ["fluid_box", "'box'"]),

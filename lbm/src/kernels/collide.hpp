@@ -62,8 +62,8 @@ __attribute__((always_inline)) inline int collide(T (&f)[Q][W], T om_p, T om_m, 
             uF3[l] = T(0);
         }
         usq15[l] = T(1.5) * (ux[l] * ux[l] + uy[l] * uy[l] + uz[l] * uz[l]);
-        if constexpr (Les) smagorinsky_rates<T, W>(f, l, drho[l], rho[l], ux[l], uy[l], uz[l], les, lp[l], lm[l]);
     }
+    if constexpr (Les) smagorinsky_rates<T, W>(f, drho, rho, ux, uy, uz, les, lp, lm);
     // the rates of lane l and (1 - omega/2) of Guo's forcing
     const auto rp = [&](int l) -> T {
         if constexpr (Les) return lp[l];

@@ -83,9 +83,8 @@ __attribute__((always_inline)) inline int collide_partial(T (&f)[Q][W], T om_p, 
         bad += ((rho[l] > lo) & (rho[l] < hi)) ? 0 : 1;  // no branch: the loop stays SIMD
         const T inv_rho = T(1) / rho[l];
         for (int k = 0; k < 3; ++k) u[k][l] = (Forced ? st.j[k][l] + T(0.5) * F[k][l] : st.j[k][l]) * inv_rho;
-        if constexpr (Les)
-            smagorinsky_rates<T, W>(f, l, st.drho[l], rho[l], u[0][l], u[1][l], u[2][l], les, lp[l], lm[l]);
     }
+    if constexpr (Les) smagorinsky_rates<T, W>(f, st.drho, rho, u[0], u[1], u[2], les, lp, lm);
     const T t = T(1) / om_p - T(0.5), t1 = T(1) + t;  // tau - 1/2 and tau + 1/2 (relax_full)
     const T w0 = T(L::w[0]), w1 = T(L::w[1]), w2 = T(L::w[7]);
     // Per lane: the factors of fp and fm, K_0, and, premultiplied by the directions' weight,

@@ -27,35 +27,46 @@ struct Smagorinsky {
     bool trt = false;
 };
 
-// The relaxation rates om_p = 1 / tau+ and om_m = 1 / tau- of lane l, from its shifted
-// populations f~ = f - w before the collision, its rho - 1, rho and velocity u.
+// The relaxation rates om_p[l] = 1 / tau+ and om_m[l] = 1 / tau- of the W lanes, from their
+// shifted populations f~ = f - w before the collision, rho - 1, rho and velocity u. One loop
+// over the lanes, the TRT choice outside it, so that it stays SIMD.
 template <class T, int W>
-__attribute__((always_inline)) inline void smagorinsky_rates(const T (&f)[D3Q19::Q][W], int l, T drho, T rho, T ux,
-                                                             T uy, T uz, const Smagorinsky<T>& s, T& om_p, T& om_m) {
+__attribute__((always_inline)) inline void smagorinsky_rates(const T (&f)[D3Q19::Q][W], const T (&drho)[W],
+                                                             const T (&rho)[W], const T (&ux)[W], const T (&uy)[W],
+                                                             const T (&uz)[W], const Smagorinsky<T>& s, T (&om_p)[W],
+                                                             T (&om_m)[W]) {
     using L = D3Q19;
-    // second moments of f~ (sum_i w_i c_ia c_ib = cs^2 delta_ab moves into the equilibrium's)
-    T sxx = T(0), syy = T(0), szz = T(0), sxy = T(0), sxz = T(0), syz = T(0);
+    T tau[W];
+    for (int l = 0; l < W; ++l) {
+        // second moments of f~ (sum_i w_i c_ia c_ib = cs^2 delta_ab moves into the equilibrium's)
+        T sxx = T(0), syy = T(0), szz = T(0), sxy = T(0), sxz = T(0), syz = T(0);
 #pragma GCC unroll 18
-    for (int i = 1; i < L::Q; ++i) {
-        const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
-        const T v = f[i][l];
-        if (cx) sxx += v;
-        if (cy) syy += v;
-        if (cz) szz += v;
-        if (cx * cy > 0) sxy += v;
-        if (cx * cy < 0) sxy -= v;
-        if (cx * cz > 0) sxz += v;
-        if (cx * cz < 0) sxz -= v;
-        if (cy * cz > 0) syz += v;
-        if (cy * cz < 0) syz -= v;
+        for (int i = 1; i < L::Q; ++i) {
+            const int cx = L::c[i][0], cy = L::c[i][1], cz = L::c[i][2];
+            const T v = f[i][l];
+            if (cx) sxx += v;
+            if (cy) syy += v;
+            if (cz) szz += v;
+            if (cx * cy > 0) sxy += v;
+            if (cx * cy < 0) sxy -= v;
+            if (cx * cz > 0) sxz += v;
+            if (cx * cz < 0) sxz -= v;
+            if (cy * cz > 0) syz += v;
+            if (cy * cz < 0) syz -= v;
+        }
+        const T r = rho[l];
+        const T d3 = drho[l] * T(1.0 / 3.0);
+        const T pxx = sxx - d3 - r * ux[l] * ux[l], pyy = syy - d3 - r * uy[l] * uy[l], pzz = szz - d3 - r * uz[l] * uz[l];
+        const T pxy = sxy - r * ux[l] * uy[l], pxz = sxz - r * ux[l] * uz[l], pyz = syz - r * uy[l] * uz[l];
+        const T pi2 = pxx * pxx + pyy * pyy + pzz * pzz + T(2) * (pxy * pxy + pxz * pxz + pyz * pyz);
+        tau[l] = T(0.5) * (s.tau0 + std::sqrt(s.tau0 * s.tau0 + s.c18 * std::sqrt(pi2) / r));
+        om_p[l] = T(1) / tau[l];
     }
-    const T d3 = drho * T(1.0 / 3.0);
-    const T pxx = sxx - d3 - rho * ux * ux, pyy = syy - d3 - rho * uy * uy, pzz = szz - d3 - rho * uz * uz;
-    const T pxy = sxy - rho * ux * uy, pxz = sxz - rho * ux * uz, pyz = syz - rho * uy * uz;
-    const T pi2 = pxx * pxx + pyy * pyy + pzz * pzz + T(2) * (pxy * pxy + pxz * pxz + pyz * pyz);
-    const T tau = T(0.5) * (s.tau0 + std::sqrt(s.tau0 * s.tau0 + s.c18 * std::sqrt(pi2) / rho));
-    om_p = T(1) / tau;
-    om_m = s.trt ? T(1) / (T(0.5) + s.magic / (tau - T(0.5))) : om_p;
+    if (s.trt) {
+        for (int l = 0; l < W; ++l) om_m[l] = T(1) / (T(0.5) + s.magic / (tau[l] - T(0.5)));
+    } else {
+        for (int l = 0; l < W; ++l) om_m[l] = om_p[l];
+    }
 }
 
 }  // namespace lbm::kernels

@@ -74,6 +74,7 @@ class Scale:
     flow_damping: float = 0.2           # Cundall's local damping while the fluid acts
     prep_young: object = None           # Young's modulus of the growth and consolidation, then stiffened to `young` (None: `young`)
     permeable_from: str = "stage"       # when the walls normal to the flow become permeable (sample.PERMEABLE_FROM)
+    smagorinsky: float = 0.0            # the lattice's Smagorinsky constant (0: no subgrid model)
 
 
 SCALES = {
@@ -98,11 +99,12 @@ SCALES = {
     # Grown and consolidated as the quick scale at its 50 MPa, then stiffened to 25 GPa under the
     # 100 kPa consolidation (sample.stiffen) before Table 1's loading: grown at 25 GPa, the stiff
     # grains leave the growth as a granular gas that the servo walls keep hot. While the fluid
-    # acts, as the quick scale: local damping 0.2 and 10x water's viscosity (tau - 1/2 = 1e-3 at
-    # the same lattice step). With water, case 1 without local damping stops at 17-22 ms
-    # (doc/paper_scale.md).
+    # acts: water's viscosity (tau - 1/2 = 1e-4), no local damping, the contacts' restitution 0.5,
+    # and the lattice's Smagorinsky subgrid model (C = 0.17), without which the unresolved shear
+    # between the grains stops the lattice within 17-22 ms (doc/paper_scale.md).
     "paper": Scale("paper", n_coarse=62, d_coarse=26e-3, young=25e9, cells_per_fine=4, duration=0.02,
-                   viscosity_factor=10.0, tau_excess=1e-3, plateau_window=3, flow_damping=0.2, prep_young=5e7),
+                   viscosity_factor=1.0, tau_excess=1e-4, plateau_window=3, flow_damping=0.0, restitution=0.5,
+                   prep_young=5e7, smagorinsky=0.17),
 }
 
 
@@ -165,6 +167,9 @@ def simplifications(s, t=None):
         out.append(f"{s.cells_per_fine} cells per fine diameter (paper scale: 4)")
     if s.flow_damping > 0:
         out.append(f"Cundall local damping {s.flow_damping:g} while the fluid acts")
+    if s.smagorinsky > 0:
+        out.append(f"Smagorinsky subgrid model C = {s.smagorinsky:g}: an eddy viscosity where the lattice does not "
+                   "resolve the shear between grains (the fluid's own viscosity where it does)")
     if not s.gravity:
         out.append("no gravity or buoyancy")
     if s.permeable_from == "reload":
