@@ -243,6 +243,12 @@ summary["recorded_fines"] = P.record if lbm is not None else None
 summary["findings_central_volume"] = (None if detachment is None else
                                       detachment["findings_of"].get("the central volume", summary["findings"]))
 summary["simplifications"] = cases.simplifications(S)
+summary["subgrid_eddy_viscosity"] = sg = lbm.subgrid_report() if lbm is not None else None
+if sg and sg.get("cells"):
+    log(f"subgrid model C = {S.smagorinsky:g} at the end: eddy viscosity above the fluid's in "
+        f"{100 * sg['share_above_nu']:.2f}% of the {sg['cells']} grain-free cells (above a tenth of it in "
+        f"{100 * sg['share_above_tenth_nu']:.2f}%), total / fluid's viscosity {sg['mean_nu_total_over_nu']:.3g} on average, "
+        f"{sg['p99_nu_total_over_nu']:.3g} at the 99th percentile, {sg['max_nu_total_over_nu']:.3g} at most")
 fc = info.get("fines_mass_fraction")
 if fc is not None and abs(fc - T2.fines_mass) > 0.01:  # e.g. the fines a reload erased at the permeable faces
     summary["simplifications"].append(f"fines content {fc:.3f} by mass when the flow starts (Table 2: "

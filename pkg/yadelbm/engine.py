@@ -109,6 +109,30 @@ def filter_velocities(state, ids, v_lat, w_lat, time_constant):
     return ids.copy(), v_lat.copy(), w_lat.copy()
 
 
+def eddy_viscosity_ratio(u, fraction, c, nu):
+    """How much the Smagorinsky model of constant c adds to the viscosity nu (both lattice units)
+    in the fluid u (lattice velocity, (nx, ny, nz, 3)): the eddy viscosity c^2 |S| over nu in the
+    cells of solid fraction 0 (fraction, (nx, ny, nz)), with the strain rate |S| = sqrt(2 S:S) of
+    the velocity field's central differences (one-sided at the lattice's faces). An estimate of
+    the resolved field's: the model itself takes |S| from each cell's non-equilibrium stress.
+    Returns the cells counted, the shares of them with an eddy viscosity above nu and above
+    nu / 10, and the mean, 99th percentile and largest nu_total / nu."""
+    u = np.asarray(u, dtype=float)
+    fluid = np.asarray(fraction) == 0.0
+    s2 = np.zeros(u.shape[:3])
+    grads = [np.gradient(u[..., a]) for a in range(3)]  # grads[a][b] = du_a / dx_b
+    for a in range(3):
+        for b in range(3):
+            sab = 0.5 * (grads[a][b] + grads[b][a])
+            s2 += sab * sab
+    ratio = 1.0 + (c * c * np.sqrt(2.0 * s2) / nu)[fluid]
+    if ratio.size == 0:
+        return {"cells": 0}
+    return {"cells": int(ratio.size), "share_above_nu": float(np.mean(ratio > 2.0)),
+            "share_above_tenth_nu": float(np.mean(ratio > 1.1)), "mean_nu_total_over_nu": float(ratio.mean()),
+            "p99_nu_total_over_nu": float(np.percentile(ratio, 99)), "max_nu_total_over_nu": float(ratio.max())}
+
+
 def _label(engine):
     return repr(getattr(engine, "label", "") or "(no label)")
 
@@ -638,7 +662,8 @@ def make_engine_class():
                     "t_last": np.array(np.nan if self._t_last is None else self._t_last),
                     "late": np.array(self._late), "dem_dt0": np.array(self._dem_dt0),
                     "erased_bodies": np.array(self.erased_bodies, dtype=np.int64),
-                    "filter_ids": prev[0], "filter_v": prev[1].reshape(-1, 3), "filter_w": prev[2].reshape(-1, 3)}
+                    "filter_ids": prev[0], "filter_v": prev[1].reshape(-1, 3), "filter_w": prev[2].reshape(-1, 3),
+                    "smagorinsky": np.array(self.settings.smagorinsky)}
 
         def restore_state(self, st):
             """Restores checkpoint_state() after O.load of the matching scene; the engine must have
@@ -654,6 +679,10 @@ def make_engine_class():
                     f"checkpoint: lattice {tuple(int(v) for v in st['shape'])}, substeps {int(st['substeps'])}, "
                     f"dt {float(st['dt'])} do not match this engine's {self.shape}, {self.substeps}, "
                     f"{self.conv.dt}: build the engine with the parameters of the run that wrote the checkpoint")
+            if "smagorinsky" in st and float(st["smagorinsky"]) != self.settings.smagorinsky:
+                raise _core.ConfigError(
+                    f"checkpoint: smagorinsky = {float(st['smagorinsky'])!r} does not match this engine's "
+                    f"{self.settings.smagorinsky!r}: build the engine with the parameters of the run that wrote the checkpoint")
             self.lattice.set_state(st["state"])
             self.lattice_steps = int(st["lattice_steps"])
             self.clamped_particles = int(st["clamped_particles"])
@@ -747,6 +776,15 @@ def make_engine_class():
         def fluid_pressure(self):
             """Pressure deviation from the reference in Pa, numpy (nx, ny, nz)."""
             return self.conv.pressure_to_si(self.lattice.pressure())
+
+        def subgrid_report(self):
+            """Where the Smagorinsky model (smagorinsky > 0) raises the viscosity in the fluid now:
+            eddy_viscosity_ratio of the lattice's velocity in its cells free of grains; None without
+            the model or before the first lattice step."""
+            if self.lattice is None or self.settings.smagorinsky <= 0:
+                return None
+            return eddy_viscosity_ratio(self.lattice.velocity(), self.lattice.solid_fraction(),
+                                        self.settings.smagorinsky, (self.conv.tau - 0.5) / 3.0)
 
         def write_vti(self, path):
             """Writes the fluid (lattice-unit fields, SI spacing and origin) for ParaView."""

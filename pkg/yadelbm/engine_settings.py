@@ -103,7 +103,7 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
   smagorinsky: the constant C of the Smagorinsky subgrid model, in [0, 0.5] (default 0: none).
     Each cell relaxes at tau + 3 C^2 |S| (|S| its strain rate, lattice units): the eddy viscosity
     that keeps a lattice near tau = 1/2 stable where it does not resolve the shear between
-    grains, and leaves resolved flow (|S| small) at the fluid's own viscosity (doc/coupling.md
+    grains, and leaves resolved flow (|S| small) at the fluid's own viscosity (doc/method.md,
     "Subgrid model").
   verbose: print set-up, warnings and progress (default True).
   report_at_exit: print the timing report when the interpreter exits (default True).

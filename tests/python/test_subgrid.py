@@ -130,6 +130,28 @@ class UnresolvedShear(unittest.TestCase):
                 self.assertLess(d["max_speed"], 0.1)
 
 
+class EddyViscosityReport(unittest.TestCase):
+    def test_linear_shear(self):
+        """u_x = s y: |S| = s everywhere, so nu_total / nu = 1 + C^2 s / nu in every grain-free cell;
+        cells of solid fraction > 0 are left out."""
+        from yadelbm.engine import eddy_viscosity_ratio
+        n, s, c, nu = 12, 0.004, 0.17, 1e-4 / 3
+        y = np.arange(n)[None, :, None] * np.ones((n, n, n))
+        u = np.zeros((n, n, n, 3))
+        u[..., 0] = s * y
+        fraction = np.zeros((n, n, n))
+        fraction[:3] = 0.5
+        r = eddy_viscosity_ratio(u, fraction, c, nu)
+        expected = 1.0 + c * c * s / nu
+        err = abs(r["mean_nu_total_over_nu"] - expected) / expected
+        report(f"linear shear: mean nu_total / nu {r['mean_nu_total_over_nu']:.6g} against {expected:.6g}", err, 1e-12)
+        self.assertLess(err, 1e-12)
+        self.assertEqual(r["cells"], 9 * n * n)
+        self.assertEqual(r["share_above_nu"], 1.0)
+        self.assertAlmostEqual(r["max_nu_total_over_nu"], expected, places=9)
+        self.assertEqual(eddy_viscosity_ratio(np.zeros((n, n, n, 3)), fraction, c, nu)["share_above_tenth_nu"], 0.0)
+
+
 class BadInput(unittest.TestCase):
     def test_constant_outside_its_range_is_refused(self):
         for bad in (-0.1, 0.6, math.nan, math.inf, "a", None):
