@@ -158,7 +158,9 @@ std::vector<std::string> UnitConverter::stability_warnings(Collision c) const {
         if (excess < 1e-3) {
             out.push_back("tau = " + fmt(tau()) + " (tau - 1/2 = " + fmt(excess) +
                           "): TRT stays stable this close to 1/2 at low Mach number, but the "
-                          "accuracy of the wall location then depends on the magic parameter. "
+                          "accuracy of the wall location then depends on the magic parameter, "
+                          "and shear the lattice does not resolve can grow until it stops (the "
+                          "lattice's Smagorinsky subgrid model, smagorinsky = 0.17, damps it). "
                           "Keep TRT (collision 'trt') with a suitable magic parameter or " +
                           alternatives);
         }
