@@ -228,7 +228,7 @@ def speed_section(sve):
                      f"({100 * r['rel_error']:.2f}%, {r['wall_s']:.1f} s).")
     L += ["", "This case lies close to the calibration's (χ = 0.65, `scripts/calibrate_radius.py`); the "
           "other solid fractions and relaxation times are the `stokes_array_*` rows of "
-          "doc/validation.md.", ""]
+          "doc/validation_cases.csv (summary: doc/validation.md).", ""]
     return L
 
 
