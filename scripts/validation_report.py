@@ -5,7 +5,8 @@ Usage: validation_report.py OUTDIR REPORT.md
 Every record has: case, quantity, measured, reference, rel_error, tolerance, resolution, wall_s
 (and optionally details, a dict of further figures). REPORT.md gets a summary per family of cases
 (the case name up to its first token with a digit) and every failing case in full; every case's
-row goes to the CSV beside it (REPORT.md with _cases.csv for .md), which numpy and spreadsheets open.
+row goes to the CSV beside it (REPORT.md with _cases.csv for .md; commas inside fields become
+semicolons), which numpy.genfromtxt and spreadsheets open.
 """
 import csv
 import json
@@ -41,15 +42,18 @@ def main(outdir, report):
         r["ok"] = r["rel_error"] <= r["tolerance"]
     failed = [r for r in records if not r["ok"]]
 
+    def text(v):  # no commas inside a field, so that numpy.genfromtxt reads the table as well
+        return str(v).replace(",", ";")
+
     with open(table, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["case", "family", "quantity", "measured", "reference", "error", "tolerance", "resolution",
                     "wall_s", "result", "details"])
         for r in records:
             d = r.get("details") or {}
-            w.writerow([r["case"], family(r["case"]), r["quantity"], f"{r['measured']:.6g}", f"{r['reference']:.6g}",
-                        f"{r['rel_error']:.3g}", f"{r['tolerance']:.3g}", r["resolution"], f"{r['wall_s']:.1f}",
-                        "pass" if r["ok"] else "FAIL", "; ".join(f"{k} = {v:.6g}" for k, v in d.items())])
+            w.writerow([r["case"], family(r["case"]), text(r["quantity"]), f"{r['measured']:.6g}", f"{r['reference']:.6g}",
+                        f"{r['rel_error']:.3g}", f"{r['tolerance']:.3g}", text(r["resolution"]), f"{r['wall_s']:.1f}",
+                        "pass" if r["ok"] else "FAIL", text("; ".join(f"{k} = {v:.6g}" for k, v in d.items()))])
 
     lines = [
         "# Validation report",
