@@ -404,13 +404,15 @@ def make_engine_class():
             """Ids and radii of the coupled spheres. The pass over the bodies (each Python access
             to a body or its shape costs: 26,700 bodies take about as long as reading their states)
             is made again only when the scene's signature changes: the number of bodies and the
-            total volume and mass of the spheres of the engine's mask (all spheres with ids),
-            which YADE sums in C++ (utils.getSpheresVolume, getSpheresMass). A body erased or
-            added, a radius, mass or mask changed changes it; so would only a change that keeps
-            both sums bitwise equal, which no scene makes by chance."""
+            sum of pi r^2 over the spheres of the engine's mask (all spheres with ids), which YADE
+            sums in C++ (utils.getSpheresVolume2D, the cheapest of its sums over the bodies: 6 ms
+            on the paper's 26,639 bodies with YADE on 2 threads, against 12.5 ms for the volume).
+            A body erased or added, a radius or mask changed changes it; so would only a change
+            that keeps the sum bitwise equal, which no scene makes by chance. (The engine reads no
+            mass.)"""
             from yade import utils
             m = -1 if self.settings.mask is None or self.settings.ids is not None else int(self.settings.mask)
-            sig = (len(O.bodies), utils.getSpheresVolume(mask=m), utils.getSpheresMass(mask=m))
+            sig = (len(O.bodies), utils.getSpheresVolume2D(mask=m))
             cached = getattr(self, "_bodies_cache", None)
             if cached is not None and cached[0] == sig:
                 self._gone = []
@@ -622,18 +624,22 @@ def make_engine_class():
                 set_each(forces.setPermT, in_ids, t_si)
             # Bodies that left the fluid box (or the coupling) drop their held fluid force; the
             # erased ones leave the coupling.
-            now = set(in_ids)
-            nb = len(O.bodies)
-            erased = []
-            for i in self._held - now:
-                if i < nb and O.bodies[i] is not None:
-                    forces.setPermF(i, (0.0, 0.0, 0.0))
-                    forces.setPermT(i, (0.0, 0.0, 0.0))
-                else:
-                    erased.append(i)
-            if erased:
-                self._erased(sorted(erased))
-            self._held = now
+            # (the usual case, the same bodies as at the last lattice step: none left, no sets made)
+            held_from = getattr(self, "_held_from", None)
+            if held_from is None or not np.array_equal(held_from, in_ids_arr):
+                now = set(in_ids)
+                nb = len(O.bodies)
+                erased = []
+                for i in self._held - now:
+                    if i < nb and O.bodies[i] is not None:
+                        forces.setPermF(i, (0.0, 0.0, 0.0))
+                        forces.setPermT(i, (0.0, 0.0, 0.0))
+                    else:
+                        erased.append(i)
+                if erased:
+                    self._erased(sorted(erased))
+                self._held = now
+                self._held_from = in_ids_arr
             t3 = time.perf_counter()
             self.timing_s["lattice"] += t2 - t1
             self.timing_s["geometry"] += t1 - t_read
@@ -719,6 +725,7 @@ def make_engine_class():
             self.lattice_steps = int(st["lattice_steps"])
             self.clamped_particles = int(st["clamped_particles"])
             self._held = set(int(i) for i in st["held"])
+            self._held_from = None  # _held is not made from a lattice step's ids
             for i, f, t in zip(st["held"], st["held_forces"], st["held_torques"]):
                 O.forces.setPermF(int(i), tuple(float(v) for v in f))
                 if self.couple_torques:
