@@ -154,6 +154,7 @@ struct Config {
     int threads;
     std::unique_ptr<lbm::LatticeBase> lat;
     double best_s = 1e300;
+    double lat_pop_bytes = 0, lat_bytes = 0;  // the lattice's population arrays and all it holds
 };
 
 const char* name(lbm::Precision p) { return p == lbm::Precision::Double ? "double" : "float"; }
@@ -169,14 +170,36 @@ bool parse(const char* s, int& out, int lo) {
 
 }  // namespace
 
-constexpr const char* kCases[] = {"plain",       "packing",       "cached",   "plain-nostream",
-                                   "plain-walls", "packing-walls", "plain-les", "packing-les"};
+// -inplace: one population array streamed in place (SweepOptions::in_place).
+constexpr const char* kCases[] = {"plain",         "packing",         "cached",          "plain-nostream",
+                                   "plain-walls",   "packing-walls",   "plain-les",       "packing-les",
+                                   "plain-inplace", "packing-inplace", "plain-walls-inplace",
+                                   "packing-walls-inplace"};
+
+bool ends_with(const std::string& s, const char* t) {
+    const std::string e(t);
+    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
 
 int main(int argc, char** argv) {
     int N = 120, steps = 6;
-    if ((argc > 1 && !parse(argv[1], N, 40)) || (argc > 2 && !parse(argv[2], steps, 1)) || argc > 3) {
-        std::fprintf(stderr, "usage: %s [N >= 40, default 120] [steps >= 1, default 6]\n", argv[0]);
+    std::string only;  // comma-separated cases (all by default)
+    if ((argc > 1 && !parse(argv[1], N, 40)) || (argc > 2 && !parse(argv[2], steps, 1)) || argc > 4) {
+        std::fprintf(stderr, "usage: %s [N >= 40, default 120] [steps >= 1, default 6] [case,case,... (default all)]\n",
+                     argv[0]);
         return 2;
+    }
+    if (argc > 3) {
+        only = "," + std::string(argv[3]) + ",";
+        for (size_t a = 1, b; a < only.size(); a = b + 1) {
+            b = only.find(',', a);
+            const std::string k = only.substr(a, b - a);
+            if (!k.empty() && std::find(std::begin(kCases), std::end(kCases), k) == std::end(kCases)) {
+                std::fprintf(stderr, "lbm_bench: case '%s' is not one of the cases (plain, packing, cached, "
+                                     "plain-nostream, the -walls, -les and -inplace variants)\n", k.c_str());
+                return 2;
+            }
+        }
     }
     const int max_threads = std::max(1, lbm::num_threads());
     std::vector<int> thread_counts = {1};
@@ -196,6 +219,7 @@ int main(int argc, char** argv) {
     std::vector<Config> cfgs;
     for (int t : thread_counts)
         for (const char* kase : kCases)
+            if (only.empty() || only.find("," + std::string(kase) + ",") != std::string::npos)
             for (auto p : {lbm::Precision::Double, lbm::Precision::Float})
                 for (auto c : {lbm::Collision::BGK, lbm::Collision::TRT}) {
                     Config k{kase, p, c, t, nullptr};
@@ -216,11 +240,12 @@ int main(int argc, char** argv) {
             cfg.body_force = {1e-6, 0, 0};
             cfg.skip_interior_cells = false;
             if (k.kase == "plain-nostream") cfg.sweep.streaming_stores = 0;
-            const bool walls = k.kase == "plain-walls" || k.kase == "packing-walls";
+            const bool walls = k.kase.find("-walls") != std::string::npos;
             if (walls) cfg.boundary = {lbm::Boundary::Wall, lbm::Boundary::Wall, lbm::Boundary::Wall};
-            if (k.kase == "plain-les" || k.kase == "packing-les") cfg.smagorinsky = 0.17;
+            if (ends_with(k.kase, "-les")) cfg.smagorinsky = 0.17;
+            cfg.sweep.in_place = ends_with(k.kase, "-inplace");
             lats[idx] = lbm::make_lattice(cfg, k.prec);
-            if (k.kase == "packing" || k.kase == "packing-walls" || k.kase == "packing-les") lats[idx]->set_particles(pk.set);
+            if (k.kase.rfind("packing", 0) == 0) lats[idx]->set_particles(pk.set);
             lats[idx]->step(1);
         }
         return lats[idx].get();
@@ -240,6 +265,8 @@ int main(int argc, char** argv) {
             const double t0 = now();
             lat->step(n);
             k.best_s = std::min(k.best_s, (now() - t0) / n);
+            k.lat_pop_bytes = lat->population_bytes();
+            k.lat_bytes = lat->memory_bytes();
         }
     }
     lbm::set_num_threads(max_threads);
@@ -268,11 +295,13 @@ int main(int argc, char** argv) {
                      "\"cells\": %.0f, \"mlups\": %.4g, \"bytes_per_cell_update\": %.0f, \"gb_per_s\": %.4g, "
                      "\"bandwidth_gb_per_s\": %.4g, \"roofline_fraction\": %.4g, \"seconds_per_step\": %.5g, "
                      "\"triad_gb_per_s\": %.4g, \"triad_streaming_gb_per_s\": %.4g, "
-                     "\"coarse\": %ld, \"fines\": %ld, \"cpu_model\": \"%s\", \"caches\": \"%s\"}%s\n",
+                     "\"coarse\": %ld, \"fines\": %ld, \"population_bytes_per_cell\": %.4g, "
+                     "\"memory_bytes_per_cell\": %.4g, \"cpu_model\": \"%s\", \"caches\": \"%s\"}%s\n",
                      k.kase.c_str(), name(k.prec), name(k.col), k.threads, kcells, mlups, bytes, gbs,
                      bw[size_t(k.threads)], roof, k.best_s, bw_plain[size_t(k.threads)],
                      bw_stream[size_t(k.threads)], k.kase.rfind("packing", 0) == 0 ? pk.n_coarse : 0L,
-                     k.kase.rfind("packing", 0) == 0 ? pk.n_fine : 0L, host.cpu.c_str(), host.caches.c_str(),
+                     k.kase.rfind("packing", 0) == 0 ? pk.n_fine : 0L, k.lat_pop_bytes / kcells, k.lat_bytes / kcells,
+                     host.cpu.c_str(), host.caches.c_str(),
                      i + 1 < cfgs.size() ? "," : "");
     }
     std::fprintf(f, "]\n");

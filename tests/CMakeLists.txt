@@ -8,7 +8,7 @@ target_link_libraries(yadelbm_validation PUBLIC yadelbm::lbm PRIVATE yadelbm_war
 add_executable(lbm_validate validation/validate_main.cpp)
 target_link_libraries(lbm_validate PRIVATE yadelbm_validation yadelbm_warnings)
 
-foreach(t units vtk lattice validation psc psc_collision analysis)
+foreach(t units vtk lattice validation psc psc_collision in_place analysis)
   add_executable(test_${t} test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE yadelbm::lbm yadelbm_validation GTest::gtest_main
     yadelbm_warnings)

@@ -55,7 +55,8 @@ public:
         // memory the system has before any of them is allocated: filling the first array of
         // a lattice that fits only once would otherwise leave the second to the out-of-memory
         // killer.
-        const double need = 2.0 * Q * double(Populations<T>::padded_stride(g_.n)) * sizeof(T) +
+        const double arrays = cfg_.sweep.in_place ? 1.0 : 2.0;
+        const double need = arrays * Q * double(Populations<T>::padded_stride(g_.n)) * sizeof(T) +
                             double(g_.n) + 2.0 * sizeof(std::uint32_t) * double(g_.n + kLanes);
         const double avail = detail::available_memory_bytes();
         if (avail >= 0.0 && need > avail)
@@ -63,7 +64,7 @@ public:
                               detail::bytes_text(avail) + " available (" +
                               detail::available_memory_source() + "): " + memory_remedy());
         try {
-            pop_.allocate(g_.n, cfg_.sweep.streaming_stores);
+            pop_.allocate(g_.n, cfg_.sweep.streaming_stores, cfg_.sweep.in_place);
             lk_.flags.assign(static_cast<size_t>(g_.n), 0);
             // wall faces bounce their links back by the link masks (classify_cell)
             for (int k = 0; k < 3; ++k)
@@ -93,6 +94,7 @@ public:
         if (!cp_.coupled.empty() || !cp_.interior_cells.empty())
             throw ConfigError("set_solid: the solid mask must be set before particles are added "
                               "(call set_particles with no particles first)");
+        canonical();
         std::vector<long> opened;  // solid cells that become fluid
         for (long c = 0; c < g_.n; ++c) {
             if ((lk_.flags[c] & kSolid) && !mask[c]) opened.push_back(c);
@@ -147,6 +149,7 @@ public:
                                   "); rho must be finite in (" + fmt(cfg_.rho_min) + ", " +
                                   fmt(cfg_.rho_max) + ") and u finite");
         }
+        pop_.shifted = false;  // every cell is set below, in the canonical form
         for (long c = 0; c < g_.n; ++c) {
             const double r = rho.empty() ? 1.0 : rho[c];
             const double vx = u.empty() ? 0.0 : u[3 * c];
@@ -175,13 +178,31 @@ public:
         if (n < 0) throw ConfigError("step count n = " + std::to_string(n) + " must be >= 0");
         const bool forced =
             cfg_.body_force[0] != 0.0 || cfg_.body_force[1] != 0.0 || cfg_.body_force[2] != 0.0;
-        Sweep<T> sweep(cfg_, g_, pop_, lk_, cp_, om_p_, om_m_);
+        Sweep<T> sweep(cfg_, g_, pop_, lk_, cp_, om_p_, om_m_, &faces_);
+        const bool les = cfg_.smagorinsky > 0.0;
         for (int s = 0; s < n; ++s) {
-            const bool les = cfg_.smagorinsky > 0.0;
-            const long bad = forced ? (les ? sweep.template run<true, true>() : sweep.template run<true, false>())
-                                    : (les ? sweep.template run<false, true>() : sweep.template run<false, false>());
-            if (bad) report_instability(first_bad_cell(), bad);
-            pop_.a.swap(pop_.b);
+            long bad;
+            if (pop_.in_place) {
+                const bool push = !pop_.shifted;
+                face_inflow();
+                bad = push ? (forced ? (les ? sweep.template run<true, true, Pass::Push>()
+                                            : sweep.template run<true, false, Pass::Push>())
+                                     : (les ? sweep.template run<false, true, Pass::Push>()
+                                            : sweep.template run<false, false, Pass::Push>()))
+                           : (forced ? (les ? sweep.template run<true, true, Pass::Local>()
+                                            : sweep.template run<true, false, Pass::Local>())
+                                     : (les ? sweep.template run<false, true, Pass::Local>()
+                                            : sweep.template run<false, false, Pass::Local>()));
+                pop_.shifted = push;
+            } else {
+                bad = forced ? (les ? sweep.template run<true, true>() : sweep.template run<true, false>())
+                             : (les ? sweep.template run<false, true>() : sweep.template run<false, false>());
+            }
+            if (bad) {
+                if (pop_.in_place) ++steps_;  // the failing step's state is the lattice's now
+                report_instability(first_bad_cell(), bad);
+            }
+            if (!pop_.in_place) pop_.a.swap(pop_.b);
             ++steps_;
             if (!cp_.coupled.empty()) cp_.reduce_forces();
         }
@@ -206,7 +227,7 @@ public:
                 continue;
             }
             double m[4];
-            pop_.stored_moments(c, cfg_.body_force, m);
+            post_moments(c, m);
             rho[c] = 1.0 + m[0];
             for (int k = 0; k < 3; ++k) u[3 * c + k] = m[1 + k];
         }
@@ -226,7 +247,7 @@ public:
                 continue;
             }
             double m[4];
-            pop_.stored_moments(c, cfg_.body_force, m);
+            post_moments(c, m);
             const double rho = 1.0 + m[0];
             dmass += m[0];
             px += rho * m[1];
@@ -245,8 +266,12 @@ public:
 
     std::vector<double> populations() const override {
         std::vector<double> f(static_cast<size_t>(Q) * g_.n);
-        for (int i = 0; i < Q; ++i)
-            for (long c = 0; c < g_.n; ++c) f[i * g_.n + c] = double(pop_.a[pop_.at(i, c)]) + L::w[i];
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < g_.n; ++c) {
+            T p[Q];
+            cell_post(c, p);
+            for (int i = 0; i < Q; ++i) f[i * g_.n + c] = double(p[i]) + L::w[i];
+        }
         return f;
     }
     void set_populations(const std::vector<double>& f) override {
@@ -257,6 +282,7 @@ public:
             if (!std::isfinite(f[k]))
                 throw ConfigError("populations contain a non-finite value at index " +
                                   std::to_string(k));
+        pop_.shifted = false;  // every value is set below, in the canonical form
         for (int i = 0; i < Q; ++i)
             for (long c = 0; c < g_.n; ++c) pop_.a[pop_.at(i, c)] = static_cast<T>(f[i * g_.n + c] - L::w[i]);
         sync_closed();
@@ -264,11 +290,19 @@ public:
 
     std::vector<double> state() const override {
         std::vector<double> s(static_cast<size_t>(Q) * g_.n);
-        for (int i = 0; i < Q; ++i)
-            for (long c = 0; c < g_.n; ++c) s[i * g_.n + c] = double(pop_.a[pop_.at(i, c)]);
+#pragma omp parallel for schedule(static)
+        for (long c = 0; c < g_.n; ++c) {
+            T p[Q];
+            cell_post(c, p);
+            for (int i = 0; i < Q; ++i) s[i * g_.n + c] = double(p[i]);
+        }
         return s;
     }
-    void set_state(const std::vector<double>& s) override {
+    bool pushed_form() const override { return pop_.shifted; }
+    void set_state(const std::vector<double>& s, bool pushed = false) override {
+        if (pushed && !pop_.in_place)
+            throw ConfigError("set_state: pushed = true needs a lattice streamed in place (in_place); this one has two "
+                              "population arrays, whose state has one form");
         if (s.size() != static_cast<size_t>(Q) * g_.n)
             throw ConfigError("state has " + std::to_string(s.size()) + " values; expected 19 per cell (" +
                               std::to_string(Q * g_.n) + ")");
@@ -276,12 +310,27 @@ public:
             if (!std::isfinite(s[k]) || double(static_cast<T>(s[k])) != s[k])
                 throw ConfigError("state value at index " + std::to_string(k) +
                                   " is not finite or not representable in the lattice's precision");
+        pop_.shifted = false;  // every value is set below, in the canonical form
         for (int i = 0; i < Q; ++i)
             for (long c = 0; c < g_.n; ++c) pop_.a[pop_.at(i, c)] = static_cast<T>(s[i * g_.n + c]);
         sync_closed();
+        if (pushed) swap_form();
     }
 
     double bytes_per_cell_update() const override { return 2.0 * Q * sizeof(T) + 1.0; }
+    double population_bytes() const override { return pop_.bytes(); }
+    double memory_bytes() const override {
+        const auto cap = [](const auto& v) { return double(v.capacity() * sizeof(v[0])); };
+        double m = pop_.bytes() + cap(lk_.flags) + cap(lk_.bounce_mask) + cap(lk_.interior_mask);
+        m += cap(faces_.slot) + cap(faces_.cells) + cap(faces_.f) + cap(faces_.inner);
+        m += cap(cp_.coupled) + cap(cp_.shares) + cap(cp_.slot) + cap(cp_.interior_cells) + cap(cp_.full);
+        m += cap(cp_.block_slot) + cap(cp_.block_cc) + cap(cp_.block_ids) + cap(cp_.block_shares) +
+             cap(cp_.block_walls) + cap(cp_.solid) + cap(cp_.moments) + cap(cp_.wall_slot) + cap(cp_.wall_us) +
+             cap(cp_.wall) + cap(cp_.force_shares) + cap(cp_.wall_shares) + cap(cp_.forces) + cap(cp_.torques);
+        for (const auto& v : cp_.work.local) m += cap(v);
+        m += cap(cp_.work.plane_first) + cap(cp_.work.plane_spheres) + cap(cp_.work.scale);
+        return m;
+    }
 
     // The spheres at their hydrodynamic radius (hydrodynamic_radius_offset), in hydro_; at most
     // half the lattice along a periodic axis (a sphere may not overlap its own image), which
@@ -330,6 +379,8 @@ public:
         // and the flags of the previous table are replaced below.
         std::vector<long> was_interior;
         was_interior.swap(cp_.interior_cells);
+        // cells that open or close change where the pushed form keeps their neighbours' populations
+        if (cfg_.skip_interior_cells || !was_interior.empty()) canonical();
 
         CouplingStats st;
         try {
@@ -499,9 +550,7 @@ private:
     long first_bad_cell() const {
         for (long c = 0; c < g_.n; ++c) {
             if (lk_.flags[c] & kClosed) continue;
-            T drho = 0;
-            for (int i = 0; i < Q; ++i) drho += pop_.b[pop_.at(i, c)];
-            const T rho = T(1) + drho;
+            const T rho = T(1) + new_drho(c);
             if (!(rho > T(cfg_.rho_min) && rho < T(cfg_.rho_max))) return c;
         }
         return 0;
@@ -509,15 +558,15 @@ private:
 
     [[noreturn]] void report_instability(long c, long count) const {
         // The failing step's density of the cell (collision conserves it, so pop_.b holds it).
-        double drho = 0;
-        for (int i = 0; i < Q; ++i) drho += double(pop_.b[pop_.at(i, c)]);
-        const double rho_new = 1.0 + drho;
+        const double rho_new = 1.0 + double(new_drho(c));
         const Diagnostics d = diagnostics();
         std::ostringstream s;
-        s << "lattice step " << steps_ + 1 << ": density " << fmt(rho_new) << " at cell "
+        s << "lattice step " << (pop_.in_place ? steps_ : steps_ + 1) << ": density " << fmt(rho_new) << " at cell "
           << g_.cell_name(c) << " is " << (std::isfinite(rho_new) ? "outside" : "not finite, outside")
           << " the allowed range (" << fmt(cfg_.rho_min) << ", " << fmt(cfg_.rho_max) << ") ("
-          << count << " cell" << (count > 1 ? "s" : "") << " in all); the run is stopped and the state of step " << steps_ << " is kept. ";
+          << count << " cell" << (count > 1 ? "s" : "") << " in all); the run is stopped and "
+          << (pop_.in_place ? "the lattice holds the failing step's state (in-place streaming keeps one copy). "
+                            : "the state of step " + std::to_string(steps_) + " is kept. ");
         s << "Likely cause: ";
         if (d.max_mach > 0.3)
             s << "the lattice Mach number reached " << fmt(d.max_mach)
@@ -537,11 +586,127 @@ private:
         throw InstabilityError(s.str());
     }
 
+    // rho - 1 of cell c after the step just swept (pop_.b, or in place the array in its form now)
+    T new_drho(long c) const {
+        T p[Q];
+        if (pop_.in_place)
+            cell_post(c, p);
+        else
+            for (int i = 0; i < Q; ++i) p[i] = pop_.b[pop_.at(i, c)];
+        T drho = 0;
+        for (int i = 0; i < Q; ++i) drho += p[i];
+        return drho;
+    }
+
+    // The post-collision populations f~*_i of cell c after the last step, in either form of the
+    // in-place array (storage.hpp).
+    void cell_post(long c, T (&p)[Q]) const {
+        if (!pop_.shifted) {
+            for (int i = 0; i < Q; ++i) p[i] = pop_.a[pop_.at(i, c)];
+            return;
+        }
+        const LinkRules<T> rules{cfg_, g_, pop_, lk_};
+        int x[3];
+        g_.decode(c, x);
+        for (int i = 0; i < Q; ++i) {
+            const long d = rules.out_dest(c, i, x[0], x[1], x[2]);
+            p[i] = d >= 0 ? pop_.a[pop_.at(L::opp(i), d)] : pop_.a[pop_.at(i, c)];
+        }
+    }
+    // Populations::stored_moments of cell c, in either form.
+    void post_moments(long c, double (&m)[4]) const {
+        T p[Q];
+        cell_post(c, p);
+        double drho = 0, j[3] = {0, 0, 0};
+        for (int i = 0; i < Q; ++i) {
+            const double v = double(p[i]);
+            drho += v;
+            for (int k = 0; k < 3; ++k) j[k] += L::c[i][k] * v;
+        }
+        m[0] = drho;
+        for (int k = 0; k < 3; ++k) m[1 + k] = (j[k] - 0.5 * cfg_.body_force[k]) / (1.0 + drho);
+    }
+
+    // In place: the array put back in the canonical form (a no-op in it), for what reads or
+    // writes cells directly.
+    void canonical() {
+        if (pop_.shifted) swap_form();
+    }
+    // In place: the array from one form into the other (storage.hpp). The two are exchanged by
+    // the same permutation, direction pair by pair with one array of scratch: a[i][x] takes
+    // a[opp(i)][x + c_i] (or keeps its value where that link reaches no open cell), then
+    // a[opp(i)][x] likewise from the scratch copy of the old a[i].
+    void swap_form() {
+        const LinkRules<T> rules{cfg_, g_, pop_, lk_};
+        std::vector<T> old(static_cast<size_t>(g_.n));
+        T* const a = pop_.a.data();
+        for (int i = 1; i < Q; ++i) {
+            const int o = L::opp(i);
+            if (o < i) continue;
+#pragma omp parallel for schedule(static)
+            for (long c = 0; c < g_.n; ++c) old[c] = a[pop_.at(i, c)];
+#pragma omp parallel for schedule(static)
+            for (long c = 0; c < g_.n; ++c) {
+                int x[3];
+                g_.decode(c, x);
+                const long d = rules.out_dest(c, i, x[0], x[1], x[2]);
+                if (d >= 0) a[pop_.at(i, c)] = a[pop_.at(o, d)];
+            }
+#pragma omp parallel for schedule(static)
+            for (long c = 0; c < g_.n; ++c) {
+                int x[3];
+                g_.decode(c, x);
+                const long d = rules.out_dest(c, o, x[0], x[1], x[2]);
+                if (d >= 0) a[pop_.at(o, c)] = old[d];
+            }
+        }
+        pop_.shifted = !pop_.shifted;
+    }
+
+    // In place with pressure faces: the incoming populations of the cells with a pressure-face
+    // link by the general rules, from the array in its form now (FaceInflow). The list of such
+    // cells is fixed by the lattice's faces (kFace), made at the first call.
+    void face_inflow() {
+        if (faces_.slot.empty()) {
+            faces_.slot.assign(static_cast<size_t>(g_.n), -1);
+            faces_.cells.clear();
+            for (long c = 0; c < g_.n; ++c)
+                if (lk_.flags[c] & kFace) {
+                    faces_.slot[c] = int(faces_.cells.size());
+                    faces_.cells.push_back(c);
+                }
+            faces_.f.assign(faces_.cells.size() * Q, T(0));
+            faces_.inner.assign(faces_.cells.size(), 0u);
+        }
+        if (faces_.cells.empty()) return;
+        const LinkRules<T> rules{cfg_, g_, pop_, lk_};
+        const long nf = static_cast<long>(faces_.cells.size());
+#pragma omp parallel for schedule(static)
+        for (long k = 0; k < nf; ++k) {
+            const long c = faces_.cells[k];
+            int x[3];
+            g_.decode(c, x);
+            T f[Q][1];
+            std::uint32_t inner = 0;
+            const auto post = [&](int q, long cell) {
+                if (!pop_.shifted) return pop_.a[pop_.at(q, cell)];
+                int y[3];
+                g_.decode(cell, y);
+                const long d = rules.out_dest(cell, q, y[0], y[1], y[2]);
+                return d >= 0 ? pop_.a[pop_.at(L::opp(q), d)] : pop_.a[pop_.at(q, cell)];
+            };
+            rules.face_gather(post, x[0], x[1], x[2], c, f, &inner);
+            for (int i = 0; i < Q; ++i) faces_.f[k * Q + i] = f[i][0];
+            faces_.inner[k] = inner;
+        }
+    }
+
     LatticeConfig cfg_;
     Grid g_;
     Populations<T> pop_;
     CellLinks lk_;
     Coupling<T> cp_;
+    FaceInflow<T> faces_;  // in place with pressure faces (face_inflow)
     ParticleSet hydro_;  // the spheres at their hydrodynamic radius (set_particles)
     T om_p_ = 1, om_m_ = 1;  // relaxation rates 1 / tau+ and 1 / tau-
     long steps_ = 0;

@@ -1,6 +1,18 @@
-// The populations: two arrays of post-collision populations (the two-lattice pull scheme, see
-// lattice.hpp), structure of arrays, direction-major, shifted by their rest weight (f~ = f - w).
-// at(i, c) is the one place that knows the layout.
+// The populations, structure of arrays, direction-major, shifted by their rest weight
+// (f~ = f - w); at(i, c) is the one place that knows the layout. Two ways to stream
+// (SweepOptions::in_place):
+//  - two arrays (the two-lattice pull scheme, see lattice.hpp): a holds the post-collision
+//    populations of the last step, a[at(i, x)] = f*_i(x), the sweep pulls from a into b;
+//  - one array a, streamed in place (the AA pattern: each cell reads and writes the same 19
+//    places). In the canonical form (shifted = false) a holds f*_i(x) at at(i, x), as in the
+//    two-array scheme; a step from it pulls f_i(x) = f*_i(x - c_i) and pushes its result
+//    f*_i(x) to at(opp(i), x + c_i), the pushed form (shifted = true), where a link that
+//    does not reach an open cell (a closed cell, a wall or a pressure face beyond it) keeps
+//    f*_i(x) at at(i, x) of its own cell; a step from the pushed form reads f_i(x) at
+//    at(opp(i), x) (the bounce-back of such a link comes out of it by itself) and writes
+//    f*_i(x) to at(i, x), the canonical form again. Only the sweep and the lattice's
+//    accessors of the pushed form (lattice.cpp) know it: everything else reads and writes the
+//    canonical form.
 #pragma once
 
 #include <array>
@@ -19,20 +31,32 @@ struct Populations {
     static constexpr int Q = L::Q;
 
     long stride = 1;  // distance between two directions' arrays, see padded_stride
-    std::vector<T, detail::LineAligned<T>> a, b;  // a: the state after the last step; b: the next
-    bool stream = false;  // full SIMD blocks are written with streaming stores (large lattices)
+    // a: the state after the last step; b: the next (two arrays; empty in place)
+    std::vector<T, detail::LineAligned<T>> a, b;
+    bool stream = false;    // full SIMD blocks are written with streaming stores (large lattices)
+    bool in_place = false;  // one array, streamed in place
+    bool shifted = false;   // in place: a holds the pushed form (see above)
 
-    // Room for n cells, all populations zero (rest at density 1). streaming_stores: -1 when the
-    // two arrays are larger than the last-level cache (they then leave the caches between
-    // sweeps, and a store need not read the line first), 0 never, 1 always. Throws bad_alloc.
-    void allocate(long n, int streaming_stores) {
+    // Room for n cells, all populations zero (rest at density 1), in two arrays or one
+    // (in_place). streaming_stores: -1 when the two arrays are larger than the last-level
+    // cache (they then leave the caches between sweeps, and a store need not read the line
+    // first), 0 never, 1 always; in place every line a step writes it has read, and no
+    // streaming stores are used. Throws bad_alloc.
+    void allocate(long n, int streaming_stores, bool one_array) {
         stride = padded_stride(n);
+        in_place = one_array;
+        shifted = false;
         a.assign(static_cast<size_t>(Q) * stride, T(0));
-        b.assign(static_cast<size_t>(Q) * stride, T(0));
-        stream = streaming_stores == 1 ||
-                 (streaming_stores == -1 &&
-                  double(2 * Q) * double(stride) * sizeof(T) > double(detail::last_level_cache_bytes()));
+        if (in_place)
+            b.clear();
+        else
+            b.assign(static_cast<size_t>(Q) * stride, T(0));
+        stream = !in_place && (streaming_stores == 1 ||
+                               (streaming_stores == -1 &&
+                                double(2 * Q) * double(stride) * sizeof(T) > double(detail::last_level_cache_bytes())));
     }
+    // The arrays' bytes (of the population arrays only).
+    double bytes() const { return double(a.size() + b.size()) * sizeof(T); }
 
     long at(int i, long c) const { return i * stride + c; }
 
@@ -77,7 +101,9 @@ struct Populations {
     void sync_cell(long c) {
         double drho = 0.0;
         for (int i = 0; i < Q; ++i) drho += double(a[at(i, c)]);
-        for (int i = 0; i < Q; ++i) a[at(i, c)] = b[at(i, c)] = i == 0 ? T(drho) : T(0);
+        for (int i = 0; i < Q; ++i) a[at(i, c)] = i == 0 ? T(drho) : T(0);
+        if (!in_place)
+            for (int i = 0; i < Q; ++i) b[at(i, c)] = a[at(i, c)];
     }
 };
 

@@ -22,6 +22,23 @@
 
 namespace lbm {
 
+// What one sweep does with the populations (storage.hpp): the two-array pull (Pull), or in
+// place, from the canonical form to the pushed one (Push: the pull of Pull, the result pushed
+// to the neighbours) or back (Local: each cell reads and writes its own places).
+enum class Pass { Pull, Push, Local };
+
+// In-place streaming with pressure faces: the 19 incoming populations of each cell with a
+// pressure-face link, taken by the general rules before the sweep (a cell's rule reads its
+// neighbours' places, which the in-place sweep overwrites), and its links from skipped interior
+// cells. slot: per cell, its entry (-1 for the others).
+template <class T>
+struct FaceInflow {
+    std::vector<int> slot;
+    std::vector<long> cells;
+    std::vector<T> f;  // entry k, direction i: f[k * 19 + i]
+    std::vector<std::uint32_t> inner;
+};
+
 template <class T>
 struct Sweep {
     using L = D3Q19;
@@ -48,12 +65,14 @@ struct Sweep {
     // The Smagorinsky model of LatticeConfig::smagorinsky (run<Forced, true>: every cell at its
     // own rates, see kernels/smagorinsky.hpp).
     const kernels::Smagorinsky<T> les_;
+    const FaceInflow<T>* faces_ = nullptr;  // in place with pressure faces (Push, Local)
 
     Sweep(const LatticeConfig& cfg, const Grid& g, Populations<T>& pop, const CellLinks& lk, Coupling<T>& cp, T om_p,
-          T om_m)
+          T om_m, const FaceInflow<T>* faces = nullptr)
         : cfg_(cfg), g_(g), pop_(pop), lk_(lk), cp_(cp), rules_{cfg, g, pop, lk}, om_p_(om_p), om_m_(om_m),
           les_{T(cfg.tau), T(18.0 * std::sqrt(2.0) * cfg.smagorinsky * cfg.smagorinsky), T(cfg.magic),
-               cfg.collision == Collision::TRT} {}
+               cfg.collision == Collision::TRT},
+          faces_(faces) {}
 
     // The flags of the kLanes cells from c0 (a multiple of kLanes), or-ed.
     inline std::uint8_t any_flag(long c0) const {
@@ -325,12 +344,75 @@ struct Sweep {
         }
     }
 
-    // One pull-stream-collide sweep from pop_.a into pop_.b. Returns the number of cells whose density
-    // left the allowed range or became non-finite (the comparison is false for NaN).
-    template <bool Forced, bool Les>
+    // In place (Push): the offsets such that dst[drow[i] + x] is where the population leaving
+    // cell (x, y, z) in direction i goes, at(opp(i), x + c_i), with y and z wrapped on periodic
+    // axes (clamped entries on the others are never used: such links reach no open cell).
+    void row_dests(int y, int z, long (&drow)[Q]) const {
+        for (int i = 0; i < Q; ++i) {
+            const int yd = g_.wrap(1, y + L::c[i][1]), zd = g_.wrap(2, z + L::c[i][2]);
+            drow[i] = pop_.at(L::opp(i), g_.idx(0, yd, zd)) + L::c[i][0];
+        }
+    }
+
+    // In place (Push): a SIMD block's results f*_i, lanes `open` of the block of cells from
+    // row + xb, pushed to their destination cells (drow), or kept at at(i, x) of their own cell
+    // where the link reaches no open cell (bit opp(i) of the bounce mask: a closed neighbour or
+    // a wall); on a periodic x axis the lane at the row's end whose link wraps goes to the other
+    // end of its row.
+    void push_store(T* dst, long row, int xb, const long (&drow)[Q], unsigned open, std::uint8_t any,
+                    const T (&f)[Q][kLanes]) const {
+        unsigned kept[Q] = {};
+        if ((any & kSlow) && !lk_.bounce_mask.empty()) {
+            unsigned bounce[Q];
+            simd::lanes_by_bit<T>(lk_.bounce_mask.data() + row + xb, bounce);
+            for (int i = 1; i < Q; ++i) kept[i] = bounce[L::opp(i)] & open;
+        }
+#pragma GCC unroll 19
+        for (int i = 0; i < Q; ++i) {
+            unsigned m = open & ~kept[i];
+            const int cx = L::c[i][0];
+            if (cx != 0 && (any & kWrapX)) {
+                const int l = (cx > 0 ? g_.nx - 1 : 0) - xb;
+                if (l >= 0 && l < kLanes && ((m >> l) & 1u)) {
+                    m &= ~(1u << l);
+                    dst[drow[i] - cx + (cx > 0 ? 0 : g_.nx - 1)] = f[i][l];
+                }
+            }
+            simd::store_lanes(dst + drow[i] + xb, f[i], m);
+            if (kept[i]) simd::store_lanes(dst + pop_.at(i, row + xb), f[i], kept[i]);
+        }
+    }
+
+    // In place (Local): a SIMD block's incoming populations from its own places, f_i(x) at
+    // at(opp(i), x) (where a link reaches no open cell, the bounce-back is there already), the
+    // lanes outside `open` at rest, and the moving-wall term of the links from skipped interior
+    // cells, as closed_links gives them.
+    void local_gather(const T* src, long c0, unsigned open, std::uint8_t any, T (&f)[Q][kLanes]) {
+#pragma GCC unroll 19
+        for (int i = 0; i < Q; ++i) simd::load_lanes(f[i], src + pop_.at(L::opp(i), c0), open);
+        if (!(any & kSlow) || lk_.interior_mask.empty()) return;
+        unsigned inner[Q];
+        simd::lanes_by_bit<T>(lk_.interior_mask.data() + c0, inner);
+        unsigned any_inner = 0;
+        for (int i = 1; i < Q; ++i) {
+            inner[i] &= open;
+            any_inner |= inner[i];
+        }
+        if (!any_inner) return;
+        const long wo = cp_.wall_offset(c0);
+        T dP[3][kLanes];
+        kernels::moving_wall<T, kLanes>(f, inner, cp_.wall_us.data() + wo, dP);
+        T* wdst = cp_.wall.data() + wo;
+        for (int k = 0; k < 3; ++k) simd::store_lanes(wdst + k * kLanes, dP[k], open);
+    }
+
+    // One sweep (P, see Pass): from pop_.a into pop_.b (Pull), or in place in pop_.a. Returns the
+    // number of cells whose density left the allowed range or became non-finite (the comparison
+    // is false for NaN).
+    template <bool Forced, bool Les, Pass P = Pass::Pull>
     long run() {
         const T* src = pop_.a.data();
-        T* dst = pop_.b.data();
+        T* dst = P == Pass::Pull ? pop_.b.data() : pop_.a.data();
         const T om_p = om_p_, om_m = om_m_;
         const T lo = T(cfg_.rho_min), hi = T(cfg_.rho_max);
         T F1[3][1], FL[3][kLanes];  // the body force, for one lane and for a block
@@ -345,12 +427,13 @@ struct Sweep {
         for (int z = 0; z < g_.nz; ++z)
             for (int y = 0; y < g_.ny; ++y) {
                 const long row = g_.idx(0, y, z);
-                long srow[Q];
-                rules_.row_sources(y, z, srow);
+                long srow[Q], drow[Q];
+                if constexpr (P != Pass::Local) rules_.row_sources(y, z, srow);
+                if constexpr (P == Pass::Push) row_dests(y, z, drow);
                 // rows with closed cells or their neighbours (only lattices with closed cells
                 // have link masks): their blocks ask for what closed_block reads ahead
                 bool row_closed = false;
-                if (!lk_.bounce_mask.empty()) {
+                if (P == Pass::Pull && !lk_.bounce_mask.empty()) {
                     std::uint8_t a = 0;
                     for (int x = 0; x < g_.nx; ++x) a |= lk_.flags[row + x];
                     row_closed = (a & (kSlow | kClosed)) != 0;
@@ -361,7 +444,17 @@ struct Sweep {
                     if (fl & kClosed) return;
                     T f[Q][1];
                     std::uint32_t inner = 0;
-                    rules_.gather(src, x, y, z, c, srow, f, &inner);
+                    if (P != Pass::Pull && (fl & kFace)) {
+                        // the general rules were taken before the sweep (FaceInflow)
+                        const long k = faces_->slot[c];
+                        for (int i = 0; i < Q; ++i) f[i][0] = faces_->f[k * Q + i];
+                        inner = faces_->inner[k];
+                    } else if constexpr (P == Pass::Local) {
+                        for (int i = 0; i < Q; ++i) f[i][0] = src[pop_.at(L::opp(i), c)];
+                        if (!lk_.interior_mask.empty()) inner = lk_.interior_mask[c];
+                    } else {
+                        rules_.gather(src, x, y, z, c, srow, f, &inner);
+                    }
                     if (fl & kCoupled) {
                         // only a cell with links from skipped interior cells has a wall record
                         const long wo = cp_.wall_links && lk_.has_interior_links(c) ? cp_.wall_offset(c) : -1;
@@ -374,7 +467,14 @@ struct Sweep {
                     } else {
                         bad += kernels::collide<T, Forced, 1, Les>(f, om_p, om_m, F1, lo, hi, les_);
                     }
-                    for (int i = 0; i < Q; ++i) dst[pop_.at(i, c)] = f[i][0];
+                    if constexpr (P == Pass::Push) {
+                        for (int i = 0; i < Q; ++i) {
+                            const long d = rules_.out_dest(c, i, x, y, z);
+                            dst[d >= 0 ? pop_.at(L::opp(i), d) : pop_.at(i, c)] = f[i][0];
+                        }
+                    } else {
+                        for (int i = 0; i < Q; ++i) dst[pop_.at(i, c)] = f[i][0];
+                    }
                 };
                 // The row is swept in blocks of kLanes cells aligned to cache lines of the arrays
                 // (cell index a multiple of kLanes), the first and last blocks partial. Every block
@@ -390,13 +490,15 @@ struct Sweep {
                 // of the next are one block of the arrays: unless a cell has a pressure-face link
                 // (junction_block), the row's last block takes both rows' lanes,
                 // whole (one collision instead of two half-empty ones, and streaming stores),
-                // and the next row starts after it.
+                // and the next row starts after it (two-array pull only). In place, the cells
+                // with a pressure-face link take their links from FaceInflow, cell by cell.
                 const std::uint8_t* frow = lk_.flags.data() + row;
                 const int head = int((kLanes - row % kLanes) % kLanes);
                 const long rix = y + long(g_.ny) * z;  // row index
-                const bool skip_head = head > 0 && rix > 0 && junction_block(row - (kLanes - head));
+                const bool skip_head = P == Pass::Pull && head > 0 && rix > 0 && junction_block(row - (kLanes - head));
                 // (rows of at least a block: the block then ends in the next row)
-                const bool tail_split = (row + g_.nx) % kLanes != 0 && rix + 1 < long(g_.ny) * g_.nz && g_.nx >= kLanes;
+                const bool tail_split = P == Pass::Pull && (row + g_.nx) % kLanes != 0 && rix + 1 < long(g_.ny) * g_.nz &&
+                                        g_.nx >= kLanes;
                 const std::uint8_t tail_any = tail_split ? any_flag(row + g_.nx - (row + g_.nx) % kLanes) : 0;
                 const bool join_tail = tail_split && junction_flags(tail_any);
                 for (int xb = head > 0 ? (skip_head ? head : head - kLanes) : 0; xb < g_.nx; xb += kLanes) {
@@ -406,6 +508,32 @@ struct Sweep {
                     std::uint8_t any = junction ? tail_any : 0;  // (the junction's flags are known)
                     if (!junction)
                         for (int l = l0; l < l1; ++l) any |= frow[xb + l];
+                    if constexpr (P != Pass::Pull) {
+                        if (any & kFace) {
+                            for (int l = l0; l < l1; ++l) update(xb + l);
+                            continue;
+                        }
+                        unsigned closed = 0;  // lanes of closed cells: not updated
+                        if (any & kClosed)
+                            for (int l = l0; l < l1; ++l) closed |= (frow[xb + l] & kClosed) ? 1u << l : 0u;
+                        const unsigned open = simd::lane_mask(l0, l1) & ~closed;
+                        if (!open) continue;
+                        T f[Q][kLanes];
+                        if constexpr (P == Pass::Local) {
+                            local_gather(src, row + xb, open, any, f);
+                        } else {
+                            gather_block(src, srow, xb, l0, l1, any, f);
+                            if (any & (kSlow | kClosed)) closed_links(src, row + xb, f, closed, open, any);
+                        }
+                        bad += collide_block<Forced, Les>(f, row + xb, any, l0, l1, om_p, om_m, FL, lo, hi);
+                        if constexpr (P == Pass::Local) {
+#pragma GCC unroll 19
+                            for (int i = 0; i < Q; ++i) simd::store_lanes(dst + pop_.at(i, row + xb), f[i], open);
+                        } else {
+                            push_store(dst, row, xb, drow, open, any, f);
+                        }
+                        continue;
+                    }
                     if (row_closed) closed_prefetch(src, row, xb);
                     // (a block with closed cells, or one whose coupled cells have moving-wall links)
                     const bool per_cell_faces =

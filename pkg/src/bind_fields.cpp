@@ -205,7 +205,8 @@ py::array_t<double> lattice_state(Lattice& L) {
     return owning_array(std::move(s), std::vector<Index>{n}, std::vector<Index>{Index(sizeof(double))});
 }
 
-void set_lattice_state(Lattice& L, const py::object& s_obj) {
+void set_lattice_state(Lattice& L, const py::object& s_obj, const py::object& pushed_obj) {
+    const bool pushed = parse_flag(pushed_obj, "pushed", "the form the in-place array was in (Lattice.pushed)");
     const DArray a = as_double_array(s_obj, "state", "a flat array from Lattice.state()");
     if (a.ndim() != 1 || a.shape(0) != static_cast<Index>(Q * L.cells()))
         throw ConfigError("state has shape " + std::to_string(a.ndim() == 1 ? a.shape(0) : -1) +
@@ -215,7 +216,7 @@ void set_lattice_state(Lattice& L, const py::object& s_obj) {
     for (Index k = 0; k < a.shape(0); ++k) s[static_cast<size_t>(k)] = r(k);
     auto lk = L.lock();
     py::gil_scoped_release release;
-    L.impl().set_state(s);
+    L.impl().set_state(s, pushed);
 }
 
 void write_vti(Lattice& L, const py::object& path, const py::object& spacing_obj,
@@ -274,11 +275,36 @@ void bind_fields(py::class_<Lattice>& lattice) {
                 "direction first.");
     lattice.def("state", &lattice_state,
                 "Returns the stored state exactly (shifted populations in the storage precision, "
-                "widened to float64), flat: set_state(state()) restores the lattice bit for bit. "
+                "widened to float64), flat: set_state(state(), pushed) restores the lattice bit for bit. "
                 "For checkpoints.");
-    lattice.def("set_state", &set_lattice_state, py::arg("state"),
+    lattice.def("set_state", &set_lattice_state, py::arg("state"), py::arg("pushed") = false,
                 "Restores a state returned by state() on a lattice of the same shape and precision; "
-                "anything else raises ConfigError and leaves the lattice unchanged.");
+                "anything else raises ConfigError and leaves the lattice unchanged. pushed: the "
+                "lattice's `pushed` when the state was taken (in place only), so that the steps "
+                "that follow round as they would have.");
+    lattice.def_property_readonly(
+        "pushed",
+        [](Lattice& L) {
+            auto lk = L.lock();
+            return L.impl().pushed_form();
+        },
+        "In place (in_place=True): whether the array is in its pushed form (after an odd number of "
+        "steps since it was set); False for two arrays. Give it to set_state with the state.");
+    lattice.def_property_readonly(
+        "in_place",
+        [](Lattice& L) {
+            auto lk = L.lock();
+            return L.impl().config().sweep.in_place;
+        },
+        "Whether one population array is streamed in place (True) or two are used (False).");
+    lattice.def_property_readonly(
+        "memory_bytes",
+        [](Lattice& L) {
+            auto lk = L.lock();
+            return py::make_tuple(L.impl().population_bytes(), L.impl().memory_bytes());
+        },
+        "(population arrays, everything the lattice holds: populations, cell flags, link masks, "
+        "coupling tables), in bytes.");
     lattice.def("set_populations", &set_populations, py::arg("f"),
                 "Overwrites the stored populations with f, an array of shape (19, nx, ny, nz) in "
                 "the layout populations() returns (lattice units). The step counter is kept. A "

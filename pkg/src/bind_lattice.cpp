@@ -27,7 +27,7 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
                                       const py::object& solid_radius,
                                       const py::object& overlap_weight_cap,
                                       const py::object& relax_covered_cells,
-                                      const py::object& smagorinsky) {
+                                      const py::object& smagorinsky, const py::object& in_place) {
     lbm::LatticeConfig cfg;
     cfg.shape = parse_shape(shape);
     cfg.tau = parse_number(tau, "tau", "the relaxation time, > 1/2");
@@ -73,6 +73,8 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
     cfg.relax_covered_cells = parse_flag(relax_covered_cells, "relax_covered_cells",
                                          "fully covered cells also relax their even non-equilibrium part or not");
     cfg.smagorinsky = parse_number(smagorinsky, "smagorinsky", "the Smagorinsky constant, in [0, 0.5]");
+    cfg.sweep.in_place = parse_flag(in_place, "in_place",
+                                    "one population array streamed in place, or two (the default)");
     lbm::validate(cfg);  // ConfigError naming the parameter, before anything is allocated
     return std::make_unique<Lattice>(cfg, prec);
 }
@@ -116,6 +118,7 @@ std::string lattice_repr(Lattice& L) {
       << "), tau=" << num(c.tau) << ", collision='" << choice_name(c.collision, kCollisions) << "'";
     if (c.collision == lbm::Collision::TRT) s << ", magic=" << num(c.magic);
     if (c.smagorinsky > 0.0) s << ", smagorinsky=" << num(c.smagorinsky);
+    if (c.sweep.in_place) s << ", in_place=True";
     s << ", precision='" << choice_name(L.impl().precision(), kPrecisions) << "', boundary=('"
       << choice_name(c.boundary[0], kBoundaries) << "', '"
       << choice_name(c.boundary[1], kBoundaries) << "', '"
@@ -194,6 +197,10 @@ smagorinsky : float
     non-equilibrium stress (TRT keeps its magic parameter): the fluid stays stable near
     tau = 1/2 where the lattice does not resolve the shear, at the price of a larger viscosity
     there. The weighting B of the spheres uses tau.
+in_place : bool
+    If True, one population array is streamed in place (the AA pattern) instead of two: half
+    the population memory, the same flow (to round-off). A step that leaves the density range
+    then leaves the failing step's state in the lattice. Default False.
 
 Spheres (partially saturated cells) are placed with set_particles; the hydrodynamic force and
 torque on each of them after every step are in particle_forces() and particle_torques().
@@ -218,6 +225,7 @@ The lattice starts at rest with density 1 everywhere and no solid cells.
                 py::arg("link_velocity") = true, py::arg("skip_interior") = false,
                 py::arg("solid_radius") = "calibrated", py::arg("overlap_weight_cap") = 1.0,
                 py::arg("relax_covered_cells") = true, py::arg("smagorinsky") = 0.0,
+                py::arg("in_place") = false,
                 "Creates the lattice; see the class documentation for the parameters (all in "
                 "lattice units).");
     lattice.def_property(

@@ -47,7 +47,7 @@ _PARTICLE = re.compile(r"\bparticle (\d+):|\b(?:pos|vel|omega|radius)\[(\d+)\]")
 _SETTINGS_ATTRIBUTES = ("dx", "nu", "rho", "shape", "origin", "collision", "magic", "precision",
                         "weighting", "solid_radius", "overlap_weight_cap", "relax_covered_cells", "boundary", "gravity", "buoyancy", "flow_axis", "pressure_drop",
                         "drive", "ids", "mask", "couple_torques", "fast_particles", "clamp_speed", "velocity_filter", "fluid_box", "smagorinsky",
-                        "inner_fluid", "skip_interior", "gradient_force", "substeps", "conv")
+                        "inner_fluid", "skip_interior", "in_place", "gradient_force", "substeps", "conv")
 
 # YADE's scheduling attributes of a PyRunner, which the engine sets itself, with its values: a
 # keyword that asks for another value is refused (it would be overwritten).
@@ -690,6 +690,7 @@ def make_engine_class():
             # the velocities the fluid saw at the last lattice step (inner_fluid)
             inner = getattr(self, "_inner_state", None) or none
             return {"initialised": np.array(True), "state": self.lattice.state(),
+                    "pushed": np.array(self.lattice.pushed),
                     "shape": np.array(self.shape), "substeps": np.array(self.substeps),
                     "dt": np.array(self.conv.dt), "lattice_steps": np.array(self.lattice_steps),
                     "clamped_particles": np.array(self.clamped_particles), "held": held,
@@ -701,7 +702,8 @@ def make_engine_class():
                     "erased_bodies": np.array(self.erased_bodies, dtype=np.int64),
                     "filter_ids": prev[0], "filter_v": prev[1].reshape(-1, 3), "filter_w": prev[2].reshape(-1, 3),
                     "inner_ids": inner[0], "inner_v": inner[1].reshape(-1, 3), "inner_w": inner[2].reshape(-1, 3),
-                    "smagorinsky": np.array(self.settings.smagorinsky)}
+                    "smagorinsky": np.array(self.settings.smagorinsky),
+                    "in_place": np.array(self.settings.in_place)}
 
         def restore_state(self, st):
             """Restores checkpoint_state() after O.load of the matching scene; the engine must have
@@ -721,7 +723,10 @@ def make_engine_class():
                 raise _core.ConfigError(
                     f"checkpoint: smagorinsky = {float(st['smagorinsky'])!r} does not match this engine's "
                     f"{self.settings.smagorinsky!r}: build the engine with the parameters of the run that wrote the checkpoint")
-            self.lattice.set_state(st["state"])
+            # The state is the canonical form in both schemes; an in-place lattice also takes back
+            # the form its array was in, so that it continues bit for bit.
+            pushed = bool(st["pushed"]) if "pushed" in st else False
+            self.lattice.set_state(st["state"], pushed=pushed and self.settings.in_place)
             self.lattice_steps = int(st["lattice_steps"])
             self.clamped_particles = int(st["clamped_particles"])
             self._held = set(int(i) for i in st["held"])

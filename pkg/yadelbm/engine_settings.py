@@ -83,6 +83,8 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
   skip_interior: skip the cells deep inside spheres, covered by one sphere alone (default
     False: the drag changes by up to 17% where a growing sphere first gets interior cells; mass
     is conserved either way; doc/coupling.md).
+  in_place: one population array streamed in place instead of two (default False): half the
+    population memory, the same flow to round-off (doc/performance.md, "In-place streaming").
   fast_particles: "refuse" (default: the lattice refuses a sphere moving a cell or more per
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that
@@ -224,7 +226,7 @@ class EngineSettings:
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
                  drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
                  relax_covered_cells=True, velocity_filter=3.0, fluid_box=None, smagorinsky=0.0,
-                 inner_fluid="removed"):
+                 inner_fluid="removed", in_place=False):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -314,6 +316,7 @@ class EngineSettings:
             raise _core.ConfigError(f"boundary = {boundary!r}: give one of periodic/wall/pressure per axis")
         faces = [_choice(f"boundary[{k}] ({'xyz'[k]})", b, BOUNDARIES) for k, b in enumerate(boundary)]
         self.skip_interior = _flag("skip_interior", skip_interior, "skip the cells deep inside spheres")
+        self.in_place = _flag("in_place", in_place, "one population array streamed in place")
 
         # -- forces on the fluid and on the grains
         self.gravity = _vector3("gravity", gravity, "m/s^2")
@@ -500,7 +503,7 @@ class EngineSettings:
                     rho_low=1.0 + 0.5 * drho, rho_high=1.0 - 0.5 * drho, weighting=self.weighting,
                     solid_radius=self.solid_radius, overlap_weight_cap=self.overlap_weight_cap,
                     relax_covered_cells=self.relax_covered_cells, skip_interior=self.skip_interior, body_force=self.body_force,
-                    smagorinsky=self.smagorinsky)
+                    smagorinsky=self.smagorinsky, in_place=self.in_place)
 
     # ------------------------------------------------------------------ conversions
     def positions_to_lattice(self, pos):

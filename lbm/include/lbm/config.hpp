@@ -22,6 +22,10 @@ struct SweepOptions {
     // Streaming (non-temporal) stores for the SIMD sweep's full blocks: -1 when the two
     // population arrays are larger than the last-level cache (the default), 0 never, 1 always.
     int streaming_stores = -1;
+    // One population array streamed in place (the AA pattern, storage.hpp) instead of two:
+    // half the population memory. The flow is the same; a step that leaves the density range
+    // then keeps the failing step's state (there is no other copy).
+    bool in_place = false;
 };
 
 // Everything that defines a lattice, in lattice units (dx = dt = 1, reference density 1).

@@ -3,7 +3,8 @@
 // One step is a fused pull-stream-collide sweep over two population arrays (two-lattice
 // "AB" pattern, structure of arrays). The arrays hold post-collision populations; a cell pulls
 // f_i from its upstream neighbour x - c_i, collides (paper Eq. 1, or TRT) and writes its new
-// post-collision populations into the other array. Populations are stored shifted by their
+// post-collision populations into the other array. With SweepOptions::in_place one array is
+// streamed in place instead (the AA pattern, storage.hpp): the same flow in half the memory. Populations are stored shifted by their
 // rest-state weight, f~_i = f_i - w_i, so that float storage keeps its digits for the small
 // deviations that carry the flow (the density is rho = 1 + sum f~_i).
 //
@@ -83,8 +84,12 @@ public:
     // The stored state exactly (shifted populations f_i - w_i, in the storage precision, widened
     // to double), index i * cells() + cell: set_state(state()) restores the lattice bit for bit,
     // which populations() cannot promise in double (f - w + w is not always f). For checkpoints.
+    // In place, state() is the canonical form whatever form the array is in; pushed_form() says
+    // which it is, and set_state(s, true) puts the array back in the pushed form, so that the
+    // steps that follow take the same passes (and round the same way) as they would have.
     virtual std::vector<double> state() const = 0;
-    virtual void set_state(const std::vector<double>& s) = 0;
+    virtual void set_state(const std::vector<double>& s, bool pushed = false) = 0;
+    virtual bool pushed_form() const = 0;
 
     // Writes rho, p - p0 = cs^2 (rho - 1), u and the solid flag as VTK ImageData.
     void write_vti(const std::string& path, double spacing = 1.0,
@@ -102,6 +107,10 @@ public:
 
     // Bytes of population traffic per cell update (19 loads + 19 stores + flag byte).
     virtual double bytes_per_cell_update() const = 0;
+    // Bytes of the population arrays (two, or one in place), and of everything the lattice
+    // holds: populations, cell flags, link masks, coupling tables (their capacities).
+    virtual double population_bytes() const = 0;
+    virtual double memory_bytes() const = 0;
 };
 
 std::unique_ptr<LatticeBase> make_lattice(const LatticeConfig& config,

@@ -72,7 +72,18 @@ struct LinkRules {
             }
             return;
         }
-        f[0] = src[c];
+        face_gather([&](int q, long cell) { return src[pop_.at(q, cell)]; }, x, y, z, c, fl, interior_links);
+    }
+
+    // The pull of a cell with a link through a pressure face (kFace), the incoming populations
+    // by the general rules from the post-collision populations post(q, cell) = f*_q(cell) of the
+    // last step, wherever they are stored (the canonical form, or the pushed form of in-place
+    // streaming). Links bounced back from skipped interior cells are marked in *interior_links.
+    template <class Post>
+    inline void face_gather(Post&& post, int x, int y, int z, long c, T (&fl)[Q][1],
+                            std::uint32_t* interior_links) const {
+        T* f = &fl[0][0];
+        f[0] = post(0, c);
         const int pos[3] = {x, y, z};
         const T rho_w_face[2] = {T(cfg_.rho_low), T(cfg_.rho_high)};
         for (int i = 1; i < Q; ++i) {
@@ -93,14 +104,14 @@ struct LinkRules {
             if (!wall && pface < 0) {
                 const long sc = g_.idx(s[0], s[1], s[2]);
                 if (!(lk_.flags[sc] & kClosed)) {
-                    f[i] = src[pop_.at(i, sc)];
+                    f[i] = post(i, sc);
                     continue;
                 }
                 if (interior_links && (lk_.flags[sc] & kInterior)) *interior_links |= 1u << i;
                 wall = true;
             }
             if (wall) {
-                f[i] = src[pop_.at(o, c)];  // half-way bounce-back
+                f[i] = post(o, c);  // half-way bounce-back
                 continue;
             }
             // Pressure face: the upstream cell is a ghost one cell outside, extrapolated from the
@@ -110,12 +121,12 @@ struct LinkRules {
             s[pface_axis] = pface == 0 ? 0 : g_.size(pface_axis) - 1;
             const long m = g_.idx(s[0], s[1], s[2]);
             if (lk_.flags[m] & kClosed) {
-                f[i] = src[pop_.at(o, c)];  // the ghost behind a solid cell is solid
+                f[i] = post(o, c);  // the ghost behind a solid cell is solid
                 continue;
             }
             T drho = 0, j[3] = {0, 0, 0};
             for (int q = 0; q < Q; ++q) {
-                const T v = src[pop_.at(q, m)];
+                const T v = post(q, m);
                 drho += v;
                 for (int k = 0; k < 3; ++k) j[k] += T(L::c[q][k]) * v;
             }
@@ -125,8 +136,25 @@ struct LinkRules {
             const T cu = T(L::c[i][0]) * um[0] + T(L::c[i][1]) * um[1] + T(L::c[i][2]) * um[2];
             const T usq = um[0] * um[0] + um[1] * um[1] + um[2] * um[2];
             const T rw = rho_w_face[pface];
-            f[i] = src[pop_.at(i, m)] + kernels::equilibrium_density_change(T(2) * (rw - rho_m), T(L::w[i]), cu, usq);
+            f[i] = post(i, m) + kernels::equilibrium_density_change(T(2) * (rw - rho_m), T(L::w[i]), cu, usq);
         }
+    }
+
+    // The cell that the population leaving cell c in direction i reaches (its coordinates
+    // wrapped on periodic axes), or -1 where it reaches no open cell: c or its neighbour is
+    // closed, or the link crosses a wall or a pressure face (in-place streaming keeps such a
+    // population in its own cell, see storage.hpp). x, y, z: the coordinates of c.
+    inline long out_dest(long c, int i, int x, int y, int z) const {
+        const std::uint8_t fl = lk_.flags[c];
+        if (fl & kClosed) return -1;
+        if (!(fl & kFace) && !lk_.bounce_mask.empty() && ((lk_.bounce_mask[c] >> L::opp(i)) & 1u)) return -1;
+        const int pos[3] = {x, y, z};
+        int q[3];
+        const unsigned crossed = g_.neighbour(pos, i, 1, q);
+        for (int k = 0; k < 3; ++k)
+            if (((crossed >> k) & 1u) && cfg_.boundary[k] != Boundary::Periodic) return -1;
+        const long d = g_.idx(q[0], q[1], q[2]);
+        return (lk_.flags[d] & kClosed) ? -1 : d;
     }
 };
 
