@@ -2,7 +2,7 @@
 the sphere geometry, the exchange with YADE and the DEM, per lattice step, and YADE's own timing
 of every engine of the suffusion stage.
 
-Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [paper | soft | FILE.yade.gz]
+Run: yade -j2 -n -x bench/coupled_step.py [lattice_steps] [paper | soft | FILE.yade.gz] [inplace]
 The sample: "paper" (default), scripts/suffusion.py's paper-scale sample of case 1 (62 coarse of
 26 mm and about 26,500 fines of 2.6 mm in a 0.11 m cube, Table 2's 25 GPa, grown at 50 MPa and
 stiffened, loaded to eta = 0.7; prepared in out/suffusion/samples first if missing, about 8
@@ -37,6 +37,9 @@ case, S = cases.resolve(1, "paper")
 T2 = cases.TABLE2
 d_f = S.d_coarse / T2.size_ratio
 which = sys.argv[2] if len(sys.argv) > 2 else "paper"
+in_place = len(sys.argv) > 3 and sys.argv[3] == "inplace"
+if len(sys.argv) > 3 and not in_place:
+    sys.exit(f"the third argument is {sys.argv[3]!r}: 'inplace' (one population array streamed in place) or nothing")
 if which == "soft":
     # The paper's grains and box at the quick scale's modulus, prepared as the quick scale.
     q = cases.scale("quick")
@@ -52,7 +55,8 @@ stage = erosion.Stage(triax, newton, direction=case.direction, fine_limit=0.3 * 
 stage.set_physics(S)
 dt_info = stage.set_dem_time_step("stiffness")
 lbm = stage.add_fluid(gradient=case.gradient, d_fine=d_f, cells_per_fine=S.cells_per_fine,
-                      viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps="paper")
+                      viscosity=T2.nu_f * S.viscosity_factor, tau_excess=S.tau_excess, timesteps="paper",
+                      in_place=in_place)
 stage.add_recorder()
 nb = len(O.bodies)
 O.run(3 * stage.substeps, True)  # warm-up: the first lattice step allocates the coupling tables
@@ -77,7 +81,8 @@ rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interact
        "exchange_percent": 100 * per["exchange"] / total,
        "geometry_over_lattice": per["geometry"] / per["lattice"],
        "engines": engines,
-       "bytes_per_cell_populations": 2 * 19 * 4,
+       "bytes_per_cell_populations": lbm.lattice.memory_bytes[0] / cells_n,
+       "bytes_per_cell_lattice": lbm.lattice.memory_bytes[1] / cells_n, "in_place": in_place,
        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
        "coupling_stats": lbm.lattice.coupling_stats(), "threads": yadelbm.num_threads()}
 print(f"coupled step with {nb} bodies ({rec['real_interactions']} contacts) on {lbm.shape} = {cells_n} cells, "
@@ -88,7 +93,8 @@ print(f"  geometry / lattice = {rec['geometry_over_lattice']:.2f}; exchange {rec
 print("  YADE's timing per lattice step:")
 for r in sorted(engines, key=lambda r: -r["seconds_per_lattice_step"]):
     print(f"    {r['engine']:40s} {r['seconds_per_lattice_step']:8.4f} s {r['percent']:6.1f} %")
-print(f"  peak memory {rec['peak_memory_mb']:.0f} MB; populations {rec['bytes_per_cell_populations']} B per cell (float)")
+print(f"  peak memory {rec['peak_memory_mb']:.0f} MB; populations {rec['bytes_per_cell_populations']:.0f} B per cell "
+      f"(float), the lattice with its coupling tables {rec['bytes_per_cell_lattice']:.0f} B per cell")
 os.makedirs("out/bench", exist_ok=True)
 with open("out/bench/coupled_step.json", "w") as fh:
     json.dump(rec, fh, indent=2)

@@ -65,7 +65,8 @@ def lattice_section(lbm):
         rows[(r["case"], r["precision"], r["collision"], r["threads"])] = r
     threads = sorted({k[3] for k in rows})
     th = threads[-1]
-    cases = ["plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls", "plain-les", "packing-les"]
+    cases = ["plain", "packing", "cached", "plain-nostream", "plain-walls", "packing-walls", "plain-les", "packing-les",
+             "plain-inplace", "packing-inplace", "plain-walls-inplace", "packing-walls-inplace"]
 
     def get(case, prec, col, t=th):
         k = (case, prec, col, t)
@@ -104,7 +105,8 @@ def lattice_section(lbm):
           "populations stay in the caches, i.e. the compute ceiling (its roofline fraction is not a "
           "bandwidth figure); *plain-nostream*: plain with normal instead of streaming stores; "
           "*-walls*: wall faces on every axis instead of periodic ones, the YADE engine's default; "
-          "*-les*: with the Smagorinsky subgrid model (C = 0.17, every cell at its own rates). "
+          "*-les*: with the Smagorinsky subgrid model (C = 0.17, every cell at its own rates); "
+          "*-inplace*: one population array streamed in place (`in_place`, the AA pattern) instead of two. "
           "The traffic is counted as the D3Q19 minimum, 2 × 19 values per cell update; the triad is "
           "the faster of a normal-store and a streaming-store triad (both in lbm.json).", ""]
 
@@ -133,6 +135,20 @@ def lattice_section(lbm):
         for prec in ("double", "float"):
             L.append(r2(f"subgrid model / none, {case} {prec}",
                         lambda c, a=case, p=prec: get(a + "-les", p, c)["mlups"] / get(a, p, c)["mlups"]))
+    for case in ("plain", "packing", "plain-walls", "packing-walls"):
+        for prec in ("double", "float"):
+            L.append(r2(f"in place / two arrays, {case} {prec}",
+                        lambda c, a=case, p=prec: get(a + "-inplace", p, c)["mlups"] / get(a, p, c)["mlups"]))
+    for case in ("plain", "packing"):
+        for prec in ("double", "float"):
+            L.append(r2(f"in place / two arrays, {case} {prec}, {t1} thread{'s' if t1 > 1 else ''}",
+                        lambda c, a=case, p=prec: get(a + "-inplace", p, c, t1)["mlups"] / get(a, p, c, t1)["mlups"]))
+    L.append(r2("in place: plain double, fraction of the roofline",
+                lambda c: get("plain-inplace", "double", c)["roofline_fraction"], "≥ 0.50"))
+    L.append(r2("in place: float / double, plain",
+                lambda c: get("plain-inplace", "float", c)["mlups"] / get("plain-inplace", "double", c)["mlups"], "≥ 1.8"))
+    L.append(r2("in place: plain / packing, double",
+                lambda c: get("plain-inplace", "double", c)["mlups"] / get("packing-inplace", "double", c)["mlups"], "≤ 1.5"))
     for prec in ("double", "float"):
         L.append(r2(f"streaming / normal stores (plain / plain-nostream), {prec}",
                     lambda c, p=prec: get("plain", p, c)["mlups"] / get("plain-nostream", p, c)["mlups"]))
@@ -169,8 +185,20 @@ def bytes_section(lbm, psc, cs):
         raise Missing(f"{OUT}/lbm.json has no plain {prec} record")
 
     cells = cs["lattice_cells"]
+
+    def memory(case, key):
+        for r in lbm:
+            if r["case"] == case and r["precision"] == "float" and key in r:
+                return r[key]
+        raise Missing(f"{OUT}/lbm.json has no {case} float record with {key}")
+
     return ["## Bytes per cell", "",
             "| quantity | bytes per cell | measured by |", "|---|---|---|",
+            f"| population arrays, float: two arrays / in place | {memory('plain', 'population_bytes_per_cell'):.0f} / "
+            f"{memory('plain-inplace', 'population_bytes_per_cell'):.0f} | lbm_bench (Lattice.memory_bytes) |",
+            f"| the whole lattice with the packing's coupling tables, float: two arrays / in place | "
+            f"{memory('packing', 'memory_bytes_per_cell'):.0f} / {memory('packing-inplace', 'memory_bytes_per_cell'):.0f} | "
+            "lbm_bench (populations, flags, link masks, coupling tables) |",
             f"| minimum traffic of one update, double / float | {per_update('double'):.0f} / "
             f"{per_update('float'):.0f} | lbm_bench (2 × 19 values) |",
             f"| traffic of one update as the lattice counts it, double | {psc['bytes_per_cell_update']:.0f} | "

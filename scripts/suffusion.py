@@ -34,7 +34,9 @@ LBMEngine's velocity_filter; default 3; 0: none), smagorinsky (the constant of t
 Smagorinsky subgrid model, in [0, 0.5], 0: none; -1, the default: the scale's, 0.17 at the paper
 scale, where it keeps water's viscosity stable, none at the others; doc/paper_scale.md), inner_fluid
 ("removed", the default: the grains get back the momentum the fluid in their cells takes when they
-change velocity; "kept": not; LBMEngine's inner_fluid), clamp_speed (the speed, cells per
+change velocity; "kept": not; LBMEngine's inner_fluid), in_place (1: one population array
+streamed in place, half the lattice's population memory; 0, the default: two; LBMEngine's
+in_place), clamp_speed (the speed, cells per
 lattice step, above which the fluid sees a grain at that speed; 0 = the scenes' default,
 yadelbm.scenes.erosion.CLAMP_SPEED), record (the fines the detachment analyzers follow: "central",
 the ones that start in the paper's central volume, the default; "all": every fine, with the
@@ -77,7 +79,7 @@ PROG = "suffusion"
 P = cli.params(dict(case=1, scale="quick", timesteps="stable", duration=0.0, seed=1, out="out/suffusion",
                     gradient=0.0, viscosity_factor=0.0, tau_excess=0.0, dem_dt="stiffness", stress_path="eta",
                     gravity=1, seepage=1, local_damping=-1.0, restitution=-1.0, young=0.0, cells_per_fine=0, solid_radius="calibrated", overlap_weight_cap=1.0,
-                    relax_covered_cells=1, velocity_filter=3.0, smagorinsky=-1.0, inner_fluid="removed", clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
+                    relax_covered_cells=1, velocity_filter=3.0, smagorinsky=-1.0, inner_fluid="removed", in_place=0, clamp_speed=0.0, permeable_from="", record="central", checkpoint_minutes=5.0,
                     resume=0, stop_at=0.0, overwrite=0),
               doc=__doc__, prog=PROG)
 
@@ -121,6 +123,8 @@ cli.check(PROG, "smagorinsky", P.smagorinsky, lambda v: v == -1 or 0 <= v <= 0.5
           "the Smagorinsky constant of the lattice's subgrid model, in [0, 0.5] (0: none), or -1 for the scale's")
 cli.check(PROG, "inner_fluid", P.inner_fluid, lambda v: v in ("removed", "kept"),
           "'removed' (the grains get back their inner fluid's momentum, the default) or 'kept'")
+cli.check(PROG, "in_place", P.in_place, lambda v: v in (0, 1),
+          "1 (one population array streamed in place) or 0 (two, the default)")
 cli.check(PROG, "clamp_speed", P.clamp_speed, lambda v: v == 0 or 0 < v < 1,
           "the speed (cells per lattice step) above which the fluid sees a grain at that speed, in (0, 1), "
           "or 0 for the scenes' default")
@@ -205,7 +209,7 @@ if case.flow:
                           solid_radius=P.solid_radius, overlap_weight_cap=P.overlap_weight_cap,
                           relax_covered_cells=bool(P.relax_covered_cells), velocity_filter=P.velocity_filter,
                           clamp_speed=P.clamp_speed or None, smagorinsky=S.smagorinsky,
-                          inner_fluid=P.inner_fluid)
+                          inner_fluid=P.inner_fluid, in_place=bool(P.in_place))
     stage.add_recorder(ids=None if saved is None else saved["recorder_ids"], region=P.record,
                        central_ids=None if saved is None else saved.get("central_ids"))
     log(f"suffusion case {P.case}: {stage.describe_flow()}")
@@ -240,7 +244,7 @@ summary = {"case": P.case, "scale": P.scale, "timesteps": P.timesteps, "sigma_v_
            "permeable_from": S.permeable_from, "cells_per_fine": S.cells_per_fine, "solid_radius": P.solid_radius,
            "overlap_weight_cap": P.overlap_weight_cap, "relax_covered_cells": bool(P.relax_covered_cells),
            "velocity_filter": P.velocity_filter, "smagorinsky": S.smagorinsky, "inner_fluid": P.inner_fluid,
-           "clamp_speed": lbm.clamp_speed if lbm is not None else None, "sample": info, "dem_time_step": dt_info}
+           "in_place": bool(P.in_place), "clamp_speed": lbm.clamp_speed if lbm is not None else None, "sample": info, "dem_time_step": dt_info}
 summary.update(stage.summary())
 summary["detachment"] = detachment
 summary["findings"] = None if detachment is None else detachment.get("findings")

@@ -388,8 +388,14 @@ struct Sweep {
     // lanes outside `open` at rest, and the moving-wall term of the links from skipped interior
     // cells, as closed_links gives them.
     void local_gather(const T* src, long c0, unsigned open, std::uint8_t any, T (&f)[Q][kLanes]) {
+        // the lines kPrefetchLines blocks ahead are asked for, to be written (as the pull asks
+        // for its sources: the hardware prefetchers alone do not keep 19 streams fed)
 #pragma GCC unroll 19
-        for (int i = 0; i < Q; ++i) simd::load_lanes(f[i], src + pop_.at(L::opp(i), c0), open);
+        for (int i = 0; i < Q; ++i) {
+            const T* sp = src + pop_.at(L::opp(i), c0);
+            __builtin_prefetch(sp + kPrefetchLines * kLanes, 1, 0);
+            simd::load_lanes(f[i], sp, open);
+        }
         if (!(any & kSlow) || lk_.interior_mask.empty()) return;
         unsigned inner[Q];
         simd::lanes_by_bit<T>(lk_.interior_mask.data() + c0, inner);

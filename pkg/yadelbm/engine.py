@@ -383,7 +383,8 @@ def make_engine_class():
                       + (f"{s.velocity_filter:g} lattice steps" if s.velocity_filter > 0 else "none (as sampled)")
                       + (f", Smagorinsky subgrid model C = {s.smagorinsky:g}" if s.smagorinsky > 0 else "")
                       + (", the inner fluid's momentum given back to the grains" if s.inner_fluid == "removed"
-                         else ", the grains carry their inner fluid's inertia"))
+                         else ", the grains carry their inner fluid's inertia")
+                      + (", one population array streamed in place" if s.in_place else ""))
                 if s.drive == "pressure":
                     print(f"LBMEngine: pressure drop {s.pressure_drop:.6g} Pa along {axis} "
                           f"(lattice density difference {s.density_difference:.3g})")

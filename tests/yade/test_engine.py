@@ -383,6 +383,36 @@ def paper_parameters_warn():
         failures.append("paper parameters not reported as unstable")
 
 
+def in_place_engine():
+    """LBMEngine(in_place=True): two settling spheres in a walled box, 30 lattice steps, give the
+    positions and fluid forces of the two-array engine (to round-off), in half the population
+    memory; its checkpoint state says which form the array is in."""
+    runs = {}
+    for in_place in (False, True):
+        O.reset()
+        O.dt = 1e-4
+        mat = O.materials.append(FrictMat(density=3000, young=1e7, poisson=0.3, frictionAngle=0.5))
+        for c in ((0.010, 0.012, 0.016), (0.018, 0.011, 0.012)):
+            O.bodies.append(utils.sphere(c, 0.003, material=mat))
+        lbm = yadelbm.LBMEngine(box=((0, 0, 0), (0.028, 0.024, 0.024)), dx=1e-3, nu=1e-4, rho=1000.0, tau=0.8,
+                                label="lbm", report_at_exit=False, in_place=in_place)
+        O.engines = engines(lbm, gravity=(0, 0, -9.81))
+        O.run(1, True)
+        O.run(30 * lbm.substeps, True)
+        runs[in_place] = (np.array([tuple(b.state.pos) for b in O.bodies]),
+                          np.array([tuple(O.forces.permF(b.id)) for b in O.bodies]),
+                          lbm.lattice.memory_bytes[0], lbm.checkpoint_state())
+    (p0, f0, m0, _), (p1, f1, m1, st) = runs[False], runs[True]
+    check("in place: largest position difference / box", float(np.abs(p1 - p0).max()) / 0.028, 0.0, 1e-12, rel=False)
+    check("in place: largest fluid force difference / largest force", float(np.abs(f1 - f0).max() / np.abs(f0).max()),
+          0.0, 1e-9, rel=False)
+    check("in place: population bytes / two arrays'", m1 / m0, 0.5, 0.0, rel=False)
+    ok = "pushed" in st and bool(st["in_place"])
+    print(f"  in place: checkpoint state has its form (pushed = {bool(st.get('pushed'))})  {'PASS' if ok else 'FAIL'}")
+    if not ok:
+        failures.append("in place: checkpoint state without its form")
+
+
 def fixed_bed_body_force():
     # The fluid takes (1 - eps) F per coupled cell and each sphere V F: the total is exact up to
     # the steady-state convergence (without the (1 - eps) / (1 - B) scaling it is 0.6% and 1.1%).
@@ -391,5 +421,5 @@ def fixed_bed_body_force():
 
 
 run_all((bad_input, settings_read_back, paper_parameters_warn, fixed_bed, fixed_bed_body_force, erase_mid_run,
-         scene_changes_seen, spinning_sphere, rattling_sphere, inner_fluid, fluid_box_cells),
+         scene_changes_seen, spinning_sphere, rattling_sphere, inner_fluid, fluid_box_cells, in_place_engine),
         failures, "engine checks")

@@ -79,13 +79,14 @@ def buffer_cells(cells_per_fine):
 def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, viscosity, substeps, dt_dem,
                    solid_radius="calibrated", overlap_weight_cap=1.0, relax_covered_cells=True,
                    velocity_filter=3.0, clamp_speed=CLAMP_SPEED, rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, buoyancy=False, label="lbm",
-                   buffer=None, smagorinsky=0.0, inner_fluid="removed"):
+                   buffer=None, smagorinsky=0.0, inner_fluid="removed", in_place=False):
     """The LBMEngine of the seepage flow over the box [lo, hi] (m): cells of d_fine / cells_per_fine,
     viscosity (m^2/s), the pressure drop dp = rho g h I along Table 1's direction imposed as the
     equivalent body force, no-slip walls elsewhere, TRT in single precision, the lattice step
     substeps * dt_dem, with buoyancy (-rho V g on each coupled grain, g along -y) or not, and the
     Smagorinsky subgrid model of constant smagorinsky (0: none), and the grains' inner fluid
-    removed or kept (LBMEngine's inner_fluid). The
+    removed or kept (LBMEngine's inner_fluid), one population array streamed in place or two
+    (LBMEngine's in_place). The
     lattice covers the box with whole cells, up to one cell beyond its upper faces, so that no grain
     inside is left out of the fluid, and along the flow axis by buffer_cells more (None:
     buffer_cells(cells_per_fine)), half beyond each permeable face: the fluid is periodic along
@@ -124,7 +125,7 @@ def seepage_engine(lo, hi, *, direction, gradient, d_fine, cells_per_fine, visco
                             fast_particles="clamp", clamp_speed=clamp_speed, solid_radius=solid_radius,
                             overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
                             velocity_filter=velocity_filter, fluid_box=fluid_box, smagorinsky=smagorinsky,
-                            inner_fluid=inner_fluid)
+                            inner_fluid=inner_fluid, in_place=in_place)
     return lbm, dp, h
 
 
@@ -337,7 +338,7 @@ class Stage:
     def add_fluid(self, *, gradient, d_fine, cells_per_fine, viscosity, tau_excess, timesteps="stable",
                   rho=cases.TABLE2.rho_f, g=cases.TABLE2.g, label="lbm", solid_radius="calibrated",
                   overlap_weight_cap=1.0, relax_covered_cells=True, velocity_filter=3.0, clamp_speed=None,
-                  smagorinsky=0.0, inner_fluid="removed", log=_log):
+                  smagorinsky=0.0, inner_fluid="removed", in_place=False, log=_log):
         """Adds the seepage flow (seepage_engine) before the integrator, with buoyancy where the
         stage has gravity (set_gravity); returns the LBMEngine."""
         O = _yade().O
@@ -349,7 +350,7 @@ class Stage:
             rho=rho, g=g, buoyancy=self.gravity, label=label, solid_radius=solid_radius,
             overlap_weight_cap=overlap_weight_cap, relax_covered_cells=relax_covered_cells,
             velocity_filter=velocity_filter, clamp_speed=CLAMP_SPEED if clamp_speed is None else clamp_speed,
-            smagorinsky=smagorinsky, inner_fluid=inner_fluid)
+            smagorinsky=smagorinsky, inner_fluid=inner_fluid, in_place=in_place)
         self.solid_radius = solid_radius
         dem.insert_before(self.lbm, "NewtonIntegrator")
         self.gradient = gradient
