@@ -301,7 +301,7 @@ def coupled_section(cs, floor):
               f"in chunks of {floor['chunk']} ({floor['read_one_call_over_chunked']:.1f} × faster than one call), "
               f"forces {1e3 * f['set_force_chunked']:.1f} ms and torques {1e3 * f['set_torque_chunked']:.1f} ms: "
               f"{1e3 * f['floor']:.1f} ms per lattice step. The engine makes the pass over the bodies only when the "
-              "scene's signature changes (body count, sphere volume and mass).", ""]
+              "scene's signature changes (body count and the spheres' sum of pi r^2, `utils.getSpheresVolume2D`).", ""]
     return L
 
 
