@@ -43,6 +43,7 @@ class TestGoodInput(unittest.TestCase):
         self.assertIsNone(s.substeps)
         self.assertTrue(s.buoyancy and s.couple_torques and s.verbose and s.report_at_exit)
         self.assertFalse(s.skip_interior)
+        self.assertFalse(s.in_place)
         self.assertEqual(s.solid_radius, "calibrated")
         self.assertEqual(s.velocity_filter, 3.0)
         self.assertEqual(s.smagorinsky, 0.0)
@@ -56,7 +57,7 @@ class TestGoodInput(unittest.TestCase):
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
             "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
-            "relax_covered_cells", "velocity_filter", "fluid_box", "smagorinsky", "inner_fluid"})
+            "relax_covered_cells", "velocity_filter", "fluid_box", "smagorinsky", "inner_fluid", "in_place"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -171,8 +172,9 @@ class TestGoodInput(unittest.TestCase):
         self.assertEqual(settings(mask=5).mask, 5)
 
     def test_flags(self):
-        s = settings(buoyancy=np.bool_(False), couple_torques=False, skip_interior=True)
-        self.assertEqual((s.buoyancy, s.couple_torques, s.skip_interior), (False, False, True))
+        s = settings(buoyancy=np.bool_(False), couple_torques=False, skip_interior=True, in_place=True)
+        self.assertEqual((s.buoyancy, s.couple_torques, s.skip_interior, s.in_place), (False, False, True, True))
+        self.assertTrue(s.lattice_arguments()["in_place"])
         self.assertIs(type(s.buoyancy), bool)
 
     def test_drive_case_insensitive(self):
@@ -268,6 +270,7 @@ class TestBadInput(unittest.TestCase):
         (dict(buoyancy="no"), ["buoyancy = 'no'", "True or False"]),
         (dict(couple_torques=1), ["couple_torques = 1", "True or False"]),
         (dict(skip_interior="False"), ["skip_interior = 'False'"]),
+        (dict(in_place="yes"), ["in_place = 'yes'"]),
         (dict(verbose=None), ["verbose = None"]),
         (dict(report_at_exit="yes"), ["report_at_exit = 'yes'"]),
         (dict(drive="body_force"), ["drive = 'body_force' needs flow_axis"]),
