@@ -384,10 +384,12 @@ def dem_step_section():
         return []
     with open(path) as f:
         table = f.read().rstrip()
+    # (a table kept from an earlier run carries its own physics line when its runs' folders are gone)
+    physics = [] if table.startswith("Stage physics:") else [dem_step_physics(), ""]
     return ["## DEM time step", "",
             "`/usr/bin/python3 bench/dem_time_step.py` (about an hour: case 1 at the quick scale, seeds 1–3, each "
             "with `dem_dt=pwave` and `dem_dt=stiffness` on the same prepared sample, `yade -j1`; CPU time of the "
-            "stage per simulated ms):", "", dem_step_physics(), "", table, ""]
+            "stage per simulated ms):", ""] + physics + [table, ""]
 
 
 def dem_step_physics():
