@@ -51,7 +51,7 @@ validate: build
 	$(PY) scripts/validation_report.py out/validation doc/validation.md
 
 # Roofline table, speed against error, paper-scale coupled step, exchange floor, suffusion profile
-# -> out/bench/, doc/performance.md (about 25 minutes on 2 cores, plus the preparation of the
+# -> out/bench/, doc/performance.md and doc/performance_lattice.md (about 25 minutes on 2 cores, plus the preparation of the
 # paper-scale sample the first time, which bench/coupled_step.py makes and saves in
 # out/suffusion/samples; BENCH_QUICK=--quick skips D = 24 in the speed/error sweep).
 bench: build
