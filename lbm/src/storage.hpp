@@ -77,7 +77,8 @@ struct Populations {
         }
     }
 
-    // m[0] = rho - 1, m[1..3] = u of the stored (post-collision) state of cell c: rho u is
+    // m[0] = rho - 1, m[1..3] = u of the stored (post-collision) state of cell c, in the canonical
+    // form (the lattice reads the pushed form through its own accessor): rho u is
     // sum c f~* - F/2 with Guo's forcing F (body_force), which adds F to the momentum in the
     // collision.
     void stored_moments(long c, const std::array<double, 3>& body_force, double (&m)[4]) const {
