@@ -73,6 +73,7 @@ total = sum(per.values())
 engines = yade_timing.engines("seconds_per_lattice_step", done)
 cells_n = lbm.lattice.cells
 rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interactions if i.isReal),
+       "interactions": len(O.interactions),  # with the potential ones, which InteractionLoop walks too
        "lattice_cells": cells_n, "shape": list(lbm.shape), "dx_m": lbm.dx,
        "cells_per_fine_diameter": S.cells_per_fine, "viscosity_m2_s": T2.nu_f * S.viscosity_factor,
        "scale_tau_excess": S.tau_excess, "substeps": lbm.substeps, "dem_dt_s": O.dt,
@@ -85,7 +86,8 @@ rec = {"sample": f, "bodies": nb, "real_interactions": sum(1 for i in O.interact
        "bytes_per_cell_lattice": lbm.lattice.memory_bytes[1] / cells_n, "in_place": in_place,
        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
        "coupling_stats": lbm.lattice.coupling_stats(), "threads": yadelbm.num_threads()}
-print(f"coupled step with {nb} bodies ({rec['real_interactions']} contacts) on {lbm.shape} = {cells_n} cells, "
+print(f"coupled step with {nb} bodies ({rec['real_interactions']} contacts, {rec['interactions']} interactions "
+      f"with the potential ones) on {lbm.shape} = {cells_n} cells, "
       f"{lbm.substeps} DEM steps of {O.dt:.4g} s per lattice step:")
 for k, v in per.items():
     print(f"  {k:9s} {v:8.4f} s  {100 * v / total:5.1f} %")

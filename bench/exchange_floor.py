@@ -11,12 +11,14 @@ import gc
 import json
 import os
 import sys
-import time
 
 import numpy as np
 from yade import O, Subdomain, Sphere, pack
 
 from yadelbm import engine
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # yade_timing, next to this script
+from yade_timing import best  # noqa: E402
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 26700
 if n < 1:
@@ -31,13 +33,6 @@ forces = O.forces
 values = np.full((n, 3), 1e-6)
 
 
-def best(f, reps=5):
-    t = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        f()
-        t.append(time.perf_counter() - t0)
-    return min(t)
 
 
 def scan():

@@ -132,22 +132,17 @@ def lattice_section(lbm):
     for prec, target in (("double", "≤ 2"), ("float", "")):
         L.append(r2(f"plain / packing (cost of a packing cell update), {prec}",
                     lambda c, p=prec: get("plain", p, c)["mlups"] / get("packing", p, c)["mlups"], target))
-    for case in ("plain", "packing"):
-        for prec in ("double", "float"):
-            L.append(r2(f"walls / periodic, {case} {prec}",
-                        lambda c, a=case, p=prec: get(a + "-walls", p, c)["mlups"] / get(a, p, c)["mlups"]))
-    for case in ("plain", "packing"):
-        for prec in ("double", "float"):
-            L.append(r2(f"subgrid model / none, {case} {prec}",
-                        lambda c, a=case, p=prec: get(a + "-les", p, c)["mlups"] / get(a, p, c)["mlups"]))
-    for case in ("plain", "packing", "plain-walls", "packing-walls"):
-        for prec in ("double", "float"):
-            L.append(r2(f"in place / two arrays, {case} {prec}",
-                        lambda c, a=case, p=prec: get(a + "-inplace", p, c)["mlups"] / get(a, p, c)["mlups"]))
-    for case in ("plain", "packing"):
-        for prec in ("double", "float"):
-            L.append(r2(f"in place / two arrays, {case} {prec}, {t1} thread{'s' if t1 > 1 else ''}",
-                        lambda c, a=case, p=prec: get(a + "-inplace", p, c, t1)["mlups"] / get(a, p, c, t1)["mlups"]))
+    def variant_rows(label, suffix, bases, t=th, when=""):
+        """variant / base for each base case and precision: the rate of case base + suffix over base's."""
+        for case in bases:
+            for prec in ("double", "float"):
+                L.append(r2(f"{label}, {case} {prec}{when}",
+                            lambda c, a=case, p=prec: get(a + suffix, p, c, t)["mlups"] / get(a, p, c, t)["mlups"]))
+
+    variant_rows("walls / periodic", "-walls", ("plain", "packing"))
+    variant_rows("subgrid model / none", "-les", ("plain", "packing"))
+    variant_rows("in place / two arrays", "-inplace", ("plain", "packing", "plain-walls", "packing-walls"))
+    variant_rows("in place / two arrays", "-inplace", ("plain", "packing"), t1, f", {t1} thread{'s' if t1 > 1 else ''}")
     L.append(r2("in place: plain double, fraction of the roofline",
                 lambda c: get("plain-inplace", "double", c)["roofline_fraction"], "≥ 0.50"))
     L.append(r2("in place: float / double, plain",

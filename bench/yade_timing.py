@@ -1,6 +1,19 @@
 """YADE's timing of every engine for the benches that run a suffusion stage (coupled_step.py,
-suffusion_profile.py): start() zeroes it and the fluid engine's parts, engines() reads it back."""
+suffusion_profile.py): start() zeroes it and the fluid engine's parts, engines() reads it back;
+and best(), the best wall time of repeated calls (exchange_floor.py, signature_cost.py)."""
+import time
+
 from yade import O
+
+
+def best(f, reps=5):
+    """The shortest wall time (s) of reps calls of f."""
+    t = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        f()
+        t.append(time.perf_counter() - t0)
+    return min(t)
 
 
 def start(lbm):

@@ -608,10 +608,12 @@ private:
         const LinkRules<T> rules{cfg_, g_, pop_, lk_};
         int x[3];
         g_.decode(c, x);
-        for (int i = 0; i < Q; ++i) {
-            const long d = rules.out_dest(c, i, x[0], x[1], x[2]);
-            p[i] = d >= 0 ? pop_.a[pop_.at(L::opp(i), d)] : pop_.a[pop_.at(i, c)];
-        }
+        for (int i = 0; i < Q; ++i) p[i] = pushed_post(rules, i, c, x);
+    }
+    // f~*_i of cell c (coordinates x) in the pushed form: where the push left it.
+    T pushed_post(const LinkRules<T>& rules, int i, long c, const int (&x)[3]) const {
+        const long d = rules.out_dest(c, i, x[0], x[1], x[2]);
+        return d >= 0 ? pop_.a[pop_.at(L::opp(i), d)] : pop_.a[pop_.at(i, c)];
     }
     // Populations::stored_moments of cell c, in either form.
     void post_moments(long c, double (&m)[4]) const {
@@ -692,8 +694,7 @@ private:
                 if (!pop_.shifted) return pop_.a[pop_.at(q, cell)];
                 int y[3];
                 g_.decode(cell, y);
-                const long d = rules.out_dest(cell, q, y[0], y[1], y[2]);
-                return d >= 0 ? pop_.a[pop_.at(L::opp(q), d)] : pop_.a[pop_.at(q, cell)];
+                return pushed_post(rules, q, cell, y);
             };
             rules.face_gather(post, x[0], x[1], x[2], c, f, &inner);
             for (int i = 0; i < Q; ++i) faces_.f[k * Q + i] = f[i][0];

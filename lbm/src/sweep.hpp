@@ -172,11 +172,19 @@ struct Sweep {
         unsigned bounce[Q], inner[Q];
         simd::lanes_by_bit<T>(lk_.bounce_mask.data() + c0, bounce);
         simd::lanes_by_bit<T>(lk_.interior_mask.data() + c0, inner);
-        unsigned any_inner = 0;
 #pragma GCC unroll 18
         for (int i = 1; i < Q; ++i) {
             const unsigned m = bounce[i] & open;
             if (m) simd::blend_lanes(f[i], src + pop_.at(L::opp(i), c0), m);  // half-way bounce-back
+        }
+        interior_wall_lanes(f, c0, inner, open);
+    }
+
+    // The moving-wall term of the links from skipped interior cells (bit l of inner[i]: lane l's
+    // link i), lanes `open` of the block of cells from c0, its momentum into the block's wall record.
+    void interior_wall_lanes(T (&f)[Q][kLanes], long c0, unsigned (&inner)[Q], unsigned open) {
+        unsigned any_inner = 0;
+        for (int i = 1; i < Q; ++i) {
             inner[i] &= open;
             any_inner |= inner[i];
         }
@@ -399,17 +407,7 @@ struct Sweep {
         if (!(any & kSlow) || lk_.interior_mask.empty()) return;
         unsigned inner[Q];
         simd::lanes_by_bit<T>(lk_.interior_mask.data() + c0, inner);
-        unsigned any_inner = 0;
-        for (int i = 1; i < Q; ++i) {
-            inner[i] &= open;
-            any_inner |= inner[i];
-        }
-        if (!any_inner) return;
-        const long wo = cp_.wall_offset(c0);
-        T dP[3][kLanes];
-        kernels::moving_wall<T, kLanes>(f, inner, cp_.wall_us.data() + wo, dP);
-        T* wdst = cp_.wall.data() + wo;
-        for (int k = 0; k < 3; ++k) simd::store_lanes(wdst + k * kLanes, dP[k], open);
+        interior_wall_lanes(f, c0, inner, open);
     }
 
     // One sweep (P, see Pass): from pop_.a into pop_.b (Pull), or in place in pop_.a. Returns the

@@ -407,7 +407,8 @@ def make_engine_class():
             is made again only when the scene's signature changes: the number of bodies and the
             sum of pi r^2 over the spheres of the engine's mask (all spheres with ids), which YADE
             sums in C++ (utils.getSpheresVolume2D, the cheapest of its sums over the bodies: 6 ms
-            on the paper's 26,639 bodies with YADE on 2 threads, against 12.5 ms for the volume).
+            on the paper's 26,639 bodies with YADE on 2 threads, against 12.5 ms for the volume;
+            bench/signature_cost.py).
             A body erased or added, a radius or mask changed changes it; so would only a change
             that keeps the sum bitwise equal, which no scene makes by chance. (The engine reads no
             mass.)"""
