@@ -12,6 +12,11 @@
 // Interior cells are updated (the default) unless `skip` is given; the spheres enter at their
 // calibrated hydrodynamic radius (the default) unless `geometric` is given.
 //
+// Then the same update for the fines alone and for the coarse spheres alone (the other spheres
+// left out of the lattice), against the whole packing's step: the fines' fractions change
+// after any move (nearly every cell of a fine is covered in part), so their update is what any
+// exact update that leaves the fully covered cells of the coarse grains untouched still pays.
+//
 // Usage: geometry_bench [paper | N [float|double]] [skip] [geometric] [reps]
 // Writes a table to stdout and out/bench/geometry.json (relative to the working directory).
 #include <algorithm>
@@ -120,6 +125,38 @@ int run(int N, bool single, bool skip, double r_fine, long max_fines, int reps) 
     const lbm::CouplingStats st = lat->coupling_stats();
     const double ratio = t_geo / t_step;
 
+    // the fines alone, then the coarse spheres alone (coarse first in the packing)
+    const auto subset = [&](long lo, long hi) {
+        lbm::ParticleSet s;
+        for (long i = lo; i < hi; ++i) {
+            for (int k = 0; k < 3; ++k) {
+                s.pos.push_back(p.pos[3 * i + k]);
+                s.vel.push_back(p.vel[3 * i + k]);
+                s.omega.push_back(p.omega[3 * i + k]);
+            }
+            s.radius.push_back(p.radius[i]);
+        }
+        return s;
+    };
+    struct Alone {
+        const char* name;
+        long lo, hi, coupled = 0, covered = 0;
+        double t = 1e300;
+    } alone[2] = {{"fines", pk.n_coarse, p.size()}, {"coarse", 0, pk.n_coarse}};
+    for (Alone& a : alone) {
+        lbm::ParticleSet s = subset(a.lo, a.hi);
+        lat->set_particles(s);
+        lat->step(1);
+        for (int rep = 0; rep < reps; ++rep) {
+            move(s, N, rng);
+            const double t0 = now();
+            lat->set_particles(s);
+            a.t = std::min(a.t, now() - t0);
+        }
+        a.coupled = lat->coupling_stats().coupled_cells;
+        a.covered = lat->coupling_stats().covered_cells;
+    }
+
     std::printf("geometry_bench: set_particles after moves < %.2f cell vs step(1), same run\n", kMove);
     std::printf("  lattice %d^3, %s, TRT, %s, %d OpenMP threads, best of %d interleaved repetitions\n", N,
                 single ? "float" : "double", skip ? "interior cells skipped" : "every cell updated",
@@ -139,6 +176,9 @@ int run(int N, bool single, bool skip, double r_fine, long max_fines, int reps) 
     }
     std::printf("      (sum of the parts' bests  %8.4f s   %6.3f)\n", sum, sum / t_step);
     std::printf("  first call (from no spheres) %8.4f s   %6.3f\n", t_first, t_first / t_step);
+    for (const Alone& a : alone)
+        std::printf("  %-6s alone                 %8.4f s   %6.3f   (%ld coupled cells, %ld fully covered)\n", a.name, a.t,
+                    a.t / t_step, a.coupled, a.covered);
 
     const std::string dir = "out/bench", path = dir + "/geometry.json";
     std::error_code ec;
@@ -157,7 +197,11 @@ int run(int N, bool single, bool skip, double r_fine, long max_fines, int reps) 
                  pk.r_coarse, pk.r_fine, st.coupled_cells, st.interior_cells);
     std::fprintf(f, "  \"step_s\": %.6g,\n  \"geometry_s\": %.6g,\n  \"geometry_per_step\": %.6g,\n", t_step, t_geo,
                  ratio);
-    std::fprintf(f, "  \"first_call_s\": %.6g,\n  \"parts_s\": {", t_first);
+    std::fprintf(f, "  \"first_call_s\": %.6g,\n", t_first);
+    for (const Alone& a : alone)
+        std::fprintf(f, "  \"%s_alone\": {\"geometry_s\": %.6g, \"geometry_per_step\": %.6g, \"coupled_cells\": %ld, \"covered_cells\": %ld},\n",
+                     a.name, a.t, a.t / t_step, a.coupled, a.covered);
+    std::fprintf(f, "  \"parts_s\": {");
     for (int k = 0; k < kNParts; ++k) std::fprintf(f, "%s\"%s\": %.6g", k ? ", " : "", kParts[k].name, part[k]);
     std::fprintf(f, "}\n}\n");
     if (std::fclose(f) != 0) return 1;

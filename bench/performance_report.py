@@ -325,6 +325,17 @@ def geometry_section(g):
         L.append(f"| {k} | {v / g['step_s']:.2f} |")
     L += ["", "Every share's solid velocity and fraction change after a move, so every record is written again "
           "(doc/design/2026-12-17-geometry-update.md).", ""]
+    alone = [(k, g[k + "_alone"]) for k in ("fines", "coarse")]
+    fines = alone[0][1]
+    part = 1.0 - fines["covered_cells"] / fines["coupled_cells"]
+    L += ["The same update with one kind of sphere alone in the lattice, in steps of the whole packing's "
+          f"lattice step. {100 * part:.0f}% of the fines' coupled cells are covered in part, and their "
+          "fractions change after any move: an exact update that left the coarse grains' fully covered "
+          "cells untouched would still pay about the fines' row.", "",
+          "| spheres | update (steps) | coupled cells | fully covered |", "|---|---|---|---|"]
+    for k, a in alone:
+        L.append(f"| {k} alone | {a['geometry_per_step']:.2f} | {a['coupled_cells']:,} | {a['covered_cells']:,} |")
+    L.append("")
     return L
 
 
