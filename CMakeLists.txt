@@ -15,6 +15,7 @@ option(YADELBM_PYTHON "Build the Python module (needs pybind11 and Debian's pyth
 option(YADELBM_TESTS "Build the tests" ON)
 option(YADELBM_BENCH "Build the benchmarks" ON)
 option(YADELBM_NATIVE "Optimise for the build machine (-march=native)" ON)
+option(YADELBM_MPI "The lattice in slabs over MPI ranks (Open MPI; lbm/slab.hpp, tests mpi.*)" OFF)
 
 add_library(yadelbm_warnings INTERFACE)
 target_compile_options(yadelbm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion

@@ -6,7 +6,7 @@ PY := /usr/bin/python3
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(PY) $(EXTRA_CMAKE_FLAGS)
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: all deps configure build test demo suffusion channel validate bench sanitize noomp clean
+.PHONY: all deps configure build test demo suffusion channel validate bench sanitize noomp mpi clean
 
 all: build
 
@@ -84,5 +84,14 @@ noomp: deps
 	cmake --build $(NOOMP_BUILD) -j$(JOBS)
 	cd $(NOOMP_BUILD) && ctest --output-on-failure -j1 -R "^(units|vtk|lattice|psc|validation|analysis|python)\\."
 
+# The lattice in slabs over MPI ranks (-DYADELBM_MPI=ON), in its own build folder: the core's C++
+# tests and the slab tests under mpirun with 1 to 4 ranks (mpi.slab_np*, tests/test_slab.cpp).
+MPI_BUILD ?= build-mpi
+mpi: deps
+	cmake -S . -B $(MPI_BUILD) -DCMAKE_BUILD_TYPE=Release -DYADELBM_MPI=ON -DYADELBM_PYTHON=OFF \
+	  $(EXTRA_CMAKE_FLAGS)
+	cmake --build $(MPI_BUILD) -j$(JOBS)
+	cd $(MPI_BUILD) && ctest --output-on-failure -j1 -R "^(lattice|mpi)\\."
+
 clean:
-	rm -rf $(BUILD) $(SAN_BUILD) $(NOOMP_BUILD) out
+	rm -rf $(BUILD) $(SAN_BUILD) $(NOOMP_BUILD) $(MPI_BUILD) out

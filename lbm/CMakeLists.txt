@@ -22,3 +22,11 @@ target_compile_options(yadelbm_lbm PRIVATE $<$<CONFIG:Release>:-O3>)
 # The core reads no errno of the math functions: without it, loops with a square root vectorise
 # (the table build's fractions; the results are the same).
 target_compile_options(yadelbm_lbm PRIVATE -fno-math-errno)
+
+# The lattice in slabs over MPI ranks (lbm/slab.hpp): Debian's Open MPI, with -DYADELBM_MPI=ON.
+if(YADELBM_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  add_library(yadelbm_slab src/slab.cpp)
+  add_library(yadelbm::slab ALIAS yadelbm_slab)
+  target_link_libraries(yadelbm_slab PUBLIC yadelbm_lbm MPI::MPI_CXX PRIVATE yadelbm_warnings)
+endif()

@@ -9,6 +9,7 @@ packages=(
   pybind11-dev python3-dev         # the Python module, built for Debian's /usr/bin/python3
   python3-numpy python3-matplotlib # arrays and plots in scripts and tests
   yade                             # the DEM host (yade, yade-batch; Python 3.11)
+  libopenmpi-dev openmpi-bin       # the lattice in slabs over MPI ranks (make mpi)
 )
 
 missing=()

@@ -233,13 +233,18 @@ public:
         }
     }
 
-    Diagnostics diagnostics() const override {
+    Diagnostics diagnostics() const override { return diagnostics_of_planes(0, g_.nz); }
+    Diagnostics diagnostics_of_planes(int z0, int z1) const override {
+        if (z0 < 0 || z1 > g_.nz || z0 > z1)
+            throw ConfigError("diagnostics_of_planes: planes [" + std::to_string(z0) + ", " + std::to_string(z1) +
+                              ") are not within the lattice's 0.." + std::to_string(g_.nz) + " planes");
         Diagnostics d;
         double dmass = 0, px = 0, py = 0, pz = 0, umax2 = 0;
         long fluid = 0, kept = 0;
+        const long plane = long(g_.nx) * g_.ny, c0 = z0 * plane, c1 = z1 * plane;
 #pragma omp parallel for schedule(static) reduction(+ : dmass, px, py, pz, fluid, kept) \
     reduction(max : umax2)
-        for (long c = 0; c < g_.n; ++c) {
+        for (long c = c0; c < c1; ++c) {
             if (lk_.flags[c] & kSolid) continue;
             if (lk_.flags[c] & kInterior) {  // the mass a skipped interior cell keeps
                 dmass += pop_.closed_drho(c);
@@ -262,6 +267,39 @@ public:
         d.max_mach = d.max_speed / std::sqrt(L::cs2);
         d.fluid_cells = fluid;
         return d;
+    }
+
+    // (plane_range: the checks of copy_planes and paste_planes)
+    long plane_range(const char* what, int z0, int count, unsigned dir_mask) const {
+        if (pop_.in_place)
+            throw ConfigError(std::string(what) + ": the lattice streams in place (in_place), whose stored form "
+                              "alternates from step to step; slabs need two population arrays");
+        if (z0 < 0 || count < 0 || z0 + count > g_.nz)
+            throw ConfigError(std::string(what) + ": planes [" + std::to_string(z0) + ", " + std::to_string(z0 + count) +
+                              ") are not within the lattice's 0.." + std::to_string(g_.nz) + " planes");
+        if (dir_mask >> Q)
+            throw ConfigError(std::string(what) + ": dir_mask = " + std::to_string(dir_mask) + " has bits beyond the " +
+                              std::to_string(Q) + " directions");
+        return long(g_.nx) * g_.ny;
+    }
+    void copy_planes(int z0, int count, unsigned dir_mask, void* out) const override {
+        const long plane = plane_range("copy_planes", z0, count, dir_mask), n = plane * count;
+        T* dst = static_cast<T*>(out);
+        for (int i = 0; i < Q; ++i)
+            if ((dir_mask >> i) & 1u) {
+                const T* src = pop_.a.data() + pop_.at(i, z0 * plane);
+                std::copy(src, src + n, dst);
+                dst += n;
+            }
+    }
+    void paste_planes(int z0, int count, unsigned dir_mask, const void* in) override {
+        const long plane = plane_range("paste_planes", z0, count, dir_mask), n = plane * count;
+        const T* src = static_cast<const T*>(in);
+        for (int i = 0; i < Q; ++i)
+            if ((dir_mask >> i) & 1u) {
+                std::copy(src, src + n, pop_.a.data() + pop_.at(i, z0 * plane));
+                src += n;
+            }
     }
 
     std::vector<double> populations() const override {

@@ -91,6 +91,17 @@ public:
     virtual void set_state(const std::vector<double>& s, bool pushed = false) = 0;
     virtual bool pushed_form() const = 0;
 
+    // Halo planes of a lattice split into slabs of z planes (lbm/slab.hpp): the stored state
+    // (f_i - w_i in the storage precision: value_bytes() each) of the directions whose bit is
+    // set in dir_mask (bit i: direction i), of the z planes [z0, z0 + count), direction by
+    // direction, each plane's cells in index order. paste_planes writes the same layout back.
+    // Two population arrays only: in place the stored form alternates (ConfigError).
+    virtual void copy_planes(int z0, int count, unsigned dir_mask, void* out) const = 0;
+    virtual void paste_planes(int z0, int count, unsigned dir_mask, const void* in) = 0;
+    int value_bytes() const { return precision() == Precision::Float ? 4 : 8; }
+    // The diagnostics of the z planes [z0, z1) alone (diagnostics() is all of them).
+    virtual Diagnostics diagnostics_of_planes(int z0, int z1) const = 0;
+
     // Writes rho, p - p0 = cs^2 (rho - 1), u and the solid flag as VTK ImageData.
     void write_vti(const std::string& path, double spacing = 1.0,
                    std::array<double, 3> origin = {0.0, 0.0, 0.0}) const;

@@ -1,0 +1,356 @@
+// The lattice in slabs over MPI ranks (lbm/slab.hpp) against one lattice of the whole shape, run
+// under mpirun with 1 to 4 ranks (ctest: mpi.slab_np1 .. np4). Every check is decided on rank 0
+// and broadcast, so that all ranks pass or fail each test together (and no rank is left waiting
+// in a collective call).
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "lbm/errors.hpp"
+#include "lbm/lattice.hpp"
+#include "lbm/slab.hpp"
+
+namespace {
+
+using lbm::Boundary;
+using lbm::Collision;
+using lbm::LatticeConfig;
+using lbm::Precision;
+
+int world_rank() {
+    int r;
+    MPI_Comm_rank(MPI_COMM_WORLD, &r);
+    return r;
+}
+int world_size() {
+    int n;
+    MPI_Comm_size(MPI_COMM_WORLD, &n);
+    return n;
+}
+
+// rank 0's verdict on every rank
+bool on_all(bool ok_on_root, MPI_Comm comm = MPI_COMM_WORLD) {
+    int v = ok_on_root ? 1 : 0;
+    MPI_Bcast(&v, 1, MPI_INT, 0, comm);
+    return v == 1;
+}
+
+struct Case {
+    std::string name;
+    LatticeConfig cfg;
+    Precision precision;
+    double solid_fraction;  // of cells flagged solid at random
+    // 0: bit for bit; else the largest difference of a stored value allowed (see the case)
+    double tolerance = 0.0;
+};
+
+// A random initial flow (small velocities, density within 1 %) and the solid mask, the same on
+// every rank (one seed).
+void fields(const LatticeConfig& cfg, double solid, std::vector<double>& rho, std::vector<double>& u,
+            std::vector<std::uint8_t>& mask) {
+    const long n = long(cfg.shape[0]) * cfg.shape[1] * cfg.shape[2];
+    std::mt19937_64 rng(12345);
+    std::uniform_real_distribution<double> U(-1.0, 1.0);
+    rho.resize(size_t(n));
+    u.resize(size_t(3 * n));
+    mask.assign(size_t(n), 0);
+    for (long c = 0; c < n; ++c) {
+        rho[size_t(c)] = 1.0 + 0.01 * U(rng);
+        for (int k = 0; k < 3; ++k) u[size_t(3 * c + k)] = 0.02 * U(rng);
+        mask[size_t(c)] = 0.5 * (U(rng) + 1.0) < solid ? 1 : 0;
+    }
+}
+
+std::vector<double> serial(const Case& cs, int steps) {
+    auto lat = lbm::make_lattice(cs.cfg, cs.precision);
+    std::vector<double> rho, u;
+    std::vector<std::uint8_t> mask;
+    fields(cs.cfg, cs.solid_fraction, rho, u, mask);
+    if (cs.solid_fraction > 0) lat->set_solid(mask);
+    lat->initialize(rho, u);
+    lat->step(steps);
+    return lat->state();
+}
+
+std::unique_ptr<lbm::SlabLattice> slabs(const Case& cs, MPI_Comm comm) {
+    auto s = std::make_unique<lbm::SlabLattice>(cs.cfg, cs.precision, comm);
+    std::vector<double> rho, u;
+    std::vector<std::uint8_t> mask;
+    fields(cs.cfg, cs.solid_fraction, rho, u, mask);
+    if (cs.solid_fraction > 0) s->set_solid(mask);
+    s->initialize(rho, u);
+    return s;
+}
+
+// bit for bit (or within tolerance), on rank 0; the first difference is printed
+bool same(const std::vector<double>& a, const std::vector<double>& b, const std::string& what,
+          double tolerance = 0.0) {
+    if (a.size() != b.size()) {
+        std::printf("%s: %zu values against %zu\n", what.c_str(), a.size(), b.size());
+        return false;
+    }
+    double worst = 0.0;
+    for (size_t k = 0; k < a.size(); ++k) {
+        if (tolerance > 0.0) {
+            worst = std::max(worst, std::abs(a[k] - b[k]));
+            if (!(std::abs(a[k] - b[k]) <= tolerance)) {
+                std::printf("%s: value %zu: %.17g against %.17g, beyond %g\n", what.c_str(), k, a[k], b[k], tolerance);
+                return false;
+            }
+            continue;
+        }
+        if (std::memcmp(&a[k], &b[k], sizeof(double)) != 0) {
+            std::printf("%s: first difference at value %zu: %.17g against %.17g\n", what.c_str(), k, a[k], b[k]);
+            return false;
+        }
+    }
+    if (tolerance > 0.0) std::printf("%s: largest difference %.3g (allowed %g)\n", what.c_str(), worst, tolerance);
+    return true;
+}
+
+LatticeConfig base(std::array<int, 3> shape, Collision col, double tau) {
+    LatticeConfig c;
+    c.shape = shape;
+    c.collision = col;
+    c.tau = tau;
+    return c;
+}
+
+std::vector<Case> cases() {
+    std::vector<Case> v;
+    {  // periodic everywhere, a body force, the split axis wrapping around
+        LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);
+        c.body_force = {1e-5, -2e-5, 3e-5};
+        v.push_back({"periodic_bgk_double", c, Precision::Double, 0.0});
+        v.push_back({"periodic_bgk_float", c, Precision::Float, 0.0});
+    }
+    {  // walls across the split axis and on x, solid cells crossing the slab planes
+        LatticeConfig c = base({8, 6, 13}, Collision::TRT, 0.7);
+        c.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Wall};
+        c.body_force = {2e-5, 0.0, 1e-5};
+        v.push_back({"walls_z_solids_trt_float", c, Precision::Float, 0.15});
+        v.push_back({"walls_z_solids_trt_double", c, Precision::Double, 0.15});
+    }
+    {  // pressure faces across the split axis, walls on x and y, the subgrid model
+        LatticeConfig c = base({8, 6, 13}, Collision::TRT, 0.51);
+        c.boundary = {Boundary::Wall, Boundary::Wall, Boundary::Pressure};
+        c.rho_low = 1.01;
+        c.rho_high = 0.99;
+        c.smagorinsky = 0.17;
+        v.push_back({"pressure_z_les_trt_double", c, Precision::Double, 0.1});
+        v.push_back({"pressure_z_les_trt_float", c, Precision::Float, 0.1});
+    }
+    {  // pressure faces on x, the split axis periodic, walls on y
+        LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.9);
+        c.boundary = {Boundary::Pressure, Boundary::Wall, Boundary::Periodic};
+        c.rho_low = 1.005;
+        c.rho_high = 0.995;
+        v.push_back({"pressure_x_periodic_z_float", c, Precision::Float, 0.1});
+        v.push_back({"pressure_x_periodic_z_double", c, Precision::Double, 0.1});
+    }
+    {  // planes of 35 cells: the SIMD blocks fall differently on the slabs than on the whole lattice
+        LatticeConfig c = base({7, 5, 11}, Collision::TRT, 0.6);
+        c.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Pressure};
+        c.rho_low = 1.01;
+        c.body_force = {1e-5, 0.0, 0.0};
+        // In float the cells of the blocks on the pressure faces round differently when the
+        // blocks fall differently (measured up to 8e-9 in 25 steps on values of 3e-3, 2 to 4
+        // ranks); in double they agree bit for bit.
+        v.push_back({"odd_planes_pressure_z_float", c, Precision::Float, 0.2, 1e-7});
+        v.push_back({"odd_planes_pressure_z_double", c, Precision::Double, 0.2});
+        c.sweep.general_links_only = true;
+        v.push_back({"odd_planes_general_links_double", c, Precision::Double, 0.2});
+    }
+    return v;
+}
+
+constexpr int kSteps = 25;
+
+TEST(Slab, BitwiseEqualToOneLattice) {
+    for (int threads : {1, 2}) {
+        lbm::set_num_threads(threads);
+        for (const Case& cs : cases()) {
+            auto s = slabs(cs, MPI_COMM_WORLD);
+            s->step(kSteps);
+            const std::vector<double> got = s->state();
+            bool ok = true;
+            if (world_rank() == 0)
+                ok = same(got, serial(cs, kSteps), cs.name + ", " + std::to_string(threads) + " threads", cs.tolerance);
+            EXPECT_TRUE(on_all(ok)) << cs.name << " with " << world_size() << " ranks, " << threads << " threads";
+        }
+    }
+}
+
+TEST(Slab, MassAndMomentumOfTheWhole) {
+    for (const Case& cs : cases()) {
+        auto s = slabs(cs, MPI_COMM_WORLD);
+        s->step(kSteps);
+        const lbm::Diagnostics d = s->diagnostics();
+        const std::vector<double> st = s->state();
+        bool ok = true;
+        if (world_rank() == 0) {
+            auto lat = lbm::make_lattice(cs.cfg, cs.precision);
+            std::vector<double> rho, u;
+            std::vector<std::uint8_t> mask;
+            fields(cs.cfg, cs.solid_fraction, rho, u, mask);
+            if (cs.solid_fraction > 0) lat->set_solid(mask);
+            lat->set_state(st);
+            const lbm::Diagnostics e = lat->diagnostics();
+            ok = std::abs(d.mass - e.mass) <= 1e-12 * e.mass && d.fluid_cells == e.fluid_cells &&
+                 std::abs(d.max_speed - e.max_speed) == 0.0;
+            for (int k = 0; k < 3; ++k) ok = ok && std::abs(d.momentum[k] - e.momentum[k]) <= 1e-12 * (1.0 + std::abs(e.momentum[k]));
+            if (!ok)
+                std::printf("%s: mass %.17g against %.17g, fluid cells %ld against %ld\n", cs.name.c_str(), d.mass,
+                            e.mass, d.fluid_cells, e.fluid_cells);
+        }
+        EXPECT_TRUE(on_all(ok)) << cs.name;
+    }
+}
+
+// A state written with N ranks continues with M ranks bit for bit (N, M among 1 .. size).
+TEST(Slab, CheckpointAcrossRankCounts) {
+    const int n = world_size();
+    for (int first : {n, std::max(1, n - 1)})
+        for (int second : {std::max(1, n - 1), n}) {
+            for (const Case& cs : {cases()[2], cases()[4]}) {
+                std::vector<double> mid;
+                {
+                    MPI_Comm sub;
+                    MPI_Comm_split(MPI_COMM_WORLD, world_rank() < first ? 0 : MPI_UNDEFINED, world_rank(), &sub);
+                    if (sub != MPI_COMM_NULL) {
+                        auto s = slabs(cs, sub);
+                        s->step(10);
+                        mid = s->state();
+                        MPI_Comm_free(&sub);
+                    }
+                }
+                MPI_Comm sub;
+                MPI_Comm_split(MPI_COMM_WORLD, world_rank() < second ? 0 : MPI_UNDEFINED, world_rank(), &sub);
+                std::vector<double> end;
+                if (sub != MPI_COMM_NULL) {
+                    lbm::SlabLattice s(cs.cfg, cs.precision, sub);
+                    std::vector<double> rho, u;
+                    std::vector<std::uint8_t> mask;
+                    fields(cs.cfg, cs.solid_fraction, rho, u, mask);
+                    if (cs.solid_fraction > 0) s.set_solid(mask);
+                    s.set_state(mid);
+                    s.step(kSteps - 10);
+                    end = s.state();
+                    MPI_Comm_free(&sub);
+                }
+                bool ok = true;
+                if (world_rank() == 0)
+                    ok = same(end, serial(cs, kSteps),
+                              cs.name + ": " + std::to_string(first) + " then " + std::to_string(second) + " ranks",
+                              cs.tolerance);
+                EXPECT_TRUE(on_all(ok)) << cs.name << ": " << first << " then " << second << " ranks";
+            }
+        }
+}
+
+// An error raised on every rank, with the message that names the rank it came from.
+template <class E, class F>
+std::string raised_everywhere(F&& f) {
+    std::string what;
+    try {
+        f();
+    } catch (const E& e) {
+        what = e.what();
+    }
+    int mine = what.empty() ? 0 : 1, all = 0;
+    MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    return all ? what : std::string();
+}
+
+TEST(Slab, BadInputRefusedOnEveryRank) {
+    const int n = world_size();
+    LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);
+    std::string m;
+    if (n > 1) {  // a slab thinner than the halo
+        m = raised_everywhere<lbm::ConfigError>([&] {
+            LatticeConfig thin = c;
+            thin.shape[2] = n - 1;
+            lbm::SlabLattice s(thin, Precision::Double, MPI_COMM_WORLD);
+        });
+        EXPECT_NE(m.find("at least one plane"), std::string::npos) << m;
+    }
+    m = raised_everywhere<lbm::ConfigError>([&] {
+        LatticeConfig aa = c;
+        aa.sweep.in_place = true;
+        lbm::SlabLattice s(aa, Precision::Double, MPI_COMM_WORLD);
+    });
+    EXPECT_NE(m.find("in_place"), std::string::npos) << m;
+    if (n > 1) {
+        m = raised_everywhere<lbm::ConfigError>([&] {
+            LatticeConfig d = c;
+            if (world_rank() == n - 1) d.tau = 0.9;
+            lbm::SlabLattice s(d, Precision::Double, MPI_COMM_WORLD);
+        });
+        EXPECT_NE(m.find("tau = 0.9 here"), std::string::npos) << m;
+        EXPECT_NE(m.find("rank " + std::to_string(n - 1)), std::string::npos) << m;
+    }
+    m = raised_everywhere<lbm::ConfigError>([&] {
+        LatticeConfig bad = c;
+        bad.tau = 0.4;
+        lbm::SlabLattice s(bad, Precision::Double, MPI_COMM_WORLD);
+    });
+    EXPECT_NE(m.find("tau"), std::string::npos) << m;
+}
+
+// A density out of range in the top slab stops the step on every rank with that slab's message.
+TEST(Slab, InstabilityOnOneRankStopsAll) {
+    const int n = world_size();
+    LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);
+    c.boundary = {Boundary::Periodic, Boundary::Periodic, Boundary::Wall};
+    c.rho_max = 1.3;
+    const long plane = 48, cells = plane * 13;
+    std::vector<double> rho(size_t(cells), 1.0);
+    std::vector<double> u(size_t(3 * cells), 0.0);
+    for (long q = 12 * plane; q < cells; ++q) {  // the top plane, dense and rushing at the wall
+        rho[size_t(q)] = 1.29;
+        u[size_t(3 * q + 2)] = 0.5;
+    }
+    const std::string m = raised_everywhere<lbm::InstabilityError>([&] {
+        lbm::SlabLattice s(c, Precision::Double, MPI_COMM_WORLD);
+        s.initialize(rho, u);
+        s.step(3);
+    });
+    ASSERT_FALSE(m.empty());
+    EXPECT_NE(m.find("rank " + std::to_string(n - 1) + " of " + std::to_string(n)), std::string::npos) << m;
+    EXPECT_NE(m.find("density"), std::string::npos) << m;
+}
+
+TEST(Slab, HaloBytesPerStep) {
+    LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);
+    lbm::SlabLattice s(c, Precision::Float, MPI_COMM_WORLD);
+    s.step(2);
+    const lbm::SlabTiming t = s.timing();
+    // five populations of one plane to each neighbouring rank (two, z wrapping around)
+    const double want = world_size() > 1 ? 2.0 * 5 * 48 * 4 : 0.0;
+    EXPECT_EQ(t.bytes_per_step, want);
+    EXPECT_EQ(t.bytes_sent, 2 * want);
+    EXPECT_EQ(t.steps, 2);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    MPI_Init(&argc, &argv);
+    ::testing::InitGoogleTest(&argc, argv);
+    // one rank's report is enough
+    if (world_rank() != 0) {
+        auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
+        delete listeners.Release(listeners.default_result_printer());
+    }
+    const int rc = RUN_ALL_TESTS();
+    int worst = 0;
+    MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Finalize();
+    return worst;
+}
