@@ -46,8 +46,6 @@ struct Case {
     LatticeConfig cfg;
     Precision precision;
     double solid_fraction;  // of cells flagged solid at random
-    // 0: bit for bit; else the largest difference of a stored value allowed (see the case)
-    double tolerance = 0.0;
 };
 
 // A random initial flow (small velocities, density within 1 %) and the solid mask, the same on
@@ -88,29 +86,17 @@ std::unique_ptr<lbm::SlabLattice> slabs(const Case& cs, MPI_Comm comm) {
     return s;
 }
 
-// bit for bit (or within tolerance), on rank 0; the first difference is printed
-bool same(const std::vector<double>& a, const std::vector<double>& b, const std::string& what,
-          double tolerance = 0.0) {
+// bit for bit, on rank 0; the first difference is printed
+bool same(const std::vector<double>& a, const std::vector<double>& b, const std::string& what) {
     if (a.size() != b.size()) {
         std::printf("%s: %zu values against %zu\n", what.c_str(), a.size(), b.size());
         return false;
     }
-    double worst = 0.0;
-    for (size_t k = 0; k < a.size(); ++k) {
-        if (tolerance > 0.0) {
-            worst = std::max(worst, std::abs(a[k] - b[k]));
-            if (!(std::abs(a[k] - b[k]) <= tolerance)) {
-                std::printf("%s: value %zu: %.17g against %.17g, beyond %g\n", what.c_str(), k, a[k], b[k], tolerance);
-                return false;
-            }
-            continue;
-        }
+    for (size_t k = 0; k < a.size(); ++k)
         if (std::memcmp(&a[k], &b[k], sizeof(double)) != 0) {
             std::printf("%s: first difference at value %zu: %.17g against %.17g\n", what.c_str(), k, a[k], b[k]);
             return false;
         }
-    }
-    if (tolerance > 0.0) std::printf("%s: largest difference %.3g (allowed %g)\n", what.c_str(), worst, tolerance);
     return true;
 }
 
@@ -154,15 +140,19 @@ std::vector<Case> cases() {
         v.push_back({"pressure_x_periodic_z_float", c, Precision::Float, 0.1});
         v.push_back({"pressure_x_periodic_z_double", c, Precision::Double, 0.1});
     }
-    {  // planes of 35 cells: the SIMD blocks fall differently on the slabs than on the whole lattice
+    {  // planes of 40 cells: half a block of 16 floats left over, the slabs padded to keep the phase
+        LatticeConfig c = base({8, 5, 12}, Collision::TRT, 0.6);
+        c.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Pressure};
+        c.rho_low = 1.01;
+        c.body_force = {1e-5, 0.0, 0.0};
+        v.push_back({"planes_of_40_pressure_z_float", c, Precision::Float, 0.2});
+    }
+    {  // planes of 35 cells: the slabs padded by up to 15 planes (float) to keep the blocks' phase
         LatticeConfig c = base({7, 5, 11}, Collision::TRT, 0.6);
         c.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Pressure};
         c.rho_low = 1.01;
         c.body_force = {1e-5, 0.0, 0.0};
-        // In float the cells of the blocks on the pressure faces round differently when the
-        // blocks fall differently (measured up to 8e-9 in 25 steps on values of 3e-3, 2 to 4
-        // ranks); in double they agree bit for bit.
-        v.push_back({"odd_planes_pressure_z_float", c, Precision::Float, 0.2, 1e-7});
+        v.push_back({"odd_planes_pressure_z_float", c, Precision::Float, 0.2});
         v.push_back({"odd_planes_pressure_z_double", c, Precision::Double, 0.2});
         c.sweep.general_links_only = true;
         v.push_back({"odd_planes_general_links_double", c, Precision::Double, 0.2});
@@ -181,7 +171,7 @@ TEST(Slab, BitwiseEqualToOneLattice) {
             const std::vector<double> got = s->state();
             bool ok = true;
             if (world_rank() == 0)
-                ok = same(got, serial(cs, kSteps), cs.name + ", " + std::to_string(threads) + " threads", cs.tolerance);
+                ok = same(got, serial(cs, kSteps), cs.name + ", " + std::to_string(threads) + " threads");
             EXPECT_TRUE(on_all(ok)) << cs.name << " with " << world_size() << " ranks, " << threads << " threads";
         }
     }
@@ -247,8 +237,7 @@ TEST(Slab, CheckpointAcrossRankCounts) {
                 bool ok = true;
                 if (world_rank() == 0)
                     ok = same(end, serial(cs, kSteps),
-                              cs.name + ": " + std::to_string(first) + " then " + std::to_string(second) + " ranks",
-                              cs.tolerance);
+                              cs.name + ": " + std::to_string(first) + " then " + std::to_string(second) + " ranks");
                 EXPECT_TRUE(on_all(ok)) << cs.name << ": " << first << " then " << second << " ranks";
             }
         }

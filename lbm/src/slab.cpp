@@ -64,6 +64,35 @@ std::vector<std::pair<const char*, double>> fields(const LatticeConfig& c, Preci
 
 }  // namespace
 
+// Rank r's planes: it owns [z0, z1) and holds lo planes below them and hi above. The planes below
+// are the halo plane and, where a z plane is not a whole number of SIMD blocks, padding planes
+// (never read by the owned cells) that put the owned cells at the same place in their blocks as
+// in one lattice of the whole shape (lo = z0 modulo the period of the blocks' phase), so that
+// every owned cell takes the same path through the sweep and rounds the same way.
+SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks) {
+    const int nz = cfg.shape[2];
+    const bool wrap = cfg.boundary[2] == Boundary::Periodic;
+    SlabLayout s;
+    s.z0 = int(long(r) * nz / ranks);
+    s.z1 = int(long(r + 1) * nz / ranks);
+    if (ranks == 1) return s;
+    const long lanes = 64 / (precision == Precision::Float ? 4 : 8);
+    const long plane = long(cfg.shape[0]) * cfg.shape[1];
+    long g = lanes, b = plane % lanes;  // gcd(plane, lanes)
+    while (b) {
+        const long t = g % b;
+        g = b;
+        b = t;
+    }
+    const int period = int(lanes / g);
+    if (r > 0 || wrap) {
+        s.lo = 1;
+        while ((s.lo - s.z0) % period != 0) ++s.lo;
+    }
+    s.hi = (r < ranks - 1 || wrap) ? 1 : 0;
+    return s;
+}
+
 void SlabLattice::agree(const std::string& error, bool instability) const {
     int mine = error.empty() ? ranks_ : rank_, first = ranks_;
     MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_);
@@ -114,13 +143,11 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
                 " one MPI message of state() and set_state() can hold: use more ranks";
     agree(error, false);
 
-    z0_ = int(long(rank_) * nz / ranks_);
-    z1_ = int(long(rank_ + 1) * nz / ranks_);
-    const bool wrap = global_.boundary[2] == Boundary::Periodic;
-    if (ranks_ > 1) {
-        lo_ = (rank_ > 0 || wrap) ? 1 : 0;
-        hi_ = (rank_ < ranks_ - 1 || wrap) ? 1 : 0;
-    }
+    const SlabLayout me = slab_layout(global_, precision_, rank_, ranks_);
+    z0_ = me.z0;
+    z1_ = me.z1;
+    lo_ = me.lo;
+    hi_ = me.hi;
     below_ = lo_ ? (rank_ + ranks_ - 1) % ranks_ : MPI_PROC_NULL;
     above_ = hi_ ? (rank_ + 1) % ranks_ : MPI_PROC_NULL;
     LatticeConfig cfg = global_;
@@ -169,7 +196,7 @@ void SlabLattice::exchange() {
                  MPI_STATUS_IGNORE);
     MPI_Sendrecv(send_down_.data(), n, MPI_BYTE, below_, 2, recv_up_.data(), n, MPI_BYTE, above_, 2, comm_,
                  MPI_STATUS_IGNORE);
-    if (below_ != MPI_PROC_NULL) local_->paste_planes(0, 1, up, recv_down_.data());
+    if (below_ != MPI_PROC_NULL) local_->paste_planes(lo_ - 1, 1, up, recv_down_.data());
     if (above_ != MPI_PROC_NULL) local_->paste_planes(lo_ + own, 1, down, recv_up_.data());
     timing_.bytes_sent += timing_.bytes_per_step;
 }
@@ -281,11 +308,9 @@ void SlabLattice::set_state(const std::vector<double>& s) {
     std::vector<int> counts(static_cast<size_t>(ranks_)), starts(counts.size());
     std::vector<int> first(counts.size()), local_planes(counts.size());
     for (int r = 0; r < ranks_; ++r) {
-        const int a = int(long(r) * nz / ranks_), b = int(long(r + 1) * nz / ranks_);
-        const bool wrap = global_.boundary[2] == Boundary::Periodic;
-        const int lo = ranks_ > 1 && (r > 0 || wrap), hi = ranks_ > 1 && (r < ranks_ - 1 || wrap);
-        first[size_t(r)] = a - lo;
-        local_planes[size_t(r)] = b - a + lo + hi;
+        const SlabLayout sl = slab_layout(global_, precision_, r, ranks_);
+        first[size_t(r)] = sl.z0 - sl.lo;
+        local_planes[size_t(r)] = sl.z1 - sl.z0 + sl.lo + sl.hi;
         counts[size_t(r)] = int(L::Q * plane * local_planes[size_t(r)]);
         starts[size_t(r)] = r ? starts[size_t(r) - 1] + counts[size_t(r) - 1] : 0;
     }

@@ -1,6 +1,8 @@
 // A lattice split into slabs of whole z planes over the ranks of an MPI communicator (built with
 // -DYADELBM_MPI=ON). Each rank holds its planes in a lattice of its own, with one halo plane on
-// each side that has a neighbouring rank (both sides where z wraps around). After every step
+// each side that has a neighbouring rank (both sides where z wraps around), and below it, where a
+// z plane is not a whole number of SIMD blocks, the padding planes that keep the owned cells at
+// their places in the blocks (slab_layout). After every step
 // the halo planes receive the five populations that cross into the rank's planes (those with
 // c_z = +1 from the rank below, c_z = -1 from the rank above; all 19 where x or y has pressure
 // faces, whose rule reads the whole boundary cell upstream of a link), so that every owned cell pulls
@@ -39,6 +41,14 @@ struct SlabTiming {
     double bytes_per_step = 0.0;  // halo bytes this rank sends per step
 };
 
+// Rank r's planes of a lattice split over `ranks`: it owns the global z planes [z0, z1) and
+// its lattice holds lo planes below them (the halo plane, next to the owned ones, and padding
+// planes that keep the SIMD blocks' phase) and hi above (the halo plane).
+struct SlabLayout {
+    int z0 = 0, z1 = 0, lo = 0, hi = 0;
+};
+SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks);
+
 class SlabLattice {
 public:
     // Splits `global` over the ranks of comm (duplicated): rank r owns the z planes
@@ -53,8 +63,8 @@ public:
     int ranks() const { return ranks_; }
     int z_begin() const { return z0_; }  // the global planes this rank owns: [z_begin, z_end)
     int z_end() const { return z1_; }
-    int halo_below() const { return lo_; }  // halo planes below and above the owned ones (0 or 1)
-    int halo_above() const { return hi_; }
+    int planes_below() const { return lo_; }  // local planes below and above the owned ones
+    int planes_above() const { return hi_; }
     const LatticeConfig& config() const { return global_; }
     LatticeBase& local() { return *local_; }
     const LatticeBase& local() const { return *local_; }
