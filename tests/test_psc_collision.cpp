@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -219,6 +220,42 @@ TEST(SolidCollision, ForcesFollowTheSpheresWhateverTheirOrder) {
         EXPECT_LE(diff, tol);
         EXPECT_GT(fmin, 0.0);  // every sphere has a force of its own to compare
     }
+}
+
+// The force reduction sums each z plane in cell order and adds the planes in order: the forces
+// and torques are the same bit for bit whatever the number of threads (the slabs over MPI ranks
+// rely on it, lbm/slab.hpp).
+TEST(SolidCollision, ForcesTheSameWhateverTheThreadCount) {
+    auto p = spheres({{8.3, 15.7, 14.1, 5.2}, {15.0, 9.9, 8.6, 2.6}, {4.6, 4.2, 15.3, 3.1}, {3.4, 16.2, 3.3, 0.7}});
+    for (size_t i = 0; i < p.radius.size(); ++i)
+        for (int k = 0; k < 3; ++k) {
+            p.vel[3 * i + k] = 0.002 * double((int(i) * 3 + k) % 7 - 3);
+            p.omega[3 * i + k] = 0.001 * double((int(i) * 5 + k) % 5 - 2);
+        }
+    const int before = lbm::num_threads();
+    for (lbm::Precision prec : {lbm::Precision::Double, lbm::Precision::Float}) {
+        lbm::LatticeConfig c;
+        c.shape = {24, 21, 19};
+        c.tau = 0.7;
+        c.collision = lbm::Collision::TRT;
+        c.boundary = {lbm::Boundary::Periodic, lbm::Boundary::Wall, lbm::Boundary::Pressure};
+        c.rho_low = 1.002;
+        std::vector<double> f[3], t[3];
+        for (int threads : {1, 2, 3}) {
+            lbm::set_num_threads(threads);
+            auto a = lbm::make_lattice(c, prec);
+            a->set_particles(p);
+            a->step(12);
+            f[threads - 1] = a->particle_forces();
+            t[threads - 1] = a->particle_torques();
+        }
+        for (int k = 1; k < 3; ++k) {
+            EXPECT_EQ(std::memcmp(f[0].data(), f[k].data(), f[0].size() * sizeof(double)), 0) << k + 1 << " threads";
+            EXPECT_EQ(std::memcmp(t[0].data(), t[k].data(), t[0].size() * sizeof(double)), 0) << k + 1 << " threads";
+        }
+        EXPECT_NE(f[0][0], 0.0);
+    }
+    lbm::set_num_threads(before);
 }
 
 }  // namespace

@@ -257,6 +257,102 @@ std::string raised_everywhere(F&& f) {
     return all ? what : std::string();
 }
 
+// Spheres cut by the slab planes, one spanning three or more slabs, one under a cell in radius,
+// all moving across the slab planes and spinning: the state, forces and torques bit for bit.
+lbm::ParticleSet moving_spheres(int nz, int step) {
+    lbm::ParticleSet p;
+    const double z = double(nz);
+    const double spheres[][7] = {
+        // x, y, z, radius, vx, vy, vz (cells, cells per step)
+        {5.3, 6.1, 0.48 * z, 0.22 * z, 0.01, 0.0, 0.03},  // spans three slabs of four
+        {11.2, 3.4, 0.25 * z, 2.5, -0.02, 0.01, 0.04},    // at the first slab planes
+        {2.7, 9.6, 0.5 * z, 1.3, 0.0, -0.01, -0.05},
+        {12.4, 9.1, 0.75 * z - 0.2, 3.1, 0.01, 0.02, 0.03},
+        {8.5, 2.2, 0.62 * z, 0.6, 0.03, 0.0, -0.04},      // under one cell
+        {14.1, 6.6, 1.2, 2.0, 0.0, 0.0, 0.02},             // at the lower wall
+    };
+    for (const auto& q : spheres) {
+        for (int k = 0; k < 3; ++k) {
+            p.pos.push_back(q[k] + step * q[4 + k]);
+            p.vel.push_back(q[4 + k]);
+        }
+        p.radius.push_back(q[3]);
+        p.omega.push_back(0.002);
+        p.omega.push_back(-0.003);
+        p.omega.push_back(0.004);
+    }
+    return p;
+}
+
+TEST(Slab, SpheresBitwiseEqualToOneLattice) {
+    std::vector<Case> cs;
+    {
+        LatticeConfig c = base({16, 12, 24}, Collision::TRT, 0.6);
+        c.boundary = {Boundary::Periodic, Boundary::Periodic, Boundary::Wall};
+        c.body_force = {2e-5, 0.0, -1e-5};
+        cs.push_back({"spheres_walls_z_float", c, Precision::Float, 0.0});
+        cs.push_back({"spheres_walls_z_double", c, Precision::Double, 0.0});
+        c.boundary = {Boundary::Wall, Boundary::Periodic, Boundary::Pressure};
+        c.body_force = {0.0, 0.0, 0.0};
+        c.rho_low = 1.002;
+        c.rho_high = 0.998;
+        c.smagorinsky = 0.17;
+        c.shape = {15, 12, 23};  // planes of 180 cells: padded slabs
+        cs.push_back({"spheres_pressure_z_les_float", c, Precision::Float, 0.0});
+        c.collision = Collision::BGK;
+        c.relax_covered_cells = false;
+        c.link_velocity = false;
+        cs.push_back({"spheres_pressure_z_bgk_double", c, Precision::Double, 0.0});
+    }
+    for (int threads : {1, 2}) {
+        lbm::set_num_threads(threads);
+        for (const Case& k : cs) {
+            const int nz = k.cfg.shape[2];
+            lbm::SlabLattice s(k.cfg, k.precision, MPI_COMM_WORLD);
+            std::unique_ptr<lbm::LatticeBase> one;
+            if (world_rank() == 0) one = lbm::make_lattice(k.cfg, k.precision);
+            bool ok = true;
+            for (int step = 0; step < 20; ++step) {
+                const lbm::ParticleSet p = moving_spheres(nz, step);
+                s.set_particles(p);
+                s.step(1);
+                if (world_rank() == 0) {
+                    one->set_particles(p);
+                    one->step(1);
+                    const std::string at = k.name + ", " + std::to_string(threads) + " threads, step " + std::to_string(step);
+                    ok = ok && same(s.particle_forces(), one->particle_forces(), at + ", forces") &&
+                         same(s.particle_torques(), one->particle_torques(), at + ", torques");
+                }
+            }
+            const std::vector<double> st = s.state();
+            if (world_rank() == 0) {
+                ok = ok && same(st, one->state(), k.name + ", state");
+                double f = 0.0;
+                for (double v : one->particle_forces()) f += std::abs(v);
+                ok = ok && f > 0.0;  // the spheres did feel the flow
+            }
+            EXPECT_TRUE(on_all(ok)) << k.name << " with " << world_size() << " ranks, " << threads << " threads";
+        }
+    }
+}
+
+TEST(Slab, SpheresRefusedWhereNotSupported) {
+    if (world_size() < 2) return;
+    LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);
+    std::string m = raised_everywhere<lbm::ConfigError>([&] {
+        lbm::SlabLattice s(c, Precision::Double, MPI_COMM_WORLD);  // z periodic
+        s.set_particles(moving_spheres(13, 0));
+    });
+    EXPECT_NE(m.find("does not wrap"), std::string::npos) << m;
+    m = raised_everywhere<lbm::ConfigError>([&] {
+        LatticeConfig k = c;
+        k.boundary[2] = Boundary::Wall;
+        k.skip_interior_cells = true;
+        lbm::SlabLattice s(k, Precision::Double, MPI_COMM_WORLD);
+    });
+    EXPECT_NE(m.find("skip_interior_cells"), std::string::npos) << m;
+}
+
 TEST(Slab, BadInputRefusedOnEveryRank) {
     const int n = world_size();
     LatticeConfig c = base({8, 6, 13}, Collision::BGK, 0.8);

@@ -204,7 +204,7 @@ public:
             }
             if (!pop_.in_place) pop_.a.swap(pop_.b);
             ++steps_;
-            if (!cp_.coupled.empty()) cp_.reduce_forces();
+            if (!cp_.coupled.empty()) cp_.reduce_forces(g_);
         }
     }
     long steps_done() const override { return steps_; }
@@ -423,7 +423,7 @@ public:
         CouplingStats st;
         try {
             build_coupled_cells(cfg_.shape, periodic, p, cfg_.weighting, cfg_.tau, cp_.slot,
-                                cp_.coupled, cp_.shares, cp_.work, st, cfg_.overlap_weight_cap);
+                                cp_.coupled, cp_.shares, cp_.work, st, cfg_.overlap_weight_cap, z_origin_);
         } catch (...) {  // a table too large to index: leave the lattice without spheres, consistently
             std::fill(cp_.slot.begin(), cp_.slot.end(), -1);
             for (long c = 0; c < g_.n; ++c) lk_.flags[c] &= std::uint8_t(~(kCoupled | kInterior));
@@ -498,12 +498,40 @@ public:
         cp_.solid_sums(p, cfg_, g_, lk_, pop_.stream);
         cp_.forces.assign(static_cast<size_t>(3 * p.size()), 0.0);
         cp_.torques.assign(static_cast<size_t>(3 * p.size()), 0.0);
+        for (auto& v : cp_.partial_sphere) v.clear();
+        for (auto& v : cp_.partial) v.clear();
         st.times.sums = lap();
         st.interior_cells = static_cast<long>(cp_.interior_cells.size());
         st.update_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
         cp_.stats = st;
     }
 
+    void set_sphere_z_origin(int z) override {
+        if (z != 0 && cfg_.boundary[2] == Boundary::Periodic)
+            throw ConfigError("set_sphere_z_origin: z = " + std::to_string(z) +
+                              " on a lattice whose z axis wraps around; only 0 is allowed there");
+        z_origin_ = z;
+    }
+    void set_force_planes(int z0, int z1) override {
+        if (z0 < 0 || z1 > g_.nz || z0 >= z1)
+            throw ConfigError("set_force_planes: planes [" + std::to_string(z0) + ", " + std::to_string(z1) +
+                              ") must be a non-empty range within the lattice's 0.." + std::to_string(g_.nz) + " planes");
+        cp_.force_z0 = z0;
+        cp_.force_z1 = z1;
+    }
+    void force_partials(std::vector<int>& count, std::vector<int>& sphere, std::vector<double>& values) const override {
+        const int z1 = cp_.force_z1 < 0 ? g_.nz : cp_.force_z1;
+        count.assign(static_cast<size_t>(z1 - cp_.force_z0), 0);
+        sphere.clear();
+        values.clear();
+        for (int u = cp_.force_z0; u < z1; ++u) {
+            if (size_t(u) >= cp_.partial_sphere.size()) continue;
+            const auto& who = cp_.partial_sphere[size_t(u)];
+            count[size_t(u - cp_.force_z0)] = int(who.size());
+            sphere.insert(sphere.end(), who.begin(), who.end());
+            values.insert(values.end(), cp_.partial[size_t(u)].begin(), cp_.partial[size_t(u)].end());
+        }
+    }
     const std::vector<double>& particle_forces() const override { return cp_.forces; }
     const std::vector<double>& particle_torques() const override { return cp_.torques; }
     CouplingStats coupling_stats() const override { return cp_.stats; }
@@ -749,6 +777,7 @@ private:
     ParticleSet hydro_;  // the spheres at their hydrodynamic radius (set_particles)
     T om_p_ = 1, om_m_ = 1;  // relaxation rates 1 / tau+ and 1 / tau-
     long steps_ = 0;
+    int z_origin_ = 0;  // set_sphere_z_origin
 };
 
 }  // namespace

@@ -167,21 +167,21 @@ void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool,
 
 namespace {
 
-// Sphere p's box of cells: [lo[k], hi[k]) per axis, clipped to the lattice on the axes that do
-// not wrap (the cells outside are left out anyway), so that the work stays within the lattice
+// Sphere p's box of cells: [lo[k], hi[k]) per axis (z counted from the lattice's z_origin),
+// clipped to the lattice on the axes that do not wrap (the cells outside are left out anyway), so that the work stays within the lattice
 // whatever the radius. Spheres under one cell in radius keep a margin of their box's width
 // around the lattice: their fractions are scaled by the sum over all the cells they cover,
 // inside the lattice or not. Periodic axes need no clipping: a radius there is at most half
 // the lattice (check_particles_fit). False for an empty box.
 inline bool sphere_box(const double* xp, double R, const std::array<int, 3>& shape,
-                       const std::array<bool, 3>& periodic, long (&lo)[3], long (&hi)[3]) {
+                       const std::array<bool, 3>& periodic, long z_origin, long (&lo)[3], long (&hi)[3]) {
     bool empty = false;
     for (int k = 0; k < 3; ++k) {
         double l = std::floor(xp[k] - R - 1.0), h = std::ceil(xp[k] + R + 1.0);
         if (!periodic[k]) {
-            const double margin = R >= 1.0 ? 0.0 : 4.0, n = double(shape[k]);
-            l = std::max(l, -margin);
-            h = std::min(h, n + margin);
+            const double margin = R >= 1.0 ? 0.0 : 4.0, n = double(shape[k]), o = k == 2 ? double(z_origin) : 0.0;
+            l = std::max(l, o - margin);
+            h = std::min(h, o + n + margin);
             if (!(l < h)) empty = true;
         }
         lo[k] = empty ? 0 : static_cast<long>(l);
@@ -269,7 +269,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
                          const ParticleSet& particles, Weighting wfun, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
                          std::vector<Share>& shares, CouplingWorkspace& work,
-                         CouplingStats& stats, double overlap_cap) {
+                         CouplingStats& stats, double overlap_cap, long z_origin) {
     if (static_cast<long>(slot.size()) != long(shape[0]) * shape[1] * shape[2])
         throw ConfigError("build_coupled_cells: slot map must have one entry per lattice cell");
     const auto t0 = std::chrono::steady_clock::now();
@@ -297,12 +297,16 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
     auto& at = work.plane_first;  // plane u's spheres: sphere[at[u] .. at[u + 1])
     auto& sphere = work.plane_spheres;
     at.assign(static_cast<size_t>(nz) + 1, 0);
+    if (z_origin != 0 && periodic[2])
+        throw ConfigError("build_coupled_cells: z_origin = " + std::to_string(z_origin) +
+                          " needs a z axis that does not wrap around");
     const auto each_plane = [&](long p, auto&& f) {
         long lo[3], hi[3];
-        if (!sphere_box(&particles.pos[3 * p], particles.radius[p], shape, periodic, lo, hi)) return;
+        if (!sphere_box(&particles.pos[3 * p], particles.radius[p], shape, periodic, z_origin, lo, hi)) return;
         for (long k = lo[2]; k < hi[2]; ++k) {
-            if (!periodic[2] && (k < 0 || k >= nz)) continue;
-            f(periodic[2] ? wrap_index(k, nz) : k, k);
+            const long u = k - z_origin;  // the lattice's plane
+            if (!periodic[2] && (u < 0 || u >= nz)) continue;
+            f(periodic[2] ? wrap_index(k, nz) : u, k);
         }
     };
     for (long p = 0; p < np; ++p) each_plane(p, [&](long u, long) { ++at[size_t(u) + 1]; });
@@ -324,7 +328,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
         if (!small || R >= 1.0) continue;
         const double* xp = &particles.pos[3 * p];
         long lo[3], hi[3];
-        if (!sphere_box(xp, R, shape, periodic, lo, hi)) continue;
+        if (!sphere_box(xp, R, shape, periodic, z_origin, lo, hi)) continue;
         double sum = 0.0;
         for (long k = lo[2]; k < hi[2]; ++k)
             for (long j = lo[1]; j < hi[1]; ++j)
@@ -361,7 +365,7 @@ void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool,
             const double R = particles.radius[p];
             const double* xp = &particles.pos[3 * p];
             long lo[3], hi[3];
-            sphere_box(xp, R, shape, periodic, lo, hi);
+            sphere_box(xp, R, shape, periodic, z_origin, lo, hi);
             const double s = scale[size_t(p)];
             const auto add = [&](long c, double e, double rx, double ry, double rz) {
                 const float eps = R < 1.0 ? float(double(float(e)) * s) : float(e);

@@ -64,11 +64,15 @@ std::vector<std::pair<const char*, double>> fields(const LatticeConfig& c, Preci
 
 }  // namespace
 
-// Rank r's planes: it owns [z0, z1) and holds lo planes below them and hi above. The planes below
-// are the halo plane and, where a z plane is not a whole number of SIMD blocks, padding planes
-// (never read by the owned cells) that put the owned cells at the same place in their blocks as
-// in one lattice of the whole shape (lo = z0 modulo the period of the blocks' phase), so that
-// every owned cell takes the same path through the sweep and rounds the same way.
+// Rank r's planes: it owns [z0, z1) and holds lo planes below them and hi above: the halo planes
+// next to the owned ones and, where a z plane is not a whole number of SIMD blocks, padding
+// planes (never read by the owned cells) so that every owned cell takes the same path through
+// the sweep, and rounds the same way, as in one lattice of the whole shape:
+//  - below, lo = z0 modulo the period of the blocks' phase: the owned cells at the same place in
+//    their blocks;
+//  - at least two planes on each side: a block then never holds both an owned cell and a cell of
+//    the local lattice's z faces (which takes its links lane by lane, and its coupled collision
+//    with them).
 SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks) {
     const int nz = cfg.shape[2];
     const bool wrap = cfg.boundary[2] == Boundary::Periodic;
@@ -84,12 +88,12 @@ SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int
         g = b;
         b = t;
     }
-    const int period = int(lanes / g);
+    const int period = int(lanes / g), side = period > 1 && !wrap ? 2 : 1;
     if (r > 0 || wrap) {
-        s.lo = 1;
+        s.lo = side;
         while ((s.lo - s.z0) % period != 0) ++s.lo;
     }
-    s.hi = (r < ranks - 1 || wrap) ? 1 : 0;
+    s.hi = (r < ranks - 1 || wrap) ? side : 0;
     return s;
 }
 
@@ -132,6 +136,9 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
     if (error.empty() && global_.sweep.in_place)
         error = who + "sweep.in_place = true: a lattice split into slabs needs two population arrays (the halo "
                       "planes are exchanged in the canonical form); set in_place = false";
+    if (error.empty() && ranks_ > 1 && global_.skip_interior_cells)
+        error = who + "skip_interior_cells = true: not yet with the lattice split over ranks (a sphere's "
+                      "interior depends on the lattice's faces); set it to false";
     if (error.empty() && nz < ranks_)
         error = who + "shape[2] = " + std::to_string(nz) + " z planes over " + std::to_string(ranks_) +
                 " ranks: each rank must own at least one plane (the halo's thickness), so at most " + std::to_string(nz) +
@@ -158,6 +165,9 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
         error = who + e.what();
     }
     agree(error, false);
+    // the spheres in the whole lattice's coordinates, and the forces of the owned planes only
+    if (global_.boundary[2] != Boundary::Periodic) local_->set_sphere_z_origin(z0_ - lo_);
+    local_->set_force_planes(lo_, lo_ + (z1_ - z0_));
     const long plane = long(global_.shape[0]) * global_.shape[1];
     const size_t bytes = size_t(plane) * size_t(bits(halo_directions(1))) * size_t(local_->value_bytes());
     send_up_.resize(bytes);
@@ -216,10 +226,73 @@ void SlabLattice::step(int n) {
         const double t1 = now();
         agree(error, true);
         exchange();
+        if (spheres_ > 0) reduce_forces();
         timing_.sweep_seconds += t1 - t0;
         timing_.exchange_seconds += now() - t1;
         ++timing_.steps;
     }
+}
+
+void SlabLattice::set_particles(const ParticleSet& given) {
+    std::string error;
+    long n = rank_ == 0 ? given.size() : 0;
+    if (rank_ == 0 && (given.pos.size() != size_t(3 * n) || given.vel.size() != size_t(3 * n) ||
+                       given.omega.size() != size_t(3 * n)))
+        error = "set_particles: pos, vel and omega must have 3 values per radius (" + std::to_string(n) + " radii)";
+    if (error.empty() && ranks_ > 1 && n > 0 && global_.boundary[2] == Boundary::Periodic)
+        error = "set_particles: spheres in a lattice split over " + std::to_string(ranks_) +
+                " ranks need a z axis that does not wrap around (boundary[2] is periodic)";
+    agree(error, false);
+    MPI_Bcast(&n, 1, MPI_LONG, 0, comm_);
+    ParticleSet p;
+    if (rank_ == 0) p = given;
+    p.radius.resize(size_t(n));
+    p.pos.resize(size_t(3 * n));
+    p.vel.resize(size_t(3 * n));
+    p.omega.resize(size_t(3 * n));
+    MPI_Bcast(p.radius.data(), int(n), MPI_DOUBLE, 0, comm_);
+    for (std::vector<double>* v : {&p.pos, &p.vel, &p.omega}) MPI_Bcast(v->data(), int(3 * n), MPI_DOUBLE, 0, comm_);
+    try {
+        local_->set_particles(p);
+    } catch (const std::exception& e) {
+        error = e.what();
+    }
+    agree(error, false);
+    spheres_ = n;
+    forces_.assign(rank_ == 0 ? size_t(3 * n) : 0, 0.0);
+    torques_ = forces_;
+}
+
+void SlabLattice::reduce_forces() {
+    std::vector<int> count, sphere;
+    std::vector<double> values;
+    local_->force_partials(count, sphere, values);
+    // every rank's owned planes, in rank order: the planes in order
+    const int mine[2] = {int(sphere.size()), int(values.size())};
+    std::vector<int> sizes(rank_ == 0 ? size_t(2 * ranks_) : 0);
+    MPI_Gather(mine, 2, MPI_INT, sizes.data(), 2, MPI_INT, 0, comm_);
+    const size_t nr = static_cast<size_t>(ranks_);
+    std::vector<int> n_s(nr), at_s(nr), n_v(nr), at_v(nr);
+    if (rank_ == 0)
+        for (int r = 0; r < ranks_; ++r) {
+            n_s[size_t(r)] = sizes[size_t(2 * r)];
+            n_v[size_t(r)] = sizes[size_t(2 * r + 1)];
+            at_s[size_t(r)] = r ? at_s[size_t(r) - 1] + n_s[size_t(r) - 1] : 0;
+            at_v[size_t(r)] = r ? at_v[size_t(r) - 1] + n_v[size_t(r) - 1] : 0;
+        }
+    std::vector<int> all_s(rank_ == 0 ? size_t(at_s.back() + n_s.back()) : 0);
+    std::vector<double> all_v(rank_ == 0 ? size_t(at_v.back() + n_v.back()) : 0);
+    MPI_Gatherv(sphere.data(), mine[0], MPI_INT, all_s.data(), n_s.data(), at_s.data(), MPI_INT, 0, comm_);
+    MPI_Gatherv(values.data(), mine[1], MPI_DOUBLE, all_v.data(), n_v.data(), at_v.data(), MPI_DOUBLE, 0, comm_);
+    if (rank_ != 0) return;
+    std::vector<double> totals(size_t(6 * spheres_), 0.0);
+    for (size_t m = 0; m < all_s.size(); ++m)
+        for (int i = 0; i < 6; ++i) totals[6 * size_t(all_s[m]) + size_t(i)] += all_v[6 * m + size_t(i)];
+    for (long q = 0; q < spheres_; ++q)
+        for (int i = 0; i < 3; ++i) {
+            forces_[size_t(3 * q + i)] = totals[size_t(6 * q + i)];
+            torques_[size_t(3 * q + i)] = totals[size_t(6 * q + 3 + i)];
+        }
 }
 
 void SlabLattice::set_solid(const std::vector<std::uint8_t>& mask) {

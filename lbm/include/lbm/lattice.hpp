@@ -91,6 +91,18 @@ public:
     virtual void set_state(const std::vector<double>& s, bool pushed = false) = 0;
     virtual bool pushed_form() const = 0;
 
+    // A lattice that is a slab of a larger one (lbm/slab.hpp). set_sphere_z_origin: the spheres'
+    // positions are in the coordinates of the larger lattice, whose z plane `z` is this
+    // lattice's plane 0 (0 by default; a z axis that wraps around takes only 0); it applies from
+    // the next set_particles. set_force_planes: particle_forces() sums the coupled cells of the z
+    // planes [z0, z1) only (all of them by default). force_partials: for each of those planes,
+    // in plane order, the spheres whose cells in it gave a force (`count` of them per plane, in
+    // `sphere`) and the plane's force and torque on each (6 values per sphere, in `values`):
+    // particle_forces() and particle_torques() are their sums over the planes in plane order.
+    virtual void set_sphere_z_origin(int z) = 0;
+    virtual void set_force_planes(int z0, int z1) = 0;
+    virtual void force_partials(std::vector<int>& count, std::vector<int>& sphere, std::vector<double>& values) const = 0;
+
     // Halo planes of a lattice split into slabs of z planes (lbm/slab.hpp): the stored state
     // (f_i - w_i in the storage precision: value_bytes() each) of the directions whose bit is
     // set in dir_mask (bit i: direction i), of the z planes [z0, z0 + count), direction by

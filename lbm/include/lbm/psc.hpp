@@ -133,11 +133,14 @@ void check_particles_fit(const std::array<int, 3>& shape, const std::array<bool,
 // the particle and the value. The work per sphere is bounded by the lattice's cells whatever
 // its radius: its box is clipped to the lattice on the axes that do not wrap. overlap_cap: the
 // largest weight B of a cell covered by two or more spheres whose fractions sum above 1
-// (LatticeConfig::overlap_weight_cap; 1 = no cap).
+// (LatticeConfig::overlap_weight_cap; 1 = no cap). z_origin: the z, in the spheres' coordinates,
+// of the lattice's plane 0 (a slab of a larger lattice, lbm/slab.hpp; 0 for a lattice of its
+// own, and on a z axis that wraps around): the cells' offsets from the centres are computed in
+// the spheres' coordinates, so a slab's table holds the same values as the whole lattice's.
 void build_coupled_cells(const std::array<int, 3>& shape, const std::array<bool, 3>& periodic,
                          const ParticleSet& particles, Weighting weighting, double tau,
                          std::vector<int>& slot, std::vector<CoupledCell>& cells,
                          std::vector<Share>& shares, CouplingWorkspace& work,
-                         CouplingStats& stats, double overlap_cap = 1.0);
+                         CouplingStats& stats, double overlap_cap = 1.0, long z_origin = 0);
 
 }  // namespace lbm

@@ -1,8 +1,8 @@
 // A lattice split into slabs of whole z planes over the ranks of an MPI communicator (built with
 // -DYADELBM_MPI=ON). Each rank holds its planes in a lattice of its own, with one halo plane on
-// each side that has a neighbouring rank (both sides where z wraps around), and below it, where a
-// z plane is not a whole number of SIMD blocks, the padding planes that keep the owned cells at
-// their places in the blocks (slab_layout). After every step
+// each side that has a neighbouring rank (both sides where z wraps around), and, where a z plane
+// is not a whole number of SIMD blocks, padding planes that keep every owned cell on the path
+// through the sweep it takes in one lattice (slab_layout). After every step
 // the halo planes receive the five populations that cross into the rank's planes (those with
 // c_z = +1 from the rank below, c_z = -1 from the rank above; all 19 where x or y has pressure
 // faces, whose rule reads the whole boundary cell upstream of a link), so that every owned cell pulls
@@ -16,7 +16,8 @@
 // An error on any rank is raised on every rank, with that rank's message: a configuration that
 // differs between ranks, a slab thinner than the halo or in-place streaming is refused when the
 // slab lattice is made, and an instability in any slab stops the step on all ranks.
-// Spheres (partially saturated cells) are not split yet: set_particles is not offered here.
+// Spheres: every rank is given all of them and builds the coupled cells of its own planes; the
+// per-plane force sums are added on rank 0 in plane order (set_particles, particle_forces).
 #pragma once
 
 #include <mpi.h>
@@ -28,6 +29,7 @@
 
 #include "lbm/config.hpp"
 #include "lbm/lattice.hpp"
+#include "lbm/psc.hpp"
 
 namespace lbm {
 
@@ -74,6 +76,17 @@ public:
     void set_solid(const std::vector<std::uint8_t>& mask);
     void initialize(const std::vector<double>& rho, const std::vector<double>& u);
 
+    // Spheres in lattice units and the whole lattice's coordinates (as LatticeBase::set_particles),
+    // given on rank 0 (the others' argument is not read): broadcast, and each rank builds the
+    // coupled cells of its own planes (a sphere may span any number of slabs). Split over two or
+    // more ranks, the z axis must not wrap around and interior cells are not skipped.
+    void set_particles(const ParticleSet& p);
+    // The force and torque on each sphere from the last step (3 values per sphere) on rank 0, empty
+    // on the others: each plane's sums added in plane order, as one lattice of the whole shape adds
+    // them, so that they are bit for bit the same.
+    const std::vector<double>& particle_forces() const { return forces_; }
+    const std::vector<double>& particle_torques() const { return torques_; }
+
     // n steps, each followed by the halo exchange. Throws InstabilityError on every rank,
     // naming the rank, if a density leaves the range in any slab; the failing slab keeps its
     // last good state and the others have taken the step, so go on from a saved state().
@@ -96,6 +109,7 @@ private:
     int global_plane(int l) const;
     unsigned halo_directions(int cz) const;
     void exchange();
+    void reduce_forces();
     // throws on every rank, with the message of the lowest rank whose message is not empty
     void agree(const std::string& error, bool instability) const;
 
@@ -108,6 +122,8 @@ private:
     std::unique_ptr<LatticeBase> local_;
     std::vector<unsigned char> send_up_, send_down_, recv_up_, recv_down_;
     SlabTiming timing_;
+    long spheres_ = 0;
+    std::vector<double> forces_, torques_;
 };
 
 }  // namespace lbm

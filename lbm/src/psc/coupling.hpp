@@ -65,6 +65,16 @@ struct Coupling {
     };
     std::vector<ForceShare, detail::LineAligned<ForceShare>> force_shares;
     std::vector<WallShare> wall_shares;
+    // The force reduction by z plane (psc/forces.hpp): each plane's entries (plane_shares[u] ..
+    // plane_shares[u + 1] in force_shares, the same in wall_shares), the planes it sums
+    // ([force_z0, force_z1), all by default), and per plane the spheres that gave a force in it
+    // with the plane's six sums (force, torque) for each: partial_sphere[u][m], partial[u][6 m ..].
+    std::vector<long> plane_shares, plane_walls;
+    int force_z0 = 0, force_z1 = -1;  // -1: the lattice's last plane
+    std::vector<std::vector<int>> partial_sphere;
+    std::vector<std::vector<double>> partial;
+    std::vector<std::vector<int>> thread_marks;  // per thread, per sphere rank: the plane last summed
+    std::vector<double> totals;                  // per sphere: force and torque, summed over the planes
     CouplingStats stats;
     bool stream_moments = false;  // full blocks of moments are written with streaming stores
 
@@ -84,8 +94,10 @@ struct Coupling {
     void solid_sums(const ParticleSet& p, const LatticeConfig& cfg, const Grid& g, const CellLinks& links, bool stream);
     // The spheres' order in the force reduction's sums (psc/forces.hpp).
     void rank_spheres(const ParticleSet& p, const std::array<bool, 3>& periodic, const Grid& g);
+    // Each plane's entries in force_shares and wall_shares, after solid_sums (psc/forces.hpp).
+    void plane_entries(const Grid& g, const CellLinks& links, bool dense);
     // Force and torque on each sphere from the moments of the last sweep (psc/forces.hpp).
-    void reduce_forces();
+    void reduce_forces(const Grid& g);
 };
 
 }  // namespace lbm

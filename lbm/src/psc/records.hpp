@@ -236,6 +236,7 @@ void Coupling<T>::solid_sums(const ParticleSet& p, const LatticeConfig& cfg, con
     }
     simd::fence_streams();
     }
+    plane_entries(g, links, dense);
 }
 
 }  // namespace lbm
