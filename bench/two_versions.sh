@@ -18,8 +18,9 @@ build_two_versions() {
   cp "$top/bench/packing.hpp" "$work/B/bench/"
   local pids=()
   for v in A B; do
-    # every source of the core, in subfolders too; the private headers are found from lbm/src
-    for f in $(find "$work/$v/lbm/src" -name '*.cpp') "$top/bench/$driver.cpp"; do
+    # every source of the core, in subfolders too (but the slabs over MPI ranks, which need MPI);
+    # the private headers are found from lbm/src
+    for f in $(find "$work/$v/lbm/src" -name '*.cpp' ! -name slab.cpp) "$top/bench/$driver.cpp"; do
       o="$work/$v/$(echo "${f#$work/$v/}" | tr / _).o"
       g++ $flags -I"$work/$v/lbm/include" -I"$work/$v/lbm/src" -I"$work/$v/bench" -Dlbm=lbm$v -Dyadelbm_bench=yb$v \
         -DSIDE_IMPL=impl$v -c "$f" -o "$o" &

@@ -16,7 +16,8 @@ foreach(t units vtk lattice validation psc psc_collision in_place analysis)
     PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
 endforeach()
 # The lattice in slabs over MPI ranks against one lattice (YADELBM_MPI): 1 to 4 ranks, more ranks
-# than cores allowed, as root too (the CI machine runs as root).
+# than cores allowed, as root too (the CI machine runs as root); waiting ranks and threads yield
+# the cores (with more ranks and threads than cores, spinning made each step wait for a time slice).
 if(YADELBM_MPI)
   add_executable(test_slab test_slab.cpp)
   target_link_libraries(test_slab PRIVATE yadelbm::slab GTest::gtest yadelbm_warnings)
@@ -25,7 +26,7 @@ if(YADELBM_MPI)
       COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe --bind-to none
         ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_slab> ${MPIEXEC_POSTFLAGS})
     set_tests_properties(mpi.slab_np${np} PROPERTIES TIMEOUT 120
-      ENVIRONMENT "OMP_NUM_THREADS=2;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+      ENVIRONMENT "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=PASSIVE;OMPI_MCA_mpi_yield_when_idle=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
   endforeach()
 endif()
 # The detachment indicators are compiled into their test directly (no library of their own).

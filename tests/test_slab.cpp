@@ -177,6 +177,32 @@ TEST(Slab, BitwiseEqualToOneLattice) {
     }
 }
 
+// Without the padding planes (bitwise = false) a slab sweeps one halo plane on each side only;
+// where a plane is not a whole number of blocks the state then agrees to round-off.
+TEST(Slab, WithoutPaddingToRoundOff) {
+    for (const Case& cs : cases()) {
+        lbm::SlabLattice s(cs.cfg, cs.precision, MPI_COMM_WORLD, false);
+        const lbm::SlabLayout me = lbm::slab_layout(cs.cfg, cs.precision, world_rank(), world_size(), false);
+        std::vector<double> rho, u;
+        std::vector<std::uint8_t> mask;
+        fields(cs.cfg, cs.solid_fraction, rho, u, mask);
+        if (cs.solid_fraction > 0) s.set_solid(mask);
+        s.initialize(rho, u);
+        s.step(kSteps);
+        const std::vector<double> got = s.state();
+        bool ok = me.lo <= 1 && me.hi <= 1;
+        if (world_rank() == 0) {
+            const std::vector<double> want = serial(cs, kSteps);
+            const double tol = cs.precision == Precision::Float ? 1e-6 : 1e-14;
+            double worst = 0.0;
+            for (size_t k = 0; k < want.size(); ++k) worst = std::max(worst, std::abs(got[k] - want[k]));
+            ok = ok && got.size() == want.size() && worst <= tol;
+            std::printf("%s without padding: largest difference %.3g (allowed %g)\n", cs.name.c_str(), worst, tol);
+        }
+        EXPECT_TRUE(on_all(ok)) << cs.name;
+    }
+}
+
 TEST(Slab, MassAndMomentumOfTheWhole) {
     for (const Case& cs : cases()) {
         auto s = slabs(cs, MPI_COMM_WORLD);

@@ -528,7 +528,7 @@ public:
             if (size_t(u) >= cp_.partial_sphere.size()) continue;
             const auto& who = cp_.partial_sphere[size_t(u)];
             count[size_t(u - cp_.force_z0)] = int(who.size());
-            sphere.insert(sphere.end(), who.begin(), who.end());
+            for (const int r : who) sphere.push_back(cp_.rank_sphere[size_t(r)]);
             values.insert(values.end(), cp_.partial[size_t(u)].begin(), cp_.partial[size_t(u)].end());
         }
     }

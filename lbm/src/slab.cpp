@@ -73,7 +73,7 @@ std::vector<std::pair<const char*, double>> fields(const LatticeConfig& c, Preci
 //  - at least two planes on each side: a block then never holds both an owned cell and a cell of
 //    the local lattice's z faces (which takes its links lane by lane, and its coupled collision
 //    with them).
-SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks) {
+SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks, bool bitwise) {
     const int nz = cfg.shape[2];
     const bool wrap = cfg.boundary[2] == Boundary::Periodic;
     SlabLayout s;
@@ -88,7 +88,7 @@ SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int
         g = b;
         b = t;
     }
-    const int period = int(lanes / g), side = period > 1 && !wrap ? 2 : 1;
+    const int period = bitwise ? int(lanes / g) : 1, side = period > 1 && !wrap ? 2 : 1;
     if (r > 0 || wrap) {
         s.lo = side;
         while ((s.lo - s.z0) % period != 0) ++s.lo;
@@ -110,8 +110,8 @@ void SlabLattice::agree(const std::string& error, bool instability) const {
     throw ConfigError(msg);
 }
 
-SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_Comm comm)
-    : global_(global), precision_(precision) {
+SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_Comm comm, bool bitwise)
+    : global_(global), precision_(precision), bitwise_(bitwise) {
     MPI_Comm_dup(comm, &comm_);
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &ranks_);
@@ -124,7 +124,8 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
     }
     agree(error, false);
     // the same configuration on every rank: rank 0's fields, compared by each rank
-    const auto mine = fields(global_, precision_);
+    auto mine = fields(global_, precision_);
+    mine.push_back({"bitwise", double(bitwise_)});
     std::vector<double> first(mine.size());
     for (size_t k = 0; k < mine.size(); ++k) first[k] = mine[k].second;
     MPI_Bcast(first.data(), int(first.size()), MPI_DOUBLE, 0, comm_);
@@ -150,7 +151,7 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
                 " one MPI message of state() and set_state() can hold: use more ranks";
     agree(error, false);
 
-    const SlabLayout me = slab_layout(global_, precision_, rank_, ranks_);
+    const SlabLayout me = slab_layout(global_, precision_, rank_, ranks_, bitwise_);
     z0_ = me.z0;
     z1_ = me.z1;
     lo_ = me.lo;
@@ -381,7 +382,7 @@ void SlabLattice::set_state(const std::vector<double>& s) {
     std::vector<int> counts(static_cast<size_t>(ranks_)), starts(counts.size());
     std::vector<int> first(counts.size()), local_planes(counts.size());
     for (int r = 0; r < ranks_; ++r) {
-        const SlabLayout sl = slab_layout(global_, precision_, r, ranks_);
+        const SlabLayout sl = slab_layout(global_, precision_, r, ranks_, bitwise_);
         first[size_t(r)] = sl.z0 - sl.lo;
         local_planes[size_t(r)] = sl.z1 - sl.z0 + sl.lo + sl.hi;
         counts[size_t(r)] = int(L::Q * plane * local_planes[size_t(r)]);

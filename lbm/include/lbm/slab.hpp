@@ -49,14 +49,17 @@ struct SlabTiming {
 struct SlabLayout {
     int z0 = 0, z1 = 0, lo = 0, hi = 0;
 };
-SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks);
+SlabLayout slab_layout(const LatticeConfig& cfg, Precision precision, int r, int ranks, bool bitwise = true);
 
 class SlabLattice {
 public:
     // Splits `global` over the ranks of comm (duplicated): rank r owns the z planes
     // [r nz / P, (r + 1) nz / P). Throws ConfigError on every rank if the configuration or the
     // precision differs between ranks, if a rank would own no plane (nz < P), or with in_place.
-    SlabLattice(const LatticeConfig& global, Precision precision, MPI_Comm comm);
+    // bitwise = false: one halo plane on each side and no padding planes, so that a slab sweeps
+    // at most two planes it does not own; where a z plane is not a whole number of SIMD blocks
+    // the results then agree with one lattice's to round-off only.
+    SlabLattice(const LatticeConfig& global, Precision precision, MPI_Comm comm, bool bitwise = true);
     ~SlabLattice();
     SlabLattice(const SlabLattice&) = delete;
     SlabLattice& operator=(const SlabLattice&) = delete;
@@ -115,6 +118,7 @@ private:
 
     LatticeConfig global_;
     Precision precision_;
+    bool bitwise_ = true;
     MPI_Comm comm_ = MPI_COMM_NULL;
     int rank_ = 0, ranks_ = 1;
     int z0_ = 0, z1_ = 0, lo_ = 0, hi_ = 0;

@@ -68,13 +68,14 @@ struct Coupling {
     // The force reduction by z plane (psc/forces.hpp): each plane's entries (plane_shares[u] ..
     // plane_shares[u + 1] in force_shares, the same in wall_shares), the planes it sums
     // ([force_z0, force_z1), all by default), and per plane the spheres that gave a force in it
-    // with the plane's six sums (force, torque) for each: partial_sphere[u][m], partial[u][6 m ..].
+    // with the plane's six sums (force, torque) for each: the sphere's rank (rank_spheres)
+    // partial_sphere[u][m], its sums partial[u][6 m ..].
     std::vector<long> plane_shares, plane_walls;
     int force_z0 = 0, force_z1 = -1;  // -1: the lattice's last plane
     std::vector<std::vector<int>> partial_sphere;
     std::vector<std::vector<double>> partial;
     std::vector<std::vector<int>> thread_marks;  // per thread, per sphere rank: the plane last summed
-    std::vector<double> totals;                  // per sphere: force and torque, summed over the planes
+    std::vector<double> totals;                  // per rank: force and torque, summed over the planes
     CouplingStats stats;
     bool stream_moments = false;  // full blocks of moments are written with streaming stores
 

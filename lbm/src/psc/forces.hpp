@@ -36,6 +36,7 @@ void Coupling<T>::reduce_forces(const Grid& g) {
     const long z0 = force_z0, z1 = force_z1 < 0 ? g.nz : force_z1;
     partial_sphere.resize(static_cast<size_t>(g.nz));
     partial.resize(static_cast<size_t>(g.nz));
+    totals.resize(static_cast<size_t>(6 * np));
     const T* mom0 = moments.data();
     const auto add = [](double* fp, double* tp, const double (&r)[3], const double (&d)[3]) {
         fp[0] -= d[0];
@@ -87,7 +88,7 @@ void Coupling<T>::reduce_forces(const Grid& g) {
                 double* const t = touch(ws.rank);
                 add(t, t + 3, r, d);
             }
-            // the plane's sums, by sphere index, and the thread's sums and marks reset
+            // the plane's sums, by sphere rank, and the thread's sums and marks reset
             val.resize(6 * who.size());
             for (size_t m = 0; m < who.size(); ++m) {
                 double* const t = S + 6 * who[m];
@@ -96,23 +97,29 @@ void Coupling<T>::reduce_forces(const Grid& g) {
                     t[i] = 0.0;
                 }
                 mark[size_t(who[m])] = -1;
-                who[m] = rank_sphere[size_t(who[m])];
+            }
+        }
+        // the planes' sums added in plane order, each thread for its range of ranks
+        const long team = detail::team_size(), me = detail::thread_num();
+        const long r0 = np * me / team, r1 = np * (me + 1) / team;
+        std::fill(totals.begin() + 6 * r0, totals.begin() + 6 * r1, 0.0);
+        for (long u = z0; u < z1; ++u) {
+            const std::vector<int>& who = partial_sphere[size_t(u)];
+            const double* v = partial[size_t(u)].data();
+            for (size_t m = 0; m < who.size(); ++m) {
+                const long r = who[m];
+                if (r < r0 || r >= r1) continue;
+                for (int i = 0; i < 6; ++i) totals[size_t(6 * r + i)] += v[6 * m + size_t(i)];
+            }
+        }
+        for (long r = r0; r < r1; ++r) {
+            const size_t q = size_t(3 * long(rank_sphere[size_t(r)]));
+            for (int i = 0; i < 3; ++i) {
+                forces[q + size_t(i)] = totals[size_t(6 * r + i)];
+                torques[q + size_t(i)] = totals[size_t(6 * r + 3 + i)];
             }
         }
     }
-    // the planes' sums added in plane order
-    totals.assign(static_cast<size_t>(6 * np), 0.0);
-    for (long u = z0; u < z1; ++u) {
-        const std::vector<int>& who = partial_sphere[size_t(u)];
-        const double* v = partial[size_t(u)].data();
-        for (size_t m = 0; m < who.size(); ++m)
-            for (int i = 0; i < 6; ++i) totals[6 * size_t(who[m]) + size_t(i)] += v[6 * m + size_t(i)];
-    }
-    for (long q = 0; q < np; ++q)
-        for (int i = 0; i < 3; ++i) {
-            forces[size_t(3 * q + i)] = totals[size_t(6 * q + i)];
-            torques[size_t(3 * q + i)] = totals[size_t(6 * q + 3 + i)];
-        }
 }
 
 // Each plane's entries in force_shares and wall_shares: the entries come in cell order, one
