@@ -85,10 +85,11 @@ noomp: deps
 	cd $(NOOMP_BUILD) && ctest --output-on-failure -j1 -R "^(units|vtk|lattice|psc|validation|analysis|python)\\."
 
 # The lattice in slabs over MPI ranks (-DYADELBM_MPI=ON), in its own build folder: the core's C++
-# tests and the slab tests under mpirun with 1 to 4 ranks (mpi.slab_np*, tests/test_slab.cpp).
+# tests, the slab tests under mpirun with 1 to 4 ranks (mpi.slab_np*, tests/test_slab.cpp) and
+# yadelbm.slab from Python with 2 and 3 (mpi.python_np*, tests/python_mpi/test_slab.py).
 MPI_BUILD ?= build-mpi
 mpi: deps
-	cmake -S . -B $(MPI_BUILD) -DCMAKE_BUILD_TYPE=Release -DYADELBM_MPI=ON -DYADELBM_PYTHON=OFF \
+	cmake -S . -B $(MPI_BUILD) -DCMAKE_BUILD_TYPE=Release -DYADELBM_MPI=ON -DPython3_EXECUTABLE=$(PY) \
 	  $(EXTRA_CMAKE_FLAGS)
 	cmake --build $(MPI_BUILD) -j$(JOBS)
 	cd $(MPI_BUILD) && ctest --output-on-failure -j1 -R "^(lattice|mpi)\\."

@@ -10,6 +10,7 @@ packages=(
   python3-numpy python3-matplotlib # arrays and plots in scripts and tests
   yade                             # the DEM host (yade, yade-batch; Python 3.11)
   libopenmpi-dev openmpi-bin       # the lattice in slabs over MPI ranks (make mpi)
+  python3-mpi4py                   # ... and from Python (yadelbm.slab)
 )
 
 missing=()

@@ -28,6 +28,15 @@ if(YADELBM_MPI)
     set_tests_properties(mpi.slab_np${np} PROPERTIES TIMEOUT 120
       ENVIRONMENT "OMP_NUM_THREADS=2;OMP_WAIT_POLICY=PASSIVE;OMPI_MCA_mpi_yield_when_idle=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
   endforeach()
+  if(YADELBM_PYTHON)
+    foreach(np 2 3)
+      add_test(NAME mpi.python_np${np}
+        COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe --bind-to none
+          ${MPIEXEC_PREFLAGS} ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_mpi/test_slab.py)
+      set_tests_properties(mpi.python_np${np} PROPERTIES TIMEOUT 120
+        ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2;OMP_WAIT_POLICY=PASSIVE;OMPI_MCA_mpi_yield_when_idle=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+    endforeach()
+  endif()
 endif()
 # The detachment indicators are compiled into their test directly (no library of their own).
 target_sources(test_analysis PRIVATE ${CMAKE_SOURCE_DIR}/pkg/src/analysis.cpp)

@@ -16,7 +16,9 @@ namespace {
 
 // Every argument is taken as a Python object and parsed here (convert.hpp), so that a value of
 // the wrong kind is a ConfigError naming the parameter, not pybind11's bare TypeError.
-std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object& tau,
+}  // namespace
+
+lbm::LatticeConfig parse_config(const py::object& shape, const py::object& tau,
                                       const py::object& collision, const py::object& magic,
                                       const py::object& precision, const py::object& boundary,
                                       const py::object& rho_low, const py::object& rho_high,
@@ -27,13 +29,14 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
                                       const py::object& solid_radius,
                                       const py::object& overlap_weight_cap,
                                       const py::object& relax_covered_cells,
-                                      const py::object& smagorinsky, const py::object& in_place) {
+                                      const py::object& smagorinsky, const py::object& in_place,
+                                      lbm::Precision& prec) {
     lbm::LatticeConfig cfg;
     cfg.shape = parse_shape(shape);
     cfg.tau = parse_number(tau, "tau", "the relaxation time, > 1/2");
     cfg.collision = parse_choice(collision, "collision", kCollisions);
     cfg.magic = parse_number(magic, "magic", "the TRT magic parameter, > 0");
-    const lbm::Precision prec = parse_choice(precision, "precision", kPrecisions);
+    prec = parse_choice(precision, "precision", kPrecisions);
     if (py::isinstance<py::str>(boundary)) {
         // One string applies to all three axes.
         const lbm::Boundary b = parse_choice(boundary, "boundary", kBoundaries);
@@ -76,6 +79,28 @@ std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object&
     cfg.sweep.in_place = parse_flag(in_place, "in_place",
                                     "one population array streamed in place, or two (the default)");
     lbm::validate(cfg);  // ConfigError naming the parameter, before anything is allocated
+    return cfg;
+}
+
+namespace {
+
+std::unique_ptr<Lattice> make_lattice(const py::object& shape, const py::object& tau,
+                                      const py::object& collision, const py::object& magic,
+                                      const py::object& precision, const py::object& boundary,
+                                      const py::object& rho_low, const py::object& rho_high,
+                                      const py::object& body_force, const py::object& rho_min,
+                                      const py::object& rho_max, const py::object& weighting,
+                                      const py::object& link_velocity,
+                                      const py::object& skip_interior,
+                                      const py::object& solid_radius,
+                                      const py::object& overlap_weight_cap,
+                                      const py::object& relax_covered_cells,
+                                      const py::object& smagorinsky, const py::object& in_place) {
+    lbm::Precision prec;
+    const lbm::LatticeConfig cfg =
+        parse_config(shape, tau, collision, magic, precision, boundary, rho_low, rho_high, body_force, rho_min,
+                     rho_max, weighting, link_velocity, skip_interior, solid_radius, overlap_weight_cap,
+                     relax_covered_cells, smagorinsky, in_place, prec);
     return std::make_unique<Lattice>(cfg, prec);
 }
 

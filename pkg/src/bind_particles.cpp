@@ -42,8 +42,10 @@ std::vector<double> parse_rows3(const py::object& obj, const std::string& param,
     return v;
 }
 
-void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radius_obj,
-                   const py::object& vel_obj, const py::object& omega_obj) {
+}  // namespace
+
+lbm::ParticleSet parse_particles(const py::object& pos_obj, const py::object& radius_obj, const py::object& vel_obj,
+                                 const py::object& omega_obj) {
     // The number of spheres n comes from pos; every other argument must match it. Shapes and
     // values are checked here, before the C++ call, so that a bad one leaves the lattice
     // untouched. The speed limit (less than one cell per step) is checked by the core, which
@@ -83,7 +85,14 @@ void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radi
         p.omega.assign(static_cast<size_t>(3 * n), 0.0);
     else
         p.omega = parse_rows3(omega_obj, "omega", n, "one angular velocity (x, y, z) per sphere");
+    return p;
+}
 
+namespace {
+
+void set_particles(Lattice& L, const py::object& pos_obj, const py::object& radius_obj,
+                   const py::object& vel_obj, const py::object& omega_obj) {
+    const lbm::ParticleSet p = parse_particles(pos_obj, radius_obj, vel_obj, omega_obj);
     auto lk = L.lock();
     py::gil_scoped_release release;
     L.impl().set_particles(p);  // its ConfigError (e.g. a speed >= 1) reaches Python as ConfigError

@@ -27,6 +27,20 @@ void bind_fields(py::class_<Lattice>& lattice);
 // Spheres in the lattice, partially saturated cells (bind_particles.cpp).
 void bind_particles(py::class_<Lattice>& lattice);
 
+// The Lattice's arguments as a configuration and a precision (bind_lattice.cpp; ConfigError
+// naming the parameter), and spheres from (n, 3) and (n,) arrays (bind_particles.cpp): also for
+// the slabs over MPI ranks (slab_module.cpp).
+lbm::LatticeConfig parse_config(const py::object& shape, const py::object& tau, const py::object& collision,
+                                const py::object& magic, const py::object& precision, const py::object& boundary,
+                                const py::object& rho_low, const py::object& rho_high, const py::object& body_force,
+                                const py::object& rho_min, const py::object& rho_max, const py::object& weighting,
+                                const py::object& link_velocity, const py::object& skip_interior,
+                                const py::object& solid_radius, const py::object& overlap_weight_cap,
+                                const py::object& relax_covered_cells, const py::object& smagorinsky,
+                                const py::object& in_place, lbm::Precision& precision_out);
+lbm::ParticleSet parse_particles(const py::object& pos, const py::object& radius, const py::object& vel,
+                                 const py::object& omega);
+
 // The UnitConverter class (bind_units.cpp).
 void bind_units(py::module_& m);
 
