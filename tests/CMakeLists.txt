@@ -36,6 +36,19 @@ if(YADELBM_MPI)
       set_tests_properties(mpi.python_np${np} PROPERTIES TIMEOUT 120
         ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=2;OMP_WAIT_POLICY=PASSIVE;OMPI_MCA_mpi_yield_when_idle=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
     endforeach()
+    # LBMEngine(slabs=True): YADE on rank 0, the lattice alone on the others (python3 -m yadelbm.slab)
+    find_program(YADE_EXECUTABLE yade)
+    if(YADE_EXECUTABLE)
+      foreach(serving 2 3)
+        math(EXPR np "${serving} + 1")
+        add_test(NAME mpi.yade_np${np}
+          COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none
+            ${MPIEXEC_NUMPROC_FLAG} 1 ${YADE_EXECUTABLE} -j1 -n -x ${CMAKE_CURRENT_SOURCE_DIR}/yade_mpi/test_slab_engine.py :
+            ${MPIEXEC_NUMPROC_FLAG} ${serving} ${Python3_EXECUTABLE} -m yadelbm.slab)
+        set_tests_properties(mpi.yade_np${np} PROPERTIES TIMEOUT 300
+          ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE;OMPI_MCA_mpi_yield_when_idle=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+      endforeach()
+    endif()
   endif()
 endif()
 # The detachment indicators are compiled into their test directly (no library of their own).

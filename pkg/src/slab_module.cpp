@@ -4,6 +4,7 @@
 // Fortran handle (yadelbm.slab.SlabLattice does that).
 #include <mpi.h>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -71,6 +72,11 @@ PYBIND11_MODULE(_slab, m) {
         py::gil_scoped_release release;
         l.set_particles(p);
     }, py::arg("pos"), py::arg("radius"), py::arg("vel") = py::none(), py::arg("omega") = py::none());
+    s.def("set_solid", [](lbm::SlabLattice& l, const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& mask) {
+        std::vector<std::uint8_t> v(mask.data(), mask.data() + mask.size());
+        py::gil_scoped_release release;
+        l.set_solid(v);
+    }, py::arg("mask"), "The solid mask, one byte per cell (x fastest), the same on every rank.");
     s.def("particle_forces", [](const lbm::SlabLattice& l) { return b::rows3(l.particle_forces()); });
     s.def("particle_torques", [](const lbm::SlabLattice& l) { return b::rows3(l.particle_torques()); });
     s.def("state", [](const lbm::SlabLattice& l) {

@@ -369,7 +369,11 @@ def make_engine_class():
             self._check_siblings()
             dem_dt = float(O.dt) if dem_dt is None else float(dem_dt)
             warn = s.fix_time_step(dem_dt)
-            self.lattice = _core.Lattice(**s.lattice_arguments())
+            if s.slabs is None:
+                self.lattice = _core.Lattice(**s.lattice_arguments())
+            else:  # split over MPI ranks, the other ranks serving (yadelbm.slab)
+                from . import slab
+                self.lattice = slab.Driver(None if s.slabs is True else s.slabs, **s.lattice_arguments())
             if s.fluid_box is not None:
                 self._solid_outside(s.fluid_box)
             self._t_last = None

@@ -85,6 +85,9 @@ PARAMETERS_DOC = """Parameters (keywords, SI units):
     is conserved either way; doc/coupling.md).
   in_place: one population array streamed in place instead of two (default False): half the
     population memory, the same flow to round-off (doc/performance.md, "In-place streaming").
+  slabs: None (default: one lattice in this process), True or an mpi4py communicator: the lattice
+    split into slabs of z planes over the communicator's ranks, YADE on rank 0 and
+    `python3 -m yadelbm.slab` on the others (yadelbm.slab; needs the build with -DYADELBM_MPI=ON).
   fast_particles: "refuse" (default: the lattice refuses a sphere moving a cell or more per
     lattice step, and the error names the body) or "clamp": the fluid sees a sphere faster than
     clamp_speed cells per lattice step (centre or rim; 0 < clamp_speed < 1, default 0.1) at that
@@ -226,7 +229,7 @@ class EngineSettings:
                  report_at_exit=True, fast_particles="refuse", clamp_speed=0.1, skip_interior=False,
                  drive="pressure", solid_radius="calibrated", overlap_weight_cap=1.0,
                  relax_covered_cells=True, velocity_filter=3.0, fluid_box=None, smagorinsky=0.0,
-                 inner_fluid="removed", in_place=False):
+                 inner_fluid="removed", in_place=False, slabs=None):
         # -- the domain
         if box is None or dx is None:
             raise _core.ConfigError("LBMEngine needs box=((x0, y0, z0), (x1, y1, z1)) in m and dx in m")
@@ -317,6 +320,13 @@ class EngineSettings:
         faces = [_choice(f"boundary[{k}] ({'xyz'[k]})", b, BOUNDARIES) for k, b in enumerate(boundary)]
         self.skip_interior = _flag("skip_interior", skip_interior, "skip the cells deep inside spheres")
         self.in_place = _flag("in_place", in_place, "one population array streamed in place")
+        if slabs is None or slabs is False:
+            self.slabs = None
+        elif slabs is True or all(hasattr(slabs, a) for a in ("Get_rank", "Get_size", "py2f")):
+            self.slabs = slabs
+        else:
+            raise _core.ConfigError(f"slabs = {slabs!r} is not allowed: None (one lattice), True (the lattice split "
+                                    "over MPI.COMM_WORLD) or an mpi4py communicator")
 
         # -- forces on the fluid and on the grains
         self.gravity = _vector3("gravity", gravity, "m/s^2")

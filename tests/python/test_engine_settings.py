@@ -57,7 +57,7 @@ class TestGoodInput(unittest.TestCase):
             "flow_axis", "pressure_drop", "hydraulic_gradient", "gravity", "buoyancy", "ids", "mask",
             "couple_torques", "substeps", "verbose", "weighting", "report_at_exit", "fast_particles",
             "clamp_speed", "skip_interior", "drive", "solid_radius", "overlap_weight_cap",
-            "relax_covered_cells", "velocity_filter", "fluid_box", "smagorinsky", "inner_fluid", "in_place"})
+            "relax_covered_cells", "velocity_filter", "fluid_box", "smagorinsky", "inner_fluid", "in_place", "slabs"})
 
     def test_box_rounded_to_whole_cells(self):
         s = settings(box=((0.001, 0.0, 0.0), (0.0114, 0.0096, 0.0030)))
@@ -271,6 +271,7 @@ class TestBadInput(unittest.TestCase):
         (dict(couple_torques=1), ["couple_torques = 1", "True or False"]),
         (dict(skip_interior="False"), ["skip_interior = 'False'"]),
         (dict(in_place="yes"), ["in_place = 'yes'"]),
+        (dict(slabs="yes"), ["slabs = 'yes'", "mpi4py communicator"]),
         (dict(verbose=None), ["verbose = None"]),
         (dict(report_at_exit="yes"), ["report_at_exit = 'yes'"]),
         (dict(drive="body_force"), ["drive = 'body_force' needs flow_axis"]),
