@@ -802,12 +802,16 @@ def make_engine_class():
             exch = self.timing_s["exchange"]
             dem = max(0.0, total - lat - geo - exch)
             pct = (lambda v: 100.0 * v / total) if total > 0 else (lambda v: 0.0)
-            return {"lattice_s": lat, "geometry_s": geo, "exchange_s": exch, "dem_s": dem,
-                    "total_s": total, "lattice_pct": pct(lat), "geometry_pct": pct(geo),
-                    "exchange_pct": pct(exch), "dem_pct": pct(dem),
-                    "lattice_steps": self.lattice_steps, "dem_steps": O.iter - (self._iter_start or 0),
-                    "clamped_particles": self.clamped_particles,
-                    "substeps": self.substeps}
+            out = {"lattice_s": lat, "geometry_s": geo, "exchange_s": exch, "dem_s": dem,
+                   "total_s": total, "lattice_pct": pct(lat), "geometry_pct": pct(geo),
+                   "exchange_pct": pct(exch), "dem_pct": pct(dem),
+                   "lattice_steps": self.lattice_steps, "dem_steps": O.iter - (self._iter_start or 0),
+                   "clamped_particles": self.clamped_particles,
+                   "substeps": self.substeps}
+            if self.settings.slabs is not None and self.lattice is not None and self.lattice.open:
+                # per rank of the slabs: sweep and halo exchange (s), halo bytes sent
+                out["ranks"] = self.lattice.rank_timings()
+            return out
 
         def report(self):
             t = self.timing()
@@ -817,7 +821,9 @@ def make_engine_class():
                     f"lattice {t['lattice_s']:.2f} s ({t['lattice_pct']:.1f}%), "
                     f"sphere geometry {t['geometry_s']:.2f} s ({t['geometry_pct']:.1f}%), "
                     f"exchange with YADE {t['exchange_s']:.2f} s ({t['exchange_pct']:.1f}%), "
-                    f"DEM and rest {t['dem_s']:.2f} s ({t['dem_pct']:.1f}%)")
+                    f"DEM and rest {t['dem_s']:.2f} s ({t['dem_pct']:.1f}%)"
+                    + "".join(f"; rank {r}: sweep {x['sweep_s']:.2f} s, exchange {x['exchange_s']:.2f} s, "
+                              f"{x['bytes_sent'] / 1e6:.1f} MB sent" for r, x in enumerate(t.get("ranks", []))))
 
         def _report_at_exit(self):
             if self.verbose and self.lattice_steps:

@@ -103,6 +103,11 @@ class Driver:
     def timing(self):
         return self._lat.timing()
 
+    def rank_timings(self):
+        """Every rank's timing (sweep and exchange seconds, halo bytes), in rank order."""
+        self.comm.bcast(("timings", None), root=0)
+        return self.comm.gather(self._lat.timing(), root=0)
+
     def __getattr__(self, name):
         from . import _core
         raise _core.ConfigError(f"{name} is not yet available for a lattice split over MPI ranks (yadelbm.slab)")
@@ -140,6 +145,8 @@ def serve(comm=None):
                 lat.state()
             elif name == "set_state":
                 lat.set_state(None)
+            elif name == "timings":
+                comm.gather(lat.timing(), root=0)
         except (_core.ConfigError, _core.InstabilityError):
             pass
 

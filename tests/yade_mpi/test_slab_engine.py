@@ -54,7 +54,8 @@ def run(slabs):
            "force": np.array([tuple(O.forces.permF(b.id)) for b in spheres]),
            "steps": lbm.lattice_steps}
     if slabs:
-        out["timing"] = lbm.lattice.timing()
+        out["timing"] = lbm.timing()["ranks"]
+        print("  " + lbm.report(), flush=True)
         lbm.lattice.close()
     return out
 
@@ -72,8 +73,11 @@ for k in ("pos", "vel", "angvel", "force"):
 moved = float(np.abs(split["pos"][:, 2] - (0.003 + 0.0032 * (np.arange(240) // 30))).max())
 force = float(np.abs(one["force"]).max())
 print(f"  {split['steps']} lattice steps; grains moved up to {moved * 1e3:.3f} mm; largest fluid force {force:.3g} N; "
-      f"rank 0 timing {split['timing']}", flush=True)
+      f"{len(split['timing'])} ranks' timings", flush=True)
 if not (split["steps"] > 10 and force > 0 and moved > 0):
     failures.append("a scene that moves")
+ranks = split["timing"]
+if not (len(ranks) == comm.Get_size() and all(r["steps"] == split["steps"] and r["bytes_sent"] > 0 for r in ranks)):
+    failures.append("every rank's timing in the engine's report")
 print("FAILED: " + ", ".join(failures) if failures else "all passed", flush=True)
 sys.exit(1 if failures else 0)
