@@ -61,9 +61,9 @@ target_compile_options(yadelbm_analysis PRIVATE $<$<CONFIG:Release>:-O3>)
 add_dependencies(yadelbm_analysis yadelbm_python_sources)
 
 # The lattice in slabs over MPI ranks from Python (yadelbm._slab, used by yadelbm.slab; with
-# YADELBM_MPI): the configuration and the spheres are parsed as for yadelbm.Lattice.
+# YADELBM_MPI): the configuration, the spheres and the diagnostics as for yadelbm.Lattice.
 if(YADELBM_MPI)
-  yadelbm_python_module(yadelbm_slab_module _slab src/slab_module.cpp src/convert.cpp src/bind_lattice.cpp
+  yadelbm_python_module(yadelbm_slab_module _slab src/slab_module.cpp src/convert.cpp src/bind_lattice.cpp src/bind_fields.cpp
     src/bind_particles.cpp)
   target_link_libraries(yadelbm_slab_module PRIVATE yadelbm::slab)
   add_dependencies(yadelbm_slab_module yadelbm_python_sources)

@@ -144,8 +144,13 @@ SlabLattice::SlabLattice(const LatticeConfig& global, Precision precision, MPI_C
         error = who + "shape[2] = " + std::to_string(nz) + " z planes over " + std::to_string(ranks_) +
                 " ranks: each rank must own at least one plane (the halo's thickness), so at most " + std::to_string(nz) +
                 " ranks for this lattice";
-    // the gathered state's parts are counted in int (MPI)
-    const double part = double(L::Q) * global_.shape[0] * global_.shape[1] * ((nz + ranks_ - 1) / ranks_ + 2);
+    // the state's parts (a rank's planes, padding included) are counted in int (MPI)
+    double part = 0.0;
+    if (error.empty())
+        for (int r = 0; r < ranks_; ++r) {
+            const SlabLayout sl = slab_layout(global_, precision_, r, ranks_, bitwise_);
+            part = std::max(part, double(L::Q) * global_.shape[0] * global_.shape[1] * (sl.z1 - sl.z0 + sl.lo + sl.hi));
+        }
     if (error.empty() && part > double(INT_MAX))
         error = who + "a slab of " + fmt(part) + " state values is more than the " + std::to_string(INT_MAX) +
                 " one MPI message of state() and set_state() can hold: use more ranks";
@@ -352,8 +357,8 @@ std::vector<double> SlabLattice::state() const {
     // rank r's part: its planes, direction by direction (counts in doubles)
     std::vector<int> counts(static_cast<size_t>(ranks_)), starts(counts.size());
     for (int r = 0; r < ranks_; ++r) {
-        const long a = long(r) * global_.shape[2] / ranks_, b = long(r + 1) * global_.shape[2] / ranks_;
-        counts[size_t(r)] = int(L::Q * plane * (b - a));
+        const SlabLayout sl = slab_layout(global_, precision_, r, ranks_, bitwise_);
+        counts[size_t(r)] = int(L::Q * plane * (sl.z1 - sl.z0));
         starts[size_t(r)] = r ? starts[size_t(r) - 1] + counts[size_t(r) - 1] : 0;
     }
     std::vector<double> all(rank_ == 0 ? static_cast<size_t>(L::Q * n) : 0);
@@ -362,10 +367,10 @@ std::vector<double> SlabLattice::state() const {
     if (rank_ != 0) return {};
     std::vector<double> out(static_cast<size_t>(L::Q * n));
     for (int r = 0; r < ranks_; ++r) {
-        const long a = long(r) * global_.shape[2] / ranks_, b = long(r + 1) * global_.shape[2] / ranks_;
-        const long cells = plane * (b - a);
+        const SlabLayout sl = slab_layout(global_, precision_, r, ranks_, bitwise_);
+        const long cells = plane * (sl.z1 - sl.z0);
         for (int i = 0; i < L::Q; ++i)
-            std::copy_n(all.begin() + starts[size_t(r)] + i * cells, cells, out.begin() + i * n + a * plane);
+            std::copy_n(all.begin() + starts[size_t(r)] + i * cells, cells, out.begin() + i * n + sl.z0 * plane);
     }
     return out;
 }

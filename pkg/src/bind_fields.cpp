@@ -145,13 +145,7 @@ py::dict diagnostics(Lattice& L) {
         py::gil_scoped_release release;
         d = L.impl().diagnostics();
     }
-    py::dict out;
-    out["mass"] = d.mass;
-    out["momentum"] = py::make_tuple(d.momentum[0], d.momentum[1], d.momentum[2]);
-    out["max_speed"] = d.max_speed;
-    out["max_mach"] = d.max_mach;
-    out["fluid_cells"] = d.fluid_cells;
-    return out;
+    return diagnostics_dict(d);
 }
 
 py::array_t<double> populations(Lattice& L) {
@@ -319,6 +313,16 @@ void bind_fields(py::class_<Lattice>& lattice) {
                 "The file is written to path + '.tmp' and renamed. Raises ConfigError for a bad "
                 "path (not a str, bytes or os.PathLike, empty, or with a NUL character), spacing or "
                 "origin and OSError when the file cannot be written.");
+}
+
+py::dict diagnostics_dict(const lbm::Diagnostics& d) {
+    py::dict out;
+    out["mass"] = d.mass;
+    out["momentum"] = py::make_tuple(d.momentum[0], d.momentum[1], d.momentum[2]);
+    out["max_speed"] = d.max_speed;
+    out["max_mach"] = d.max_mach;
+    out["fluid_cells"] = d.fluid_cells;
+    return out;
 }
 
 }  // namespace yadelbm::binding

@@ -105,9 +105,7 @@ py::array_t<double> per_particle(Lattice& L, bool torques) {
         auto lk = L.lock();
         v = torques ? L.impl().particle_torques() : L.impl().particle_forces();
     }
-    const Index d = sizeof(double);
-    const Index n = static_cast<Index>(v.size() / 3);
-    return owning_array(std::move(v), {n, 3}, {3 * d, d});
+    return rows_of_three(std::move(v));
 }
 
 py::dict coupling_stats(Lattice& L) {
@@ -272,6 +270,12 @@ void bind_particles(py::class_<Lattice>& lattice) {
         lattice, "skip_interior", [](const lbm::LatticeConfig& c) { return c.skip_interior_cells; },
         "True when cells deep inside a sphere (fully covered, with all neighbours fully "
         "covered) are skipped by the sweep.");
+}
+
+py::array_t<double> rows_of_three(std::vector<double>&& v) {
+    const Index d = sizeof(double);
+    const Index n = static_cast<Index>(v.size() / 3);
+    return owning_array(std::move(v), {n, 3}, {3 * d, d});
 }
 
 }  // namespace yadelbm::binding

@@ -40,6 +40,10 @@ lbm::LatticeConfig parse_config(const py::object& shape, const py::object& tau, 
                                 const py::object& in_place, lbm::Precision& precision_out);
 lbm::ParticleSet parse_particles(const py::object& pos, const py::object& radius, const py::object& vel,
                                  const py::object& omega);
+// A lattice's diagnostics as a dict (bind_fields.cpp); 3 values per sphere as an (n, 3) array
+// (bind_particles.cpp).
+py::dict diagnostics_dict(const lbm::Diagnostics& d);
+py::array_t<double> rows_of_three(std::vector<double>&& v);
 
 // The UnitConverter class (bind_units.cpp).
 void bind_units(py::module_& m);

@@ -17,11 +17,6 @@ namespace yadelbm::binding {
 
 namespace {
 
-py::array_t<double> rows3(std::vector<double> v) {
-    const Index d = sizeof(double), n = static_cast<Index>(v.size() / 3);
-    return owning_array(std::move(v), {n, 3}, {3 * d, d});
-}
-
 std::unique_ptr<lbm::SlabLattice> make_slabs(long comm_f, bool bitwise, const py::object& shape, const py::object& tau,
                                              const py::object& collision, const py::object& magic,
                                              const py::object& precision, const py::object& boundary,
@@ -77,8 +72,8 @@ PYBIND11_MODULE(_slab, m) {
         py::gil_scoped_release release;
         l.set_solid(v);
     }, py::arg("mask"), "The solid mask, one byte per cell (x fastest), the same on every rank.");
-    s.def("particle_forces", [](const lbm::SlabLattice& l) { return b::rows3(l.particle_forces()); });
-    s.def("particle_torques", [](const lbm::SlabLattice& l) { return b::rows3(l.particle_torques()); });
+    s.def("particle_forces", [](const lbm::SlabLattice& l) { return b::rows_of_three(std::vector<double>(l.particle_forces())); });
+    s.def("particle_torques", [](const lbm::SlabLattice& l) { return b::rows_of_three(std::vector<double>(l.particle_torques())); });
     s.def("state", [](const lbm::SlabLattice& l) {
         std::vector<double> v;
         {
@@ -97,16 +92,7 @@ PYBIND11_MODULE(_slab, m) {
         py::gil_scoped_release release;
         l.set_state(v);
     }, py::arg("state"));
-    s.def("diagnostics", [](const lbm::SlabLattice& l) {
-        const lbm::Diagnostics d = l.diagnostics();
-        py::dict out;
-        out["mass"] = d.mass;
-        out["momentum"] = py::make_tuple(d.momentum[0], d.momentum[1], d.momentum[2]);
-        out["max_speed"] = d.max_speed;
-        out["max_mach"] = d.max_mach;
-        out["fluid_cells"] = d.fluid_cells;
-        return out;
-    });
+    s.def("diagnostics", [](const lbm::SlabLattice& l) { return b::diagnostics_dict(l.diagnostics()); });
     s.def("timing", [](const lbm::SlabLattice& l) {
         const lbm::SlabTiming t = l.timing();
         py::dict out;
